@@ -1,0 +1,30 @@
+"""anm: branches of periodic solutions by harmonic balance and the Asymptotic Numerical Method.
+
+Quick start::
+
+    import anm
+    system = anm.load_system("systems/duffing.yaml")
+    branch = anm.continuation(system)             # the whole branch, folds included
+    print(branch.folds())
+    branch.save("duffing.h5")
+"""
+
+from __future__ import annotations
+
+import jax as _jax
+
+_jax.config.update("jax_enable_x64", True)
+
+from .branch import Branch, Step  # noqa: E402
+from .continuation import continuation  # noqa: E402
+from .errors import AnmError, ConvergenceError, InputError  # noqa: E402
+from .hbm import HarmonicBalance  # noqa: E402
+from .io import load  # noqa: E402
+from .quadratic import QuadraticSystem, build  # noqa: E402
+from .system import ContinuationSettings, System, load_system  # noqa: E402
+
+__version__ = "0.1.0"
+
+__all__ = ["AnmError", "Branch", "ContinuationSettings", "ConvergenceError", "HarmonicBalance",
+           "InputError", "QuadraticSystem", "Step", "System", "build", "continuation", "load",
+           "load_system", "__version__"]

@@ -1,0 +1,278 @@
+"""A branch of periodic solutions: points, per-step Taylor series, and what users ask of them.
+
+Pure numpy: a branch read back from HDF5 (:func:`anm.load`) works without compiling anything.
+Coefficient layout of an unknown: ``[c0, c1, s1, ..., cH, sH]`` (see :mod:`anm.hbm`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Sequence
+
+import numpy as np
+from scipy.optimize import brentq
+
+
+@dataclasses.dataclass
+class Step:
+    """One ANM step: ``U(a) = sum_p series[p] a**p`` for ``0 <= a <= length``.
+
+    `s0` is the arclength of the step start along the branch, `corrected` whether its end point
+    needed a Newton correction, `residual` the residual norm of the series at its end (before any
+    correction), `U_end` the (corrected) end point from which the next step starts.
+    """
+
+    series: np.ndarray
+    length: float
+    s0: float
+    corrected: bool
+    residual: float
+    U_end: np.ndarray
+
+    @property
+    def U0(self) -> np.ndarray:
+        return self.series[0]
+
+    @property
+    def order(self) -> int:
+        return self.series.shape[0] - 1
+
+    def evaluate(self, a):
+        a = np.asarray(a, dtype=float)
+        out = np.zeros(a.shape + self.series.shape[1:])
+        for c in self.series[::-1]:
+            out = out * a[..., None] + c
+        return out
+
+    def derivative(self, a):
+        p = np.arange(1, self.series.shape[0])
+        d = Step(self.series[1:] * p[:, None], self.length, self.s0, False, 0.0, self.U_end)
+        return d.evaluate(a)
+
+
+def synthesize(X: np.ndarray, tau: np.ndarray, deriv: int = 0) -> np.ndarray:
+    """Values (or `deriv`-th tau-derivatives) of Fourier series ``X[..., 2H+1]`` at phases `tau`.
+
+    Returns an array of shape ``X.shape[:-1] + tau.shape``.
+    """
+    X = np.asarray(X, dtype=float)
+    H = (X.shape[-1] - 1) // 2
+    k = np.arange(1, H + 1)
+    ang = np.multiply.outer(np.asarray(tau, dtype=float), k)       # (..tau, H)
+    c, s = X[..., 1::2], X[..., 2::2]
+    # d^j/dtau^j of cos(k tau) = k^j cos(k tau + j pi/2)
+    kj = k ** deriv
+    shift = deriv * np.pi / 2
+    cos_part = np.cos(ang + shift) * kj
+    sin_part = np.sin(ang + shift) * kj
+    out = np.einsum("...h,th->...t", c, cos_part.reshape(-1, H)) + \
+        np.einsum("...h,th->...t", s, sin_part.reshape(-1, H))
+    out = out.reshape(X.shape[:-1] + np.shape(tau))
+    if deriv == 0:
+        out = out + X[..., :1].reshape(X.shape[:-1] + (1,) * np.ndim(tau))
+    return out
+
+
+def _rows(X, t, deriv):
+    """Row p of X evaluated at its own phase t[p] (deriv-th derivative)."""
+    H = (X.shape[-1] - 1) // 2
+    k = np.arange(1, H + 1)
+    ang = t[:, None] * k + deriv * np.pi / 2
+    val = np.sum((X[:, 1::2] * np.cos(ang) + X[:, 2::2] * np.sin(ang)) * k ** deriv, axis=1)
+    return val + (X[:, 0] if deriv == 0 else 0.0)
+
+
+def max_abs(X: np.ndarray) -> np.ndarray:
+    """max over one period of |x(tau)| for Fourier series ``X[..., 2H+1]``, accurate to round-off
+    (dense sampling, then Newton on x'(tau) = 0 from the best sample)."""
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    H = (X.shape[-1] - 1) // 2
+    m = max(64, 16 * H)
+    tau = 2 * np.pi * np.arange(m) / m
+    vals = synthesize(X, tau)
+    j = np.argmax(np.abs(vals), axis=-1)
+    t = tau[j]
+    best = np.abs(np.take_along_axis(vals, j[..., None], -1)[..., 0])
+    for _ in range(8):
+        d2 = _rows(X, t, 2)
+        ok = np.abs(d2) > 1e-300
+        t = t - np.where(ok, _rows(X, t, 1) / np.where(ok, d2, 1.0), 0.0)
+    refined = np.abs(_rows(X, t, 0))
+    return np.maximum(best, refined)
+
+
+class Branch:
+    """A continued branch of periodic solutions.
+
+    Attributes
+    ----------
+    system: the :class:`anm.System` it was computed for.
+    variables: the unknowns; H: harmonics; parameter: the continuation parameter.
+    steps: the ANM steps (each with its Taylor series and length).
+    points: array (P, size): the start point and every step end point.
+    s: arclength of each point.
+    status, message: why the continuation stopped ("end", "start", "max_steps", "singular",
+        "step_collapsed", "correction_failed", "interrupted").
+    stats: counters (steps, newton_corrections, newton_iterations, wall_time, ...).
+    """
+
+    def __init__(self, *, system, variables: Sequence[str], H: int, parameter: str,
+                 steps: list[Step], points: np.ndarray, status: str, message: str,
+                 stats: dict[str, Any]):
+        self.system = system
+        self.variables = tuple(variables)
+        self.H = int(H)
+        self.parameter = parameter
+        self.steps = steps
+        self.points = np.asarray(points, dtype=float).reshape(-1, len(self.variables) *
+                                                                (2 * self.H + 1) + 1)
+        self.status = status
+        self.message = message
+        self.stats = dict(stats)
+        self.s = np.concatenate([[0.0], np.cumsum([st.length for st in steps])])[
+            : len(self.points)]
+
+    @classmethod
+    def from_steps(cls, *, system, variables, H, parameter, steps, start, status, message,
+                   stats):
+        points = [start] + [st.U_end for st in steps]
+        return cls(system=system, variables=variables, H=H, parameter=parameter, steps=steps,
+                   points=np.array(points), status=status, message=message, stats=stats)
+
+    # -- basic columns -----------------------------------------------------------------------
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def __repr__(self) -> str:
+        lo, hi = (self.param.min(), self.param.max()) if len(self) else (np.nan, np.nan)
+        return (f"Branch({self.system.name!r}, {len(self.steps)} steps, {len(self)} points, "
+                f"{self.parameter} in [{lo:.6g}, {hi:.6g}], status={self.status!r})")
+
+    @property
+    def period(self) -> int:
+        return self.system.period
+
+    @property
+    def param(self) -> np.ndarray:
+        """The continuation parameter at the points."""
+        return self.points[:, -1]
+
+    @property
+    def omega(self) -> np.ndarray:
+        """The angular frequency omega at the points (NaN if the system has none)."""
+        if self.parameter == "omega":
+            return self.param.copy()
+        return np.full(len(self), self.system.parameters.get("omega", np.nan))
+
+    @property
+    def length(self) -> float:
+        """Total arclength."""
+        return float(sum(st.length for st in self.steps))
+
+    def coefficients(self, var: str, U: np.ndarray | None = None) -> np.ndarray:
+        """Fourier coefficients [c0, c1, s1, ...] of `var` at every point (P, 2H+1), or of the
+        given vectors `U` (..., size)."""
+        try:
+            i = self.variables.index(var)
+        except ValueError:
+            raise KeyError(f"{var!r} is not an unknown of this branch; unknowns: "
+                           f"{', '.join(self.variables)}") from None
+        U = self.points if U is None else np.asarray(U)
+        w = 2 * self.H + 1
+        return U[..., i * w:(i + 1) * w]
+
+    # -- continuous representation -----------------------------------------------------------
+
+    def _locate(self, s):
+        edges = np.array([st.s0 for st in self.steps])
+        i = np.clip(np.searchsorted(edges, s, side="right") - 1, 0, len(self.steps) - 1)
+        return i, s - edges[i]
+
+    def evaluate(self, s) -> np.ndarray:
+        """The branch at arclength `s` (scalar or array), from the step series.
+
+        Between 0 and :attr:`length`; each step covers ``[s0, s0 + length]``.
+        """
+        if not self.steps:
+            raise ValueError("the branch has no steps")
+        s = np.asarray(s, dtype=float)
+        if np.any(s < -1e-12) or np.any(s > self.length * (1 + 1e-12) + 1e-12):
+            raise ValueError(f"s must lie in [0, {self.length:.6g}] (the branch arclength)")
+        flat = s.reshape(-1)
+        i, a = self._locate(flat)
+        out = np.array([self.steps[k].evaluate(ak) for k, ak in zip(i, a)])
+        return out.reshape(s.shape + (self.points.shape[1],))
+
+    def dense(self, per_step: int = 12) -> tuple[np.ndarray, np.ndarray]:
+        """(s, U) sampled `per_step` times per step: the continuous curve for plots."""
+        ss, us = [], []
+        for st in self.steps:
+            a = np.linspace(0, st.length, per_step, endpoint=False)
+            ss.append(st.s0 + a)
+            us.append(st.evaluate(a))
+        if self.steps:
+            ss.append([self.length])
+            us.append(self.steps[-1].evaluate(self.steps[-1].length)[None])
+        if not ss:
+            return self.s.copy(), self.points.copy()
+        return np.concatenate(ss), np.concatenate(us)
+
+    # -- derived quantities ------------------------------------------------------------------
+
+    def amplitude(self, var: str, harmonic: int | None = None, U=None) -> np.ndarray:
+        """max over one period of |var(t)| (``harmonic=None``), or the magnitude
+        ``sqrt(ck^2 + sk^2)`` of harmonic k of the base frequency omega/period (|c0| for k = 0)."""
+        X = self.coefficients(var, U)
+        if harmonic is None:
+            return max_abs(X.reshape(-1, X.shape[-1])).reshape(X.shape[:-1])
+        if not 0 <= harmonic <= self.H:
+            raise ValueError(f"harmonic must be between 0 and H = {self.H}")
+        if harmonic == 0:
+            return np.abs(X[..., 0])
+        return np.hypot(X[..., 2 * harmonic - 1], X[..., 2 * harmonic])
+
+    def rms(self, var: str, U=None) -> np.ndarray:
+        """Root mean square of var(t) over one period (mean included)."""
+        X = self.coefficients(var, U)
+        return np.sqrt(X[..., 0] ** 2 + 0.5 * np.sum(X[..., 1:] ** 2, axis=-1))
+
+    def time_series(self, i: int, var: str, n: int = 256) -> tuple[np.ndarray, np.ndarray]:
+        """(t, var(t)) at point `i` over one period ``T = period * 2 pi / omega``, n samples."""
+        X = self.coefficients(var)[i]
+        omega = self.omega[i]
+        tau = 2 * np.pi * np.arange(n) / n
+        t = tau * self.period / omega if np.isfinite(omega) else tau
+        return t, synthesize(X, tau)
+
+    def folds(self) -> list[dict]:
+        """Limit points of the continuation parameter (d lambda / ds = 0), located on the
+        series by root finding.  Each record: kind, s, step, param, U."""
+        out = []
+        prev_sign = None
+        for k, st in enumerate(self.steps):
+            grid = np.linspace(0.0, st.length, 65)
+            dl = st.derivative(grid)[:, -1]
+            sg = np.sign(dl)
+            if prev_sign is not None and sg[0] != 0 and prev_sign != sg[0]:
+                out.append(self._fold_record(k, 0.0))
+            for j in range(len(grid) - 1):
+                if sg[j] * sg[j + 1] < 0:
+                    a = brentq(lambda x: st.derivative(x)[-1], grid[j], grid[j + 1],
+                               xtol=1e-15, rtol=1e-15)
+                    out.append(self._fold_record(k, a))
+            prev_sign = sg[-1]
+        return out
+
+    def _fold_record(self, k, a):
+        st = self.steps[k]
+        U = st.evaluate(a)
+        return {"kind": "fold", "s": st.s0 + a, "step": k, "param": float(U[-1]), "U": U}
+
+    # -- files -------------------------------------------------------------------------------
+
+    def save(self, path, settings: dict | None = None) -> None:
+        """Write the branch to an HDF5 file (layout: ``docs/hdf5.md``)."""
+        from .io import save
+
+        save(self, path, settings=settings)

@@ -1,0 +1,314 @@
+"""ANM continuation: Taylor series steps in a pseudo-arclength, one factorisation per step.
+
+One step from a regular point U0 with previous tangent t_prev (all inside one compiled kernel,
+:func:`anm_series`):
+
+1. J = dR/dU(U0) (n(2H+1) x n(2H+1)+1), K = [J; t_prev^T], one LU of K.
+2. Tangent: K t = e_last, U1 = t/||t||  (orientation kept: t_prev . t = 1 > 0).
+3. Orders p = 2..N: K z = [-sum_{k=1}^{p-1} Q(U_k, U_{p-k}); 0], then
+   U_p = z - (U1.z / U1.t) t, so that J U_p = rhs and U1 . U_p = 0
+   (the path parameter is a = U1 . (U - U0)).
+4. Range of validity: a_max = (epsilon / ||U_N||)**(1/(N-1)) (the classical criterion of
+   Cochelin et al.; with ||U1|| = 1 it asks the last term a^N U_N to stay below epsilon).
+
+The driver (:func:`continuation`) evaluates the series at a_max, corrects with Newton only when the
+residual there exceeds `residual_tol`, cuts the last step exactly at the range boundary, and keeps
+every step's series so the branch is a continuous curve (:meth:`anm.Branch.evaluate`).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import functools
+import time
+from typing import Callable, Mapping
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.scipy.linalg import lu_factor, lu_solve
+from scipy.optimize import brentq
+
+from .branch import Branch, Step
+from .errors import ConvergenceError, InputError
+from .hbm import HarmonicBalance, Operators, residual, signals
+from .quadratic import build
+from .system import ContinuationSettings, System
+
+#: How many times each kernel has been traced (compiled); tests use it to prove no retracing.
+TRACES: collections.Counter = collections.Counter()
+
+
+def _jacobian(ops, U):
+    return jax.jacfwd(residual.__wrapped__, argnums=1)(ops, U)
+
+
+@functools.partial(jax.jit, static_argnames=("order",))
+def anm_series(ops: Operators, U0, t_prev, tolerance, order: int):
+    """Taylor series of the branch through U0: returns (series (N+1, size), a_max, ok)."""
+    TRACES["anm_series"] += 1
+    size = U0.shape[0]
+    K = jnp.vstack([_jacobian(ops, U0), t_prev[None, :]])
+    lu = lu_factor(K)
+    t = lu_solve(lu, jnp.zeros(size).at[-1].set(1.0))
+    U1 = t / jnp.linalg.norm(t)
+    ut = U1 @ t
+    series = jnp.zeros((order + 1, size)).at[0].set(U0).at[1].set(U1)
+    S1 = signals(ops, U1, 0.0)
+    sig = jnp.zeros((order + 1, *S1.shape)).at[1].set(S1)
+    ks = jnp.arange(order + 1)
+
+    def body(p, carry):
+        series, sig = carry
+        mask = ((ks >= 1) & (ks <= p - 1)).astype(U0.dtype)
+        partner = sig[jnp.clip(p - ks, 0, order)]
+        prod = jnp.einsum("k,ktm,ktm->tm", mask, sig[:, ops.ia], partner[:, ops.ib])
+        rhs = -(ops.P @ (ops.W * prod) @ ops.A.T).reshape(-1)
+        z = lu_solve(lu, jnp.concatenate([rhs, jnp.zeros(1)]))
+        Up = z - (U1 @ z) / ut * t
+        return series.at[p].set(Up), sig.at[p].set(signals(ops, Up, 0.0))
+
+    series, _ = jax.lax.fori_loop(2, order + 1, body, (series, sig))
+    a_max = (tolerance / jnp.linalg.norm(series[order])) ** (1.0 / (order - 1))
+    ok = jnp.all(jnp.isfinite(series)) & jnp.isfinite(ut)
+    return series, a_max, ok
+
+
+@jax.jit
+def newton(ops: Operators, U_guess, direction, tol, max_iter):
+    """Newton on [R(U) = 0, direction . (U - U_guess) = 0].
+
+    With ``direction = e_lambda`` this solves at fixed lambda (the start point); with the branch
+    tangent it corrects a step end point orthogonally to the branch.
+    Returns (U, iterations, residual norm).
+    """
+    TRACES["newton"] += 1
+
+    def cond(state):
+        it, U, res, step = state
+        return (it < max_iter) & (res > tol) & jnp.isfinite(res) & (step > 0.0)
+
+    def body(state):
+        it, U, _, _ = state
+        K = jnp.vstack([_jacobian(ops, U), direction[None, :]])
+        rhs = jnp.concatenate([-residual.__wrapped__(ops, U),
+                               jnp.atleast_1d(direction @ (U_guess - U))])
+        dU = jnp.linalg.solve(K, rhs)
+        U = U + dU
+        return it + 1, U, jnp.linalg.norm(residual.__wrapped__(ops, U)), jnp.linalg.norm(dU)
+
+    res0 = jnp.linalg.norm(residual.__wrapped__(ops, U_guess))
+    it, U, res, _ = jax.lax.while_loop(cond, body, (0, U_guess, res0, jnp.inf))
+    return U, it, res
+
+
+def horner(series: np.ndarray, a):
+    """Evaluate sum_p series[p] a**p (a scalar or 1-D array)."""
+    a = np.asarray(a, dtype=float)
+    out = np.zeros(a.shape + series.shape[1:])
+    for c in series[::-1]:
+        out = out * a[..., None] + c
+    return out
+
+
+def series_derivative(series: np.ndarray) -> np.ndarray:
+    p = np.arange(1, series.shape[0])
+    return series[1:] * p[:, None]
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def initial_vector(hb: HarmonicBalance, guess: Mapping | None, lam: float) -> np.ndarray:
+    """U from an initial guess mapping (unknown -> mean value or {c0, c1, s1, ...})."""
+    U = np.zeros(hb.size)
+    U[-1] = lam
+    for var, val in (guess or {}).items():
+        items = {"c0": val} if not isinstance(val, Mapping) else val
+        for coeff, v in items.items():
+            if int(coeff[1:]) > hb.H:
+                continue
+            U[hb.index(var, coeff)] = float(v)
+    return U
+
+
+def solve_start(hb: HarmonicBalance, settings: ContinuationSettings, guess=None,
+                U_guess=None) -> tuple[np.ndarray, int]:
+    """Newton at lambda = start from a guess (default: zero, so the first step is the linear
+    response).  Raises :class:`ConvergenceError` with the residual and what to try."""
+    U = initial_vector(hb, guess, settings.start) if U_guess is None else np.asarray(U_guess)
+    e_lam = np.zeros(hb.size)
+    e_lam[-1] = 1.0
+    Uc, it, res = newton(hb.ops, jnp.asarray(U), jnp.asarray(e_lam), settings.newton_tol,
+                         max(50, settings.max_newton))
+    res, it = float(res), int(it)
+    accept = max(settings.newton_tol * 10, 1e-10)
+    if not np.isfinite(res) or res > accept:
+        what = ("the Jacobian is singular or the iteration diverged" if not np.isfinite(res)
+                else f"residual norm {res:.3g} after {it} Newton iterations")
+        raise ConvergenceError(
+            f"the start point at {settings.parameter} = {settings.start:g} did not converge "
+            f"({what}). Try: an `initial_guess` (unknowns defined by v*v = ... need a nonzero "
+            "guess of the right sign), a start value where the response is nearly linear, "
+            "more harmonics, or a smaller forcing")
+    return np.asarray(Uc), it
+
+
+def _boundary_cut(lam_coeffs, a_max, lo, hi, span):
+    """Smallest a in (0, a_max] where lambda(a) leaves [lo, hi], or None."""
+    grid = np.linspace(0.0, a_max, 257)[1:]
+    lam = np.polynomial.polynomial.polyval(grid, lam_coeffs)
+    slack = 1e-13 * span
+    out = (lam < lo - slack) | (lam > hi + slack)
+    if not out.any():
+        return None
+    j = int(np.argmax(out))
+    bound = hi if lam[j] > hi else lo
+    a_left = grid[j - 1] if j > 0 else 0.0
+    f = lambda a: np.polynomial.polynomial.polyval(a, lam_coeffs) - bound  # noqa: E731
+    if f(a_left) * f(grid[j]) > 0:
+        return grid[j]
+    return brentq(f, a_left, grid[j], xtol=1e-15, rtol=1e-15)
+
+
+def continuation(system: System, *, progress: bool = False,
+                 callback: Callable[[Step], None] | None = None, U_start=None,
+                 **overrides) -> Branch:
+    """Continue the periodic solutions of `system` over its continuation range.
+
+    Parameters
+    ----------
+    system: the system (its ``continuation`` settings are used, updated by `overrides`).
+    progress: show a progress bar (parameter value and step count) on stderr.
+    callback: called with each finished :class:`Step` (e.g. to write results incrementally).
+    U_start: a full start vector (same layout as the HBM unknowns) instead of Newton from
+        ``system.initial_guess``.
+    overrides: ``harmonics=`` and any field of :class:`ContinuationSettings`
+        (``parameter, start, end, order, tolerance, max_steps, ...``).
+
+    Returns
+    -------
+    Branch -- also when the continuation stops early (singular Jacobian, step collapse,
+    Ctrl-C): ``branch.status`` and ``branch.message`` say why, and the points computed so far are
+    kept.  Bad input raises :class:`InputError`, a start point that does not converge
+    :class:`ConvergenceError`.
+    """
+    harmonics = overrides.pop("harmonics", None)
+    if harmonics is not None or overrides:
+        changes = {}
+        if harmonics is not None:
+            changes["harmonics"] = harmonics
+        if overrides:
+            unknown = set(overrides) - {f.name for f in dataclasses.fields(ContinuationSettings)}
+            if unknown:
+                raise InputError(f"unknown continuation option(s): {', '.join(sorted(unknown))}")
+            changes["continuation"] = overrides
+        system = system.replace(**changes)
+    settings = system.continuation
+    if settings is None:
+        raise InputError("no continuation settings: give parameter, start and end",
+                         source=system.source)
+    qs = build(system, settings.parameter)
+    hb = HarmonicBalance.build(qs, system.harmonics)
+    wall0 = time.perf_counter()
+    U0, start_iters = solve_start(hb, settings, system.initial_guess, U_start)
+
+    lo, hi = sorted((settings.start, settings.end))
+    span = hi - lo
+    direction = np.sign(settings.end - settings.start)
+    t_prev = np.zeros(hb.size)
+    t_prev[-1] = direction
+    steps: list[Step] = []
+    stats = {"newton_corrections": 0, "newton_iterations": 0, "start_newton_iterations":
+             start_iters}
+    status, message = "max_steps", f"stopped after max_steps = {settings.max_steps} steps"
+    bar = _progress_bar(progress, settings)
+    s0 = 0.0
+    try:
+        for _ in range(settings.max_steps):
+            series, a_max, ok = anm_series(hb.ops, jnp.asarray(U0), jnp.asarray(t_prev),
+                                           settings.tolerance, settings.order)
+            if not bool(ok):
+                status = "singular"
+                message = (f"the Jacobian is singular at {settings.parameter} = {U0[-1]:.10g} "
+                           "(a bifurcation point exactly on the step start?); the branch so far "
+                           "is kept: restart slightly beside this point or change `tolerance`")
+                break
+            series = np.asarray(series)
+            a_max = min(float(a_max), settings.max_step)
+            cut = _boundary_cut(series[:, -1], a_max, lo, hi, span)
+            if cut is not None:
+                a_max = cut
+            step, U_end, ok, iters = _finish_step(hb, series, a_max, s0, settings)
+            if not ok:
+                status = "correction_failed"
+                message = (f"Newton could not correct the step end near {settings.parameter} = "
+                           f"{U0[-1]:.10g}; the branch so far is kept: try a smaller "
+                           "`tolerance` or a larger `order`")
+                break
+            stats["newton_iterations"] += iters
+            stats["newton_corrections"] += step.corrected
+            steps.append(step)
+            if callback is not None:
+                callback(step)
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix_str(f"{settings.parameter}={U_end[-1]:.6g}")
+            s0 += step.length
+            if cut is not None and step.length == a_max:
+                reached = "end" if abs(U_end[-1] - settings.end) <= abs(U_end[-1] - settings.start) else "start"
+                status = "end" if reached == "end" else "start"
+                message = (f"reached {settings.parameter} = {U_end[-1]:.10g} "
+                           f"({'the end' if reached == 'end' else 'back at the start'} of the range)")
+                break
+            if step.length < settings.min_step:
+                status = "step_collapsed"
+                message = (f"the step length collapsed to {step.length:.3g} near "
+                           f"{settings.parameter} = {U_end[-1]:.10g} (a singular point?); the "
+                           "branch so far is kept")
+                break
+            d = series_derivative(series)
+            tangent = horner(d, step.length)
+            t_prev = tangent / np.linalg.norm(tangent)
+            U0 = U_end
+    except KeyboardInterrupt:
+        status, message = "interrupted", "interrupted by the user; the branch so far is kept"
+    finally:
+        if bar is not None:
+            bar.close()
+    stats["steps"] = len(steps)
+    stats["wall_time"] = time.perf_counter() - wall0
+    return Branch.from_steps(system=system, variables=qs.variables, H=hb.H,
+                             parameter=settings.parameter, steps=steps,
+                             start=np.asarray(U0 if not steps else steps[0].U0),
+                             status=status, message=message, stats=stats)
+
+
+def _finish_step(hb, series, a_max, s0, settings):
+    """End point of a step: evaluate, correct only if needed; halve the step if Newton fails."""
+    for _ in range(6):
+        U_end = horner(series, a_max)
+        res = float(jnp.linalg.norm(hb.residual(U_end)))
+        if res <= settings.residual_tol:
+            return Step(series=series, length=a_max, s0=s0, corrected=False,
+                        residual=res, U_end=U_end), U_end, True, 0
+        tangent = horner(series_derivative(series), a_max)
+        Uc, it, rc = newton(hb.ops, jnp.asarray(U_end), jnp.asarray(tangent / np.linalg.norm(tangent)),
+                            settings.newton_tol, settings.max_newton)
+        rc = float(rc)
+        if np.isfinite(rc) and rc <= max(settings.newton_tol * 10, 1e-10):
+            Uc = np.asarray(Uc)
+            return Step(series=series, length=a_max, s0=s0, corrected=True, residual=res,
+                        U_end=Uc), Uc, True, int(it)
+        a_max *= 0.5
+    return None, None, False, 0
+
+
+def _progress_bar(enabled, settings):
+    if not enabled:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=settings.max_steps, desc="anm continue", unit="step", leave=False,
+                dynamic_ncols=True)

@@ -1,0 +1,111 @@
+"""HDF5 files of branches that explain themselves (layout: ``docs/hdf5.md``)."""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import json
+import platform
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .errors import InputError
+
+FORMAT = "anm-branch"
+FORMAT_VERSION = 1
+LAYOUT = ("U = [coefficients of each unknown in the order of `variables`, then the continuation "
+          "parameter]; coefficients of one unknown: [c0, c1, s1, ..., cH, sH] with "
+          "x(t) = c0 + sum_k ck cos(k tau) + sk sin(k tau), tau = omega t / period")
+
+
+def save(branch, path, settings: dict | None = None) -> None:
+    """Write `branch` to `path` (overwritten).  `settings`: extra run options to record."""
+    from . import __version__
+
+    system = branch.system
+    run = {"harmonics": branch.H, "period": system.period}
+    if system.continuation is not None:
+        run["continuation"] = dataclasses.asdict(system.continuation)
+    run.update(settings or {})
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".part")
+    with h5py.File(tmp, "w") as f:
+        a = f.attrs
+        a["format"] = FORMAT
+        a["format_version"] = FORMAT_VERSION
+        a["anm_version"] = __version__
+        a["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
+        a["machine"] = f"{platform.node()} {platform.machine()} {platform.python_version()}"
+        a["system_name"] = system.name
+        a["description"] = system.description or ""
+        a["parameter"] = branch.parameter
+        a["harmonics"] = branch.H
+        a["period"] = system.period
+        a["variables"] = json.dumps(list(branch.variables))
+        a["layout"] = LAYOUT
+        a["status"] = branch.status
+        a["message"] = branch.message
+        f.create_dataset("system_yaml", data=system.text or "")
+        f.create_dataset("settings_json", data=json.dumps(run, indent=1))
+        st = f.create_group("stats")
+        for k, v in branch.stats.items():
+            st.attrs[k] = v
+        g = f.create_group("points")
+        g.create_dataset("U", data=branch.points)
+        g.create_dataset("param", data=branch.param)
+        g.create_dataset("omega", data=branch.omega)
+        g.create_dataset("s", data=branch.s)
+        g = f.create_group("steps")
+        if branch.steps:
+            g.create_dataset("series", data=np.stack([s.series for s in branch.steps]),
+                             compression="gzip")
+        g.create_dataset("length", data=np.array([s.length for s in branch.steps], dtype=float))
+        g.create_dataset("s0", data=np.array([s.s0 for s in branch.steps], dtype=float))
+        g.create_dataset("corrected", data=np.array([s.corrected for s in branch.steps], dtype=bool))
+        g.create_dataset("residual", data=np.array([s.residual for s in branch.steps], dtype=float))
+        g = f.create_group("special_points")
+        folds = branch.folds() if branch.steps else []
+        g.create_dataset("kind", data=[p["kind"] for p in folds], dtype=h5py.string_dtype())
+        g.create_dataset("param", data=np.array([p["param"] for p in folds], dtype=float))
+        g.create_dataset("s", data=np.array([p["s"] for p in folds], dtype=float))
+        g.create_dataset("U", data=np.array([p["U"] for p in folds], dtype=float).reshape(
+            len(folds), branch.points.shape[1]))
+    tmp.replace(path)
+
+
+def load(path):
+    """Read a branch written by :func:`save` (or ``anm continue``)."""
+    from .branch import Branch, Step
+    from .system import System
+
+    path = Path(path)
+    try:
+        f = h5py.File(path, "r")
+    except (OSError, ValueError) as exc:
+        raise InputError(f"cannot open as HDF5: {exc}", source=str(path)) from None
+    with f:
+        if f.attrs.get("format") != FORMAT:
+            raise InputError("not an anm branch file (attribute `format` is not "
+                             f"{FORMAT!r})", source=str(path))
+        text = f["system_yaml"][()].decode() if isinstance(f["system_yaml"][()], bytes) \
+            else str(f["system_yaml"][()])
+        system = System.from_yaml_text(text, source=f"{path}#system_yaml")
+        H = int(f.attrs["harmonics"])
+        U = f["points/U"][()]
+        g = f["steps"]
+        steps = []
+        s0 = g["s0"][()]
+        if "series" in g:
+            series = g["series"][()]
+            for k in range(series.shape[0]):
+                steps.append(Step(series=series[k], length=float(g["length"][k]),
+                                  s0=float(s0[k]), corrected=bool(g["corrected"][k]),
+                                  residual=float(g["residual"][k]), U_end=U[k + 1]))
+        stats = {k: (v.item() if hasattr(v, "item") else v) for k, v in f["stats"].attrs.items()}
+        return Branch(system=system, variables=json.loads(f.attrs["variables"]), H=H,
+                      parameter=str(f.attrs["parameter"]), steps=steps, points=U,
+                      status=str(f.attrs["status"]), message=str(f.attrs["message"]),
+                      stats=stats)

@@ -1,0 +1,553 @@
+"""From equation text to a quadratic system R(U) = c + L(U) + Q(U, U).
+
+Each equation is parsed with Python's :mod:`ast` (only arithmetic, names and a few functions are
+accepted), converted to a :mod:`sympy` expression and expanded into terms
+
+    coefficient(parameters) * known(t) * s_a * s_b
+
+where ``s_a, s_b`` are *signals*: the constant 1, an unknown ``x(t)``, the derivative ``x'(t)``
+of a differential unknown, or the continuation parameter lambda (a constant signal), and
+``known(t)`` is a product of ``cos(m tau)``, ``sin(m tau)`` with integer ``m``.  A term with two
+non-constant signals is bilinear (Q), with one linear (L), with none constant (c).  Terms of higher
+degree, divisions by unknowns and functions of unknowns are rejected with a message that names the
+equation and the term.
+
+Time is scaled to ``tau = omega t / period`` so that the solution is 2*pi-periodic in tau; a
+differential equation ``x' = f`` becomes the residual ``(omega/period) x'(tau) - f = 0``.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import difflib
+import keyword
+import math
+import re
+from typing import Mapping, Sequence
+
+import numpy as np
+import sympy as sp
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import maximum_bipartite_matching
+
+from .errors import InputError
+from .system import System
+
+ONE = 0  # index of the constant signal
+
+_FUNCS = {"sqrt": sp.sqrt, "exp": sp.exp, "log": sp.log, "sin": sp.sin, "cos": sp.cos,
+          "tan": sp.tan, "tanh": sp.tanh, "sinh": sp.sinh, "cosh": sp.cosh, "atan": sp.atan,
+          "abs": sp.Abs}
+_CONSTANTS = {"pi": sp.pi}
+_MAX_LEN = 20000
+_MAX_TRIG_POWER = 16
+
+
+@dataclasses.dataclass(frozen=True)
+class Term:
+    """One term ``coefficient * known(tau) * s[a] * s[b]`` of equation `equation`.
+
+    `factors` are signal indices with ``a <= b``; index 0 is the constant signal.  `trig` is the
+    known time function as a tuple of ``(kind, m, power)`` with kind ``"cos"`` or ``"sin"`` and
+    ``m`` the harmonic of the base frequency ``omega/period``.
+    """
+
+    equation: int
+    factors: tuple[int, int]
+    trig: tuple[tuple[str, int, int], ...]
+    coefficient: sp.Expr
+
+    @property
+    def degree(self) -> int:
+        return sum(f != ONE for f in self.factors)
+
+
+@dataclasses.dataclass(frozen=True)
+class QuadraticSystem:
+    """A system in quadratic form, ready for harmonic balance.
+
+    Attributes
+    ----------
+    variables: the unknowns, in equation order.
+    differential: for each unknown, whether its equation is ``x' = f``.
+    parameter: the continuation parameter (lambda).
+    period: n of the period ``n * 2 pi / omega``.
+    signals: names of the signals: ``["1", *variables, *derivatives, parameter]``.
+    terms: all terms of all equations.
+    parameters: fixed parameter values the coefficients were built with.
+    """
+
+    variables: tuple[str, ...]
+    differential: tuple[bool, ...]
+    parameter: str
+    period: int
+    signals: tuple[str, ...]
+    terms: tuple[Term, ...]
+    parameters: Mapping[str, float]
+    param_symbols: tuple[sp.Symbol, ...]
+
+    @property
+    def n(self) -> int:
+        return len(self.variables)
+
+    @property
+    def lam_index(self) -> int:
+        return len(self.signals) - 1
+
+    @property
+    def max_known_harmonic(self) -> int:
+        """Highest harmonic of the known time functions, over the terms with an unknown."""
+        return max([_trig_harmonic(t.trig) for t in self.terms if t.degree > 0], default=0)
+
+    @property
+    def max_forcing_harmonic(self) -> int:
+        return max([_trig_harmonic(t.trig) for t in self.terms], default=0)
+
+    def coefficients(self, parameters: Mapping[str, float] | None = None) -> np.ndarray:
+        """Numerical coefficients of the terms for the given fixed parameter values."""
+        vals = dict(self.parameters)
+        if parameters:
+            vals.update(parameters)
+        fn = sp.lambdify(self.param_symbols, [t.coefficient for t in self.terms], "math")
+        with np.errstate(all="ignore"):
+            try:
+                c = np.array(fn(*[vals[str(s)] for s in self.param_symbols]), dtype=float)
+            except (ValueError, ZeroDivisionError, OverflowError, TypeError) as exc:
+                raise InputError(f"a coefficient cannot be evaluated with these parameter values "
+                                 f"({exc})") from None
+        bad = np.flatnonzero(~np.isfinite(c))
+        if bad.size:
+            t = self.terms[bad[0]]
+            raise InputError(f"the coefficient {t.coefficient} of a term in equation "
+                             f"{self.variables[t.equation]!r} is not finite with the given "
+                             "parameter values", where=f"equation {self.variables[t.equation]!r}")
+        return c.reshape(len(self.terms))
+
+    def describe(self) -> str:
+        """The quadratic system as readable text, one residual per unknown."""
+        lines = [f"unknowns: {', '.join(self.variables)};  continuation parameter: "
+                 f"{self.parameter};  time tau = omega*t/{self.period}"]
+        for i, var in enumerate(self.variables):
+            parts = []
+            for t in self.terms:
+                if t.equation != i:
+                    continue
+                fac = [self.signals[f] for f in t.factors if f != ONE]
+                fac += [f"{k}({m}*tau)" + (f"**{p}" if p > 1 else "") for k, m, p in t.trig]
+                parts.append(f"({t.coefficient})" + "".join("*" + f for f in fac))
+            kind = "differential" if self.differential[i] else "algebraic"
+            lines.append(f"  R[{var}] ({kind}) = " + (" + ".join(parts) or "0"))
+        return "\n".join(lines)
+
+
+def _trig_harmonic(trig) -> int:
+    return sum(m * p for _, m, p in trig)
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def build(system: System, parameter: str | None = None) -> QuadraticSystem:
+    """Parse and check the equations of `system`; return its quadratic form.
+
+    Parameters
+    ----------
+    system: the system.
+    parameter: the continuation parameter (default: ``system.continuation.parameter``).
+    """
+    if parameter is None:
+        if system.continuation is None:
+            raise InputError("no continuation parameter: give `continuation: {parameter: ..., "
+                             "start: ..., end: ...}`", source=system.source)
+        parameter = system.continuation.parameter
+    if parameter not in system.parameters:
+        raise InputError(f"continuation parameter {parameter!r} is not a parameter",
+                         source=system.source)
+    for name in (*system.parameters, *system.equations):
+        if keyword.iskeyword(name) or name in _FUNCS or name in _CONSTANTS:
+            raise InputError(f"{name!r} is a reserved word (Python keyword, function or "
+                             "constant): rename it", source=system.source)
+    variables = tuple(system.equations)
+    parser = _Parser(system, parameter)
+    residuals, differential = [], []
+    for i, var in enumerate(variables):
+        r, is_diff = parser.equation(var, system.equations[var])
+        residuals.append(r)
+        differential.append(is_diff)
+    derivs = tuple(v + "'" for v, d in zip(variables, differential) if d)
+    signals = ("1", *variables, *derivs, parameter)
+    sig_sym = [parser.sym[s] for s in signals[1:]]
+    terms = []
+    incidence = np.zeros((len(variables), len(variables)), dtype=bool)
+    for i, (var, r) in enumerate(zip(variables, residuals)):
+        terms.extend(parser.terms(i, var, r, sig_sym, signals))
+    for t in terms:
+        for f in t.factors:
+            if 1 <= f <= len(variables):
+                incidence[t.equation, f - 1] = True
+            elif len(variables) < f < len(signals) - 1:
+                j = variables.index(derivs[f - len(variables) - 1][:-1])
+                incidence[t.equation, j] = True
+    _check_structure(system, variables, incidence)
+    fixed = sorted(s for s in parser.used_params if s != parameter)
+    qs = QuadraticSystem(variables=variables, differential=tuple(differential),
+                         parameter=parameter, period=system.period, signals=signals,
+                         terms=tuple(terms), parameters=dict(system.parameters),
+                         param_symbols=tuple(sp.Symbol(p) for p in fixed))
+    qs.coefficients()  # fail now, naming the term, if a coefficient is not finite
+    return qs
+
+
+def _check_structure(system: System, variables, incidence):
+    """Each unknown must be determined by an equation it appears in (a perfect matching)."""
+    for j, var in enumerate(variables):
+        if not incidence[:, j].any():
+            raise InputError(f"unknown {var!r} does not appear in any equation, so nothing "
+                             "determines it: use it in the equations or remove it",
+                             source=system.source, line=system.equation_line(var),
+                             where=None if system.equation_line(var) else f"unknown {var!r}")
+    for i, var in enumerate(variables):
+        if not incidence[i].any():
+            raise InputError(f"the equation of {var!r} contains no unknown (it is a constant "
+                             "condition): it cannot determine anything", source=system.source,
+                             line=system.equation_line(var),
+                             where=None if system.equation_line(var) else f"equation {var!r}")
+    match = maximum_bipartite_matching(csr_matrix(incidence.astype(np.int8)), perm_type="column")
+    unmatched = [variables[i] for i in np.flatnonzero(match < 0)]
+    if unmatched:
+        raise InputError(f"the equations of {', '.join(map(repr, unmatched))} cannot determine "
+                         "all unknowns: some unknowns appear in too few equations (structurally "
+                         "singular system); check which unknown each algebraic equation fixes",
+                         source=system.source)
+
+
+class _Parser:
+    """Converts equation text to sympy, checking every construct on the way."""
+
+    def __init__(self, system: System, parameter: str):
+        self.system = system
+        self.parameter = parameter
+        self.sym = {v: sp.Symbol(v) for v in system.equations}
+        self.sym.update({v + "'": sp.Symbol(v + "'") for v in system.equations})
+        self.params = {p: sp.Symbol(p) for p in system.parameters}
+        self.sym[parameter] = self.params[parameter]
+        self.t = sp.Symbol("t")
+        self.used_params: set[str] = set()
+        self.unknown_syms = {self.sym[v] for v in system.equations} | {self.params[parameter]}
+        self.trig_syms: dict[sp.Symbol, tuple[str, int]] = {}
+
+    # -- errors --------------------------------------------------------------------------
+
+    def error(self, var, msg) -> InputError:
+        line = self.system.equation_line(var)
+        return InputError(msg, source=self.system.source, line=line,
+                          where=f"equation {var!r}")
+
+    # -- equations -----------------------------------------------------------------------
+
+    def equation(self, var: str, text: str) -> tuple[sp.Expr, bool]:
+        if len(text) > _MAX_LEN:
+            raise self.error(var, f"the equation is longer than {_MAX_LEN} characters")
+        lhs, sep, rhs = text.partition("=")
+        if not sep:
+            raise self.error(var, f"{text!r} has no '=': write \"{var}' = ...\" (differential) "
+                             "or \"0 = ...\" (algebraic)")
+        if rhs.startswith("="):
+            raise self.error(var, "use a single '=' between the two sides")
+        lhs = lhs.strip()
+        if "'" in rhs:
+            raise self.error(var, "a derivative (') may only stand on the left side, as "
+                             f"\"{var}' = ...\"")
+        m = re.fullmatch(r"([A-Za-z_]\w*)\s*('+)", lhs)
+        if m:
+            name, primes = m.group(1), m.group(2)
+            if len(primes) > 1:
+                raise self.error(var, f"second-order equations ({name}{primes}) are not "
+                                 f"supported yet: write {name}' = {name}_dot and "
+                                 f"{name}_dot' = ...")
+            if name != var:
+                if name in self.system.equations:
+                    hint = f"the equation of {name!r} is listed under {var!r}"
+                else:
+                    hint = f"{name!r} is not an unknown"
+                raise self.error(var, f"the left side is {name}' but the equation is listed "
+                                 f"under {var!r} ({hint}): each unknown needs its own equation, "
+                                 f"\"{var}' = ...\" or \"0 = ...\"")
+            f = self.expr(var, rhs)
+            lam = self.params[self.parameter]
+            omega = lam if self.parameter == "omega" else self._omega(var)
+            return omega / self.system.period * self.sym[var + "'"] - f, True
+        try:
+            zero = float(lhs)
+        except ValueError:
+            zero = None
+        if zero != 0.0:
+            raise self.error(var, f"the left side must be \"{var}'\" (differential equation) or "
+                             f"\"0\" (algebraic equation), got {lhs!r}")
+        return self.expr(var, rhs), False
+
+    def _omega(self, var):
+        if "omega" not in self.params:
+            raise self.error(var, "`omega` (the angular frequency of the periodic solution) is "
+                             "not among the parameters: add it, e.g. parameters: {omega: 1.0}")
+        self.used_params.add("omega")
+        return self.params["omega"]
+
+    # -- expressions ---------------------------------------------------------------------
+
+    def expr(self, var: str, text: str) -> sp.Expr:
+        text = text.strip()
+        if not text:
+            raise self.error(var, "the right side is empty")
+        try:
+            tree = ast.parse(text, mode="eval")
+        except SyntaxError as exc:
+            col = f" at column {exc.offset}" if exc.offset else ""
+            raise self.error(var, f"cannot parse {text!r}{col}: {exc.msg}") from None
+        except (ValueError, RecursionError, MemoryError) as exc:
+            raise self.error(var, f"cannot parse {text!r}: {type(exc).__name__}") from None
+        try:
+            e = self.node(var, tree.body)
+        except RecursionError:
+            raise self.error(var, "the expression is nested too deeply") from None
+        if e.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
+            raise self.error(var, f"{text!r} evaluates to an infinite or undefined value "
+                             "(division by zero?)")
+        return e
+
+    def node(self, var, n) -> sp.Expr:
+        src = ast.unparse(n) if hasattr(ast, "unparse") else "?"
+        if isinstance(n, ast.Constant):
+            if isinstance(n.value, bool) or not isinstance(n.value, (int, float)):
+                raise self.error(var, f"{n.value!r} is not a number")
+            if isinstance(n.value, float):
+                if not math.isfinite(n.value):
+                    raise self.error(var, f"{src} is not a finite number")
+                return sp.Float(n.value, 17)
+            return sp.Integer(n.value)
+        if isinstance(n, ast.Name):
+            return self.name(var, n.id)
+        if isinstance(n, ast.UnaryOp) and isinstance(n.op, (ast.USub, ast.UAdd)):
+            e = self.node(var, n.operand)
+            return -e if isinstance(n.op, ast.USub) else e
+        if isinstance(n, ast.BinOp):
+            if isinstance(n.op, ast.BitXor):
+                raise self.error(var, f"`^` in {src!r}: use ** for powers")
+            if not isinstance(n.op, (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow)):
+                raise self.error(var, f"operator in {src!r} is not supported (use + - * / **)")
+            a, b = self.node(var, n.left), self.node(var, n.right)
+            if isinstance(n.op, ast.Add):
+                return a + b
+            if isinstance(n.op, ast.Sub):
+                return a - b
+            if isinstance(n.op, ast.Mult):
+                return a * b
+            if isinstance(n.op, ast.Div):
+                return self.divide(var, a, b, src)
+            return self.power(var, a, b, src)
+        if isinstance(n, ast.Call):
+            return self.call(var, n, src)
+        what = {ast.Compare: "a comparison", ast.BoolOp: "a logical operator",
+                ast.Attribute: "an attribute access", ast.Subscript: "an index",
+                ast.IfExp: "a conditional"}.get(type(n), f"a {type(n).__name__} expression")
+        raise self.error(var, f"{src!r} is {what}, which is not allowed in an equation "
+                         "(only numbers, names, + - * / ** and functions)")
+
+    def name(self, var, name) -> sp.Expr:
+        if name in self.system.equations:
+            return self.sym[name]
+        if name in self.params:
+            self.used_params.add(name)
+            return self.params[name]
+        if name == "t":
+            return self.t
+        if name in _CONSTANTS:
+            return _CONSTANTS[name]
+        if name in _FUNCS:
+            raise self.error(var, f"{name!r} is a function: call it, e.g. {name}(x)")
+        if name in ("abs", "sign", "max", "min", "Heaviside"):
+            raise self.error(var, f"{name!r} is not smooth and not allowed")
+        known = [*self.system.equations, *self.params, "t", *_CONSTANTS]
+        close = difflib.get_close_matches(name, known, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise self.error(var, f"unknown name {name!r}{hint}: declare it under `parameters` or "
+                         "give it an equation under `equations`")
+
+    def _depends(self, e) -> set:
+        """Unknowns (and the continuation parameter) that `e` depends on."""
+        return e.free_symbols & self.unknown_syms
+
+    def _timed(self, e) -> bool:
+        return self.t in e.free_symbols or bool(e.free_symbols & set(self.trig_syms))
+
+    def divide(self, var, a, b, src):
+        dep = self._depends(b)
+        if dep:
+            names = ", ".join(sorted(map(str, dep)))
+            raise self.error(var, f"{src!r} divides by an expression of the unknowns or the "
+                             f"continuation parameter ({names}); the quadratic form has no "
+                             "division. Introduce an auxiliary unknown w with \"0 = w*(...) - "
+                             "1\" and multiply by w (automatic recast is not available yet)")
+        if self._timed(b):
+            raise self.error(var, f"{src!r} divides by a function of time; only products of "
+                             "cos(k*omega*t) and sin(k*omega*t) are allowed")
+        if b == 0:
+            raise self.error(var, f"{src!r} divides by zero")
+        return a / b
+
+    def power(self, var, a, b, src):
+        if self._depends(b) or self._timed(b):
+            raise self.error(var, f"the exponent in {src!r} depends on the unknowns or on time; "
+                             "exponents must be constants")
+        if self._depends(a) or self._timed(a):
+            if not (b.is_number and b == int(b) and b >= 0):
+                raise self.error(var, f"{src!r}: only non-negative integer powers of unknowns "
+                                 "or time functions are allowed (automatic recast of other "
+                                 "powers is not available yet)")
+            k = int(b)
+            limit = _MAX_TRIG_POWER if not self._depends(a) else 2
+            if k > limit:
+                what = ("is of degree {k} in the unknowns; the quadratic form allows degree 2 "
+                        "at most: introduce an auxiliary unknown, e.g. \"0 = r - x*x\", and "
+                        "write the term with it (automatic recast is not available yet)")
+                if not self._depends(a):
+                    what = f"raises a time function to a power above {_MAX_TRIG_POWER}"
+                raise self.error(var, f"{src!r} " + what.format(k=k))
+            return a ** k
+        if b.is_number and abs(b) > 1000:
+            raise self.error(var, f"the exponent in {src!r} is too large")
+        if a.is_number and b.is_number:
+            try:
+                val = float(a) ** float(b)
+            except (OverflowError, ZeroDivisionError, TypeError):
+                raise self.error(var, f"{src!r} cannot be evaluated") from None
+            if isinstance(val, complex) or not math.isfinite(val):
+                raise self.error(var, f"{src!r} is not a finite real number")
+        return a ** b
+
+    def call(self, var, n, src):
+        if not isinstance(n.func, ast.Name):
+            raise self.error(var, f"{src!r}: only plain function calls such as cos(x) are allowed")
+        fname = n.func.id
+        if fname in ("sign", "max", "min", "Heaviside", "heaviside"):
+            raise self.error(var, f"{fname}() is not smooth and cannot be balanced harmonically; "
+                             "smoothed forms come with automatic recast (not available yet)")
+        if fname not in _FUNCS:
+            known = difflib.get_close_matches(fname, list(_FUNCS), n=1)
+            hint = f" (did you mean {known[0]!r}?)" if known else ""
+            raise self.error(var, f"unknown function {fname!r}{hint}; allowed: "
+                             f"{', '.join(_FUNCS)}")
+        if n.keywords or len(n.args) != 1:
+            raise self.error(var, f"{fname}() takes exactly one argument, in {src!r}")
+        arg = self.node(var, n.args[0])
+        if self.t in arg.free_symbols:
+            if fname not in ("cos", "sin"):
+                raise self.error(var, f"{src!r}: time may only appear in cos(k*omega*t) or "
+                                 "sin(k*omega*t)")
+            return self.trig(var, fname, arg, src)
+        if self._depends(arg) or self._timed(arg):
+            names = ", ".join(sorted(map(str, self._depends(arg)))) or "a time function"
+            raise self.error(var, f"{src!r} is a function of {names}, which is not quadratic; "
+                             "automatic recast is not available yet: introduce an auxiliary "
+                             "unknown with a quadratic defining equation")
+        e = _FUNCS[fname](arg)
+        if e.is_number and not e.is_real:
+            raise self.error(var, f"{src!r} is not a real number")
+        return e
+
+    def trig(self, var, fname, arg, src):
+        """cos/sin(k*omega*t + phase): a known periodic signal."""
+        a = sp.diff(arg, self.t)
+        if self.t in a.free_symbols:
+            raise self.error(var, f"{src!r}: the argument must be linear in t, k*omega*t + phase")
+        phase = sp.expand(arg - a * self.t)
+        if self._depends(phase) or self._timed(phase):
+            raise self.error(var, f"{src!r}: the phase must not depend on the unknowns or the "
+                             "continuation parameter")
+        omega = self.params.get("omega")
+        if omega is None:
+            self._omega(var)
+        k_expr = sp.cancel(a / omega)
+        if omega in k_expr.free_symbols or self._depends(k_expr) or self._timed(k_expr):
+            raise self.error(var, f"{src!r}: the frequency must be an integer multiple of omega, "
+                             "written k*omega with k a number or an integer parameter")
+        vals = {self.params[p]: v for p, v in self.system.parameters.items()}
+        try:
+            k = float(k_expr.subs(vals))
+        except (TypeError, ValueError):
+            raise self.error(var, f"{src!r}: cannot evaluate the harmonic multiple") from None
+        m = k * self.system.period
+        if not math.isfinite(m) or abs(m - round(m)) > 1e-9:
+            per = f" times the period {self.system.period}" if self.system.period != 1 else ""
+            raise self.error(var, f"{src!r}: the harmonic multiple k = {k:g}{per} is not an "
+                             "integer; the time functions must be periodic with the solution "
+                             "(use cos(k*omega*t) with integer k, or set `period`)")
+        for s in k_expr.free_symbols:
+            self.used_params.add(str(s))
+        for s in phase.free_symbols:
+            self.used_params.add(str(s))
+        m = int(round(m))
+        if m == 0:
+            return sp.cos(phase) if fname == "cos" else sp.sin(phase)
+        sign = 1 if m > 0 else -1
+        c, s = self._trig_sym("cos", abs(m)), self._trig_sym("sin", abs(m))
+        # cos(m tau + p) = cos p cos m tau - sin p sin m tau; sin(m tau + p) = sin p cos + cos p sin
+        if fname == "cos":
+            return sp.cos(phase) * c - sign * sp.sin(phase) * s
+        return sp.sin(phase) * c + sign * sp.cos(phase) * s
+
+    def _trig_sym(self, kind, m):
+        s = sp.Symbol(f"{kind}#{m}")
+        self.trig_syms[s] = (kind, m)
+        return s
+
+    # -- terms ---------------------------------------------------------------------------
+
+    def terms(self, i, var, r, sig_sym, signals) -> list[Term]:
+        if self.t in r.free_symbols:
+            raise self.error(var, "time t appears outside cos(k*omega*t)/sin(k*omega*t)")
+        trig_syms = sorted(self.trig_syms, key=str)
+        gens = [*sig_sym, *trig_syms]
+        try:
+            poly = sp.Poly(sp.expand(r), *gens) if gens else None
+        except sp.PolynomialError as exc:
+            raise self.error(var, f"the equation is not polynomial in the unknowns: {exc}") from None
+        out = []
+        pairs = poly.terms() if poly is not None else [((), r)]
+        nsig = len(sig_sym)
+        for monom, coeff in pairs:
+            if coeff == 0:
+                continue
+            sig_pows, trig_pows = monom[:nsig], monom[nsig:]
+            factors = [j + 1 for j, p in enumerate(sig_pows) for _ in range(p)]
+            if len(factors) > 2:
+                names = [signals[f] for f in factors]
+                term = "*".join(names)
+                aux = f"{names[0]}_{names[1]}".replace("'", "_dot")
+                raise self.error(var, f"the term {sp.sstr(coeff)}*{term} is "
+                                 f"{_degree_name(len(factors))} in the unknowns and the "
+                                 "continuation parameter; the quadratic form allows degree 2 at "
+                                 f"most: introduce an auxiliary unknown, e.g. {aux}: \"0 = {aux} "
+                                 f"- {names[0]}*{names[1]}\", and write the term with it "
+                                 "(automatic recast is not available yet)")
+            if coeff.free_symbols & ({self.t} | self.unknown_syms):
+                raise self.error(var, f"the term with coefficient {coeff} is not polynomial in the "
+                                 "unknowns")
+            factors = tuple(([ONE, ONE] + factors)[-2:])
+            trig = tuple((self.trig_syms[s][0], self.trig_syms[s][1], int(p))
+                         for s, p in zip(trig_syms, trig_pows) if p)
+            out.append(Term(i, factors, trig, coeff))
+        return out
+
+
+def _degree_name(d):
+    return {3: "cubic", 4: "quartic"}.get(d, f"of degree {d}")
+
+
+def trig_samples(trig: Sequence[tuple[str, int, int]], tau: np.ndarray) -> np.ndarray:
+    """Samples of a known time function (a product of cos/sin powers) at the phases `tau`."""
+    out = np.ones_like(tau)
+    for kind, m, p in trig:
+        out = out * (np.cos(m * tau) if kind == "cos" else np.sin(m * tau)) ** p
+    return out

@@ -1,0 +1,415 @@
+"""The user's description of a system: YAML or Python, validated on construction.
+
+A :class:`System` holds the equations as text (one per unknown), the parameters, the harmonic
+count and the continuation settings.  It knows nothing of harmonic balance; turning it into a
+quadratic form is :func:`anm.quadratic.build`'s job.
+
+YAML format (see ``docs/yaml.md``)::
+
+    name: duffing
+    parameters: {zeta: 0.05, gamma: 0.1, F: 0.18, omega: 0.5}
+    equations:
+      x: "x' = v"
+      v: "v' = -2*zeta*v - x - gamma*x*r + F*cos(omega*t)"
+      r: "0 = r - x*x"
+    harmonics: 7
+    continuation: {parameter: omega, start: 0.5, end: 1.6}
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from .errors import InputError
+
+# --------------------------------------------------------------------------------------------
+# Continuation settings
+
+
+@dataclasses.dataclass(frozen=True)
+class ContinuationSettings:
+    """What to continue and how.
+
+    Attributes
+    ----------
+    parameter: name of the continuation parameter (any parameter, ``omega`` included).
+    start, end: the range; the branch starts at `start` and stops when it leaves the range.
+    order: order N of the Taylor series of each ANM step.
+    tolerance: range-of-validity tolerance epsilon: a step ends where the last series term
+        reaches epsilon (``a_max = (epsilon/||U_N||)**(1/(N-1))``, ``||U_1|| = 1``).
+    max_steps: the continuation stops after this many steps.
+    residual_tol: a step end point whose residual norm exceeds this is corrected by Newton.
+    newton_tol: Newton stops when the residual norm is below this.
+    max_newton: Newton iterations allowed per correction.
+    min_step: a step shorter than this (in arclength) stops the continuation.
+    max_step: cap on the step length (for nearly linear problems whose series end early).
+    """
+
+    parameter: str
+    start: float
+    end: float
+    order: int = 20
+    tolerance: float = 1e-8
+    max_steps: int = 500
+    residual_tol: float = 1e-7
+    newton_tol: float = 1e-11
+    max_newton: int = 15
+    min_step: float = 1e-9
+    max_step: float = 1e3
+
+    def __post_init__(self):
+        checks = [
+            (isinstance(self.parameter, str) and self.parameter.isidentifier(),
+             f"`parameter` must be a parameter name, got {self.parameter!r}"),
+            (_finite(self.start), f"`start` must be a finite number, got {self.start!r}"),
+            (_finite(self.end), f"`end` must be a finite number, got {self.end!r}"),
+            (_is_int(self.order) and 2 <= self.order <= 60,
+             f"`order` must be an integer between 2 and 60, got {self.order!r}"),
+            (_finite(self.tolerance) and 0 < self.tolerance < 1,
+             f"`tolerance` must be a number in (0, 1), e.g. 1e-8, got {self.tolerance!r}"),
+            (_is_int(self.max_steps) and self.max_steps >= 1,
+             f"`max_steps` must be a positive integer, got {self.max_steps!r}"),
+            (_finite(self.residual_tol) and self.residual_tol > 0,
+             f"`residual_tol` must be a positive number, got {self.residual_tol!r}"),
+            (_finite(self.newton_tol) and self.newton_tol > 0,
+             f"`newton_tol` must be a positive number, got {self.newton_tol!r}"),
+            (_is_int(self.max_newton) and self.max_newton >= 1,
+             f"`max_newton` must be a positive integer, got {self.max_newton!r}"),
+            (_finite(self.min_step) and self.min_step > 0,
+             f"`min_step` must be a positive number, got {self.min_step!r}"),
+            (_finite(self.max_step) and self.max_step > 0,
+             f"`max_step` must be a positive number, got {self.max_step!r}"),
+        ]
+        for ok, msg in checks:
+            if not ok:
+                raise InputError(msg, where="continuation")
+        if self.start == self.end:
+            raise InputError("`start` and `end` are equal: give a range to continue over",
+                             where="continuation")
+
+
+CONTINUATION_KEYS = {f.name for f in dataclasses.fields(ContinuationSettings)}
+TOP_KEYS = ("name", "description", "parameters", "equations", "harmonics", "period",
+            "continuation", "initial_guess", "output")
+
+
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+# --------------------------------------------------------------------------------------------
+# System
+
+
+@dataclasses.dataclass(frozen=True)
+class System:
+    """A dynamical system as the user states it.
+
+    Parameters
+    ----------
+    name: a short identifier.
+    equations: mapping unknown -> equation text, ``"x' = expr"`` (differential) or
+        ``"0 = expr"`` (algebraic).  The order of the mapping is the order of the unknowns.
+    parameters: mapping name -> value.  ``omega`` is the angular frequency of the periodic
+        solution (the forcing frequency of a forced system).
+    harmonics: number H of harmonics of the Fourier series.
+    period: n for subharmonic solutions of period ``n*2*pi/omega`` (default 1).
+    continuation: a :class:`ContinuationSettings` or a mapping of its fields.
+    initial_guess: mapping unknown -> mean value, or unknown -> {"c0": .., "c1": .., "s1": ..}.
+    description, output: free text; default output path of ``anm continue``.
+    source, text, lines: where the description came from (file name, full text, and the
+        YAML line of each key) -- used in error messages and stored in result files.
+    """
+
+    name: str
+    equations: Mapping[str, str]
+    parameters: Mapping[str, float]
+    harmonics: int = 5
+    period: int = 1
+    continuation: ContinuationSettings | Mapping[str, Any] | None = None
+    initial_guess: Mapping[str, Any] | None = None
+    description: str = ""
+    output: str | None = None
+    source: str | None = None
+    text: str | None = None
+    lines: Mapping[str, int] = dataclasses.field(default_factory=dict, repr=False)
+
+    def __post_init__(self):
+        err = self._error
+        if not isinstance(self.name, str) or not self.name:
+            raise err("`name` must be a non-empty string", "name")
+        if not isinstance(self.equations, Mapping) or not self.equations:
+            raise err("`equations` must be a mapping `unknown: \"x' = expr\"` with at least one "
+                      "equation", "equations")
+        for var, eq in self.equations.items():
+            if not isinstance(var, str) or not var.isidentifier():
+                raise err(f"unknown name {var!r} is not a valid identifier (letters, digits, _)",
+                          f"equations.{var}")
+            if not isinstance(eq, str):
+                raise err(f"the equation of {var!r} must be a string such as \"{var}' = ...\" "
+                          f"or \"0 = ...\", got {type(eq).__name__}", f"equations.{var}")
+        if not isinstance(self.parameters, Mapping):
+            raise err("`parameters` must be a mapping `name: value`", "parameters")
+        params = {}
+        for p, v in self.parameters.items():
+            if not isinstance(p, str) or not p.isidentifier():
+                raise err(f"parameter name {p!r} is not a valid identifier", f"parameters.{p}")
+            if not _finite(v):
+                raise err(f"parameter {p!r} must be a finite number, got {v!r}",
+                          f"parameters.{p}")
+            if p in self.equations:
+                raise err(f"{p!r} is both a parameter and an unknown: rename one of them",
+                          f"parameters.{p}")
+            if p == "t":
+                raise err("`t` is time and cannot be a parameter", f"parameters.{p}")
+            params[p] = float(v)
+        object.__setattr__(self, "parameters", params)
+        object.__setattr__(self, "equations", dict(self.equations))
+        if "t" in self.equations:
+            raise err("`t` is time and cannot be an unknown", "equations.t")
+        if not _is_int(self.harmonics) or not 1 <= self.harmonics <= 5000:
+            raise err(f"`harmonics` must be an integer between 1 and 5000, got "
+                      f"{self.harmonics!r}", "harmonics")
+        if not _is_int(self.period) or self.period < 1:
+            raise err(f"`period` must be a positive integer (n for period n*2*pi/omega), got "
+                      f"{self.period!r}", "period")
+        if isinstance(self.continuation, Mapping):
+            object.__setattr__(self, "continuation", _settings_from_mapping(
+                self.continuation, self._error))
+        elif self.continuation is not None and not isinstance(self.continuation,
+                                                              ContinuationSettings):
+            raise err("`continuation` must be a mapping such as "
+                      "{parameter: omega, start: 0.5, end: 1.6}", "continuation")
+        if self.continuation is not None and self.continuation.parameter not in params:
+            raise err(f"continuation parameter {self.continuation.parameter!r} is not among "
+                      f"the parameters ({_names(params)}){_suggest(self.continuation.parameter, params)}",
+                      "continuation.parameter")
+        if self.initial_guess is not None:
+            _check_guess(self.initial_guess, self.equations, self._error)
+
+    def _error(self, message: str, key: str | None = None) -> InputError:
+        return System._error_static(message, key, self.source, self.lines)
+
+    # -- construction -------------------------------------------------------------------------
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> "System":
+        """Read a system from a YAML file (errors name the file and line)."""
+        path = Path(path)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise InputError(f"cannot read the system file: {exc.strerror or exc}",
+                             source=str(path)) from None
+        except UnicodeDecodeError:
+            raise InputError("the system file is not UTF-8 text", source=str(path)) from None
+        return cls.from_yaml_text(text, source=str(path))
+
+    @classmethod
+    def from_yaml_text(cls, text: str, source: str = "<string>") -> "System":
+        """Read a system from YAML text."""
+        data, lines = _load_yaml(text, source)
+        return cls.from_dict(data, source=source, text=text, lines=lines)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], *, source: str | None = None,
+                  text: str | None = None, lines: Mapping[str, int] | None = None) -> "System":
+        """Build a system from a mapping with the YAML keys."""
+        lines = dict(lines or {})
+
+        def err(msg, key=None):
+            return System._error_static(msg, key, source, lines)
+
+        if not isinstance(data, Mapping):
+            raise err("the system must be a mapping with keys name, parameters, equations, "
+                      "harmonics, continuation")
+        for key in data:
+            if key not in TOP_KEYS:
+                raise err(f"unknown key {key!r}{_suggest(key, TOP_KEYS)}; allowed keys: "
+                          f"{', '.join(TOP_KEYS)}", str(key))
+        for key in ("name", "equations", "parameters"):
+            if key not in data:
+                raise err(f"missing required key `{key}`")
+        desc = data.get("description", "")
+        if desc is None:
+            desc = ""
+        if not isinstance(desc, str):
+            raise err("`description` must be a string", "description")
+        out = data.get("output")
+        if out is not None and not isinstance(out, str):
+            raise err("`output` must be a file path", "output")
+        if text is None:
+            text = yaml.safe_dump(_plain(data), sort_keys=False)
+        return cls(name=data["name"], equations=data["equations"],
+                   parameters=data["parameters"], harmonics=data.get("harmonics", 5),
+                   period=data.get("period", 1), continuation=data.get("continuation"),
+                   initial_guess=data.get("initial_guess"), description=desc, output=out,
+                   source=source, text=text, lines=lines)
+
+    @staticmethod
+    def _error_static(message, key, source, lines):
+        line = None
+        if key is not None:
+            parts = key.split(".")
+            while parts and line is None:
+                line = lines.get(".".join(parts))
+                parts.pop()
+        return InputError(message, source=source, line=line, where=None if line else key)
+
+    def replace(self, **changes) -> "System":
+        """A copy with some fields changed (e.g. ``harmonics=25``); the text is regenerated."""
+        if "continuation" in changes and isinstance(changes["continuation"], Mapping):
+            base = dataclasses.asdict(self.continuation) if self.continuation else {}
+            base.update(changes["continuation"])
+            changes["continuation"] = base
+        new = dataclasses.replace(self, **changes)
+        object.__setattr__(new, "text", yaml.safe_dump(new.to_dict(), sort_keys=False))
+        return new
+
+    def to_dict(self) -> dict:
+        """The system as a plain mapping with the YAML keys."""
+        d = {"name": self.name, "description": self.description,
+             "parameters": dict(self.parameters), "equations": dict(self.equations),
+             "harmonics": self.harmonics, "period": self.period}
+        if self.continuation is not None:
+            d["continuation"] = dataclasses.asdict(self.continuation)
+        if self.initial_guess is not None:
+            d["initial_guess"] = _plain(self.initial_guess)
+        if self.output is not None:
+            d["output"] = self.output
+        return d
+
+    @property
+    def variables(self) -> list[str]:
+        """The unknowns, in the order of the equations."""
+        return list(self.equations)
+
+    def equation_line(self, var: str) -> int | None:
+        """The YAML line of the equation of `var`, if the system came from a file."""
+        return self.lines.get(f"equations.{var}")
+
+
+def load_system(path: str | Path) -> System:
+    """Read a :class:`System` from a YAML file."""
+    return System.from_yaml(path)
+
+
+def _settings_from_mapping(m: Mapping[str, Any], err) -> ContinuationSettings:
+    for key in m:
+        if key not in CONTINUATION_KEYS:
+            raise err(f"unknown continuation setting {key!r}{_suggest(key, CONTINUATION_KEYS)}; "
+                      f"allowed: {', '.join(sorted(CONTINUATION_KEYS))}", f"continuation.{key}")
+    for key in ("parameter", "start", "end"):
+        if key not in m:
+            raise err(f"`continuation` needs `{key}` (e.g. {{parameter: omega, start: 0.5, "
+                      f"end: 1.6}})", "continuation")
+    try:
+        return ContinuationSettings(**m)
+    except InputError as exc:
+        bad = next((k for k in m if f"`{k}`" in exc.message), None)
+        raise err(exc.message, f"continuation.{bad}" if bad else "continuation") from None
+
+
+def _check_guess(guess, equations, err):
+    if not isinstance(guess, Mapping):
+        raise err("`initial_guess` must map unknowns to a mean value or to "
+                  "{c0: .., c1: .., s1: ..}", "initial_guess")
+    for var, val in guess.items():
+        if var not in equations:
+            raise err(f"`initial_guess` names {var!r}, which is not an unknown "
+                      f"({_names(equations)}){_suggest(var, equations)}", f"initial_guess.{var}")
+        if _finite(val):
+            continue
+        if not isinstance(val, Mapping):
+            raise err(f"initial guess of {var!r} must be a number or a mapping such as "
+                      "{c0: 0.0, c1: 0.5, s1: 0.0}", f"initial_guess.{var}")
+        for k, v in val.items():
+            if not (isinstance(k, str) and len(k) >= 2 and k[0] in "cs" and k[1:].isdigit()
+                    and not (k[0] == "s" and int(k[1:]) == 0)):
+                raise err(f"initial guess of {var!r}: {k!r} is not a coefficient name (c0, c1, "
+                          "s1, c2, s2, ...)", f"initial_guess.{var}")
+            if not _finite(v):
+                raise err(f"initial guess of {var!r}: {k} must be a finite number",
+                          f"initial_guess.{var}")
+
+
+def _names(d) -> str:
+    return ", ".join(d) if d else "none"
+
+
+def _suggest(word, candidates) -> str:
+    close = difflib.get_close_matches(str(word), [str(c) for c in candidates], n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _plain(obj):
+    if isinstance(obj, Mapping):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    return obj
+
+
+# --------------------------------------------------------------------------------------------
+# YAML with line numbers
+
+
+def _load_yaml(text: str, source: str) -> tuple[Any, dict[str, int]]:
+    """Parse YAML safely, returning the data and the 1-based line of every mapping key path."""
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        context = getattr(exc, "context", None)
+        msg = f"YAML syntax error: {problem}" + (f" ({context})" if context else "")
+        raise InputError(msg, source=source,
+                         line=mark.line + 1 if mark is not None else None) from None
+    except (RecursionError, ValueError, TypeError) as exc:
+        raise InputError(f"YAML could not be read: {exc}", source=source) from None
+    lines: dict[str, int] = {}
+
+    def walk(n, prefix):
+        if isinstance(n, yaml.MappingNode):
+            for k, v in n.value:
+                key = str(k.value)
+                path = f"{prefix}.{key}" if prefix else key
+                lines.setdefault(path, k.start_mark.line + 1)
+                walk(v, path)
+
+    if node is not None:
+        walk(node, "")
+        # duplicate keys are a classic YAML typo: PyYAML silently keeps the last one
+        _check_duplicates(node, source)
+    if data is None:
+        raise InputError("the file is empty: a system needs name, parameters, equations",
+                         source=source)
+    return data, lines
+
+
+def _check_duplicates(node, source):
+    stack = [node]
+    while stack:
+        n = stack.pop()
+        if isinstance(n, yaml.MappingNode):
+            seen = {}
+            for k, v in n.value:
+                key = k.value
+                if isinstance(key, str) and key in seen:
+                    raise InputError(f"key {key!r} appears twice (first on line {seen[key]}); "
+                                     "keep one", source=source, line=k.start_mark.line + 1)
+                seen[key] = k.start_mark.line + 1
+                stack.append(v)
+        elif isinstance(n, yaml.SequenceNode):
+            stack.extend(n.value)
