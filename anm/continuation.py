@@ -310,5 +310,5 @@ def _progress_bar(enabled, settings):
         return None
     from tqdm.auto import tqdm
 
-    return tqdm(total=settings.max_steps, desc="anm continue", unit="step", leave=False,
+    return tqdm(desc="anm continue", unit="step", leave=False,
                 dynamic_ncols=True)

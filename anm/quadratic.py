@@ -109,19 +109,22 @@ class QuadraticSystem:
         vals = dict(self.parameters)
         if parameters:
             vals.update(parameters)
-        fn = sp.lambdify(self.param_symbols, [t.coefficient for t in self.terms], "math")
-        with np.errstate(all="ignore"):
+        args = [vals[str(s)] for s in self.param_symbols]
+        c = np.empty(len(self.terms))
+        for k, t in enumerate(self.terms):
+            fn = sp.lambdify(self.param_symbols, t.coefficient, "math")
             try:
-                c = np.array(fn(*[vals[str(s)] for s in self.param_symbols]), dtype=float)
+                c[k] = float(fn(*args))
             except (ValueError, ZeroDivisionError, OverflowError, TypeError) as exc:
-                raise InputError(f"a coefficient cannot be evaluated with these parameter values "
-                                 f"({exc})") from None
-        bad = np.flatnonzero(~np.isfinite(c))
-        if bad.size:
-            t = self.terms[bad[0]]
-            raise InputError(f"the coefficient {t.coefficient} of a term in equation "
-                             f"{self.variables[t.equation]!r} is not finite with the given "
-                             "parameter values", where=f"equation {self.variables[t.equation]!r}")
+                c[k] = np.nan
+                why = f" ({exc})"
+            else:
+                why = ""
+            if not np.isfinite(c[k]):
+                var = self.variables[t.equation]
+                raise InputError(f"the coefficient {t.coefficient} of a term is not a finite "
+                                 f"number with the given parameter values{why}: check the "
+                                 "parameters", where=f"equation {var!r}")
         return c.reshape(len(self.terms))
 
     def describe(self) -> str:

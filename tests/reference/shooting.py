@@ -92,13 +92,15 @@ def _fd_jacobian(rhs, t, y):
     return J
 
 
-def monodromy(rhs, y0, period, t0=0.0, jac=None, rtol=RTOL, atol=ATOL):
+def monodromy(rhs, y0, period, t0=0.0, jac=None, rtol=RTOL, atol=ATOL, blowup=1e3):
     """Integrate ``y' = rhs(t, y)`` and its variational equations.
 
     Returns ``(yT, M)`` where ``yT = y(t0 + period)`` starting from
     ``y(t0) = y0`` and ``M = d yT / d y0`` (the monodromy matrix when the
     orbit is periodic).  ``jac(t, y)`` is used for the variational equations
     if given, otherwise a central finite-difference Jacobian of ``rhs``.
+    Raises ``RuntimeError`` if ``max|y|`` exceeds ``blowup * (1 + max|y0|)``
+    (a diverging Newton trial), or if the integration fails.
     """
     y0 = np.asarray(y0, dtype=float).ravel()
     n = y0.size
@@ -111,16 +113,22 @@ def monodromy(rhs, y0, period, t0=0.0, jac=None, rtol=RTOL, atol=ATOL):
                                (np.asarray(J(t, y), float) @ P).ravel()])
 
     z0 = np.concatenate([y0, np.eye(n).ravel()])
+    bound = blowup * (1.0 + np.max(np.abs(y0)))
+
+    def escape(t, z):  # stop trajectories that run away (bad Newton trials)
+        return bound - np.max(np.abs(z[:n]))
+
+    escape.terminal = True
     sol = solve_ivp(aug, (t0, t0 + period), z0, method="DOP853",
-                    rtol=rtol, atol=atol)
-    if not sol.success:  # pragma: no cover
-        raise RuntimeError(f"integration failed: {sol.message}")
+                    rtol=rtol, atol=atol, events=escape)
+    if sol.status != 0:
+        raise RuntimeError(f"integration failed or escaped: {sol.message}")
     z = sol.y[:, -1]
     return z[:n].copy(), z[n:].reshape(n, n).copy()
 
 
 def periodic_orbit(rhs, y0_guess, period, t0=0.0, jac=None, tol=1e-11,
-                   max_iter=40, rtol=RTOL, atol=ATOL):
+                   max_iter=40, rtol=RTOL, atol=ATOL, max_halvings=30):
     """Periodic orbit of a periodically forced ODE by Newton shooting.
 
     Solves ``r(y0) = phi(t0 + T; t0, y0) - y0 = 0`` with Newton's method,
@@ -139,15 +147,17 @@ def periodic_orbit(rhs, y0_guess, period, t0=0.0, jac=None, tol=1e-11,
     Raises ``RuntimeError`` if not converged.
     """
     try:
-        return _periodic_orbit(rhs, y0_guess, period, t0, jac, tol, max_iter, rtol, atol)
+        return _periodic_orbit(rhs, y0_guess, period, t0, jac, tol, max_iter, rtol, atol,
+                               max_halvings)
     except RuntimeError as err:
         if rtol <= _RTOL_TIGHT or "stagnated" not in str(err):
             raise
         return _periodic_orbit(rhs, y0_guess, period, t0, jac, tol, max_iter,
-                               _RTOL_TIGHT, min(atol, _ATOL_TIGHT))
+                               _RTOL_TIGHT, min(atol, _ATOL_TIGHT), max_halvings)
 
 
-def _periodic_orbit(rhs, y0_guess, period, t0, jac, tol, max_iter, rtol, atol):
+def _periodic_orbit(rhs, y0_guess, period, t0, jac, tol, max_iter, rtol, atol,
+                    max_halvings):
     y = np.asarray(y0_guess, dtype=float).ravel().copy()
     n = y.size
     I = np.eye(n)
@@ -163,15 +173,24 @@ def _periodic_orbit(rhs, y0_guess, period, t0, jac, tol, max_iter, rtol, atol):
                                f"iterations, ||r|| = {rn:.3e}")
         it += 1
         dy = np.linalg.solve(M - I, -r)
-        lam = 1.0
-        for _ in range(30):
+        cap = 2.0 * (1.0 + np.linalg.norm(y))  # limit wild steps near folds
+        lam = min(1.0, cap / max(np.linalg.norm(dy), 1e-300))
+        accepted = False
+        for _ in range(max_halvings + 1):
             y_new = y + lam * dy
-            yT_new, M_new = monodromy(rhs, y_new, period, t0, jac, rtol, atol)
+            try:
+                yT_new, M_new = monodromy(rhs, y_new, period, t0, jac, rtol, atol)
+            except RuntimeError:
+                lam *= 0.5
+                continue
             r_new = yT_new - y_new
             rn_new = np.linalg.norm(r_new)
             if np.isfinite(rn_new) and (rn_new < rn or rn < 1e-8):
+                accepted = True
                 break
             lam *= 0.5
+        if not accepted:
+            raise RuntimeError(f"periodic_orbit: line search failed at ||r|| = {rn:.3e}")
         y, M, r, rn = y_new, M_new, r_new, rn_new
         if rn < 0.5 * best:
             best = rn
@@ -646,13 +665,14 @@ def duffing_harmonics(zeta, gamma, F, omega, y0, H, n=None):
     return fourier_coefficients(Y[:, 0], H)
 
 
-def duffing_periodic_solutions(zeta, gamma, F, omega, grid=7, box=None):
+def duffing_periodic_solutions(zeta, gamma, F, omega, grid=5, box=None):
     """All coexisting T-periodic orbits (T = 2 pi / omega) at one frequency.
 
-    Seeds: the HB1 solutions plus a ``grid x grid`` lattice of initial
-    states ``(x0, v0)`` covering ``|x0| <= box``, ``|v0| <= omega * box``
-    (default box: 1.5 x the largest HB1 amplitude).  Each seed is polished
-    by :func:`periodic_orbit`; distinct limits are kept.  Orbits with a
+    Seeds: the HB1 solutions (polished with a full Newton) plus, as a
+    safety net, a ``grid x grid`` lattice of initial states ``(x0, v0)``
+    covering ``|x0| <= box``, ``|v0| <= omega * box`` (default box: 1.5 x the
+    largest HB1 amplitude; cheap Newton, failures ignored).  Each seed is
+    polished by :func:`periodic_orbit`; distinct limits are kept.  Orbits with a
     different (sub-harmonic) period are not searched for.
 
     Returns a list of dicts sorted by increasing ``xmax``, each with
@@ -662,17 +682,17 @@ def duffing_periodic_solutions(zeta, gamma, F, omega, grid=7, box=None):
     jac = duffing_jac(zeta, gamma, F, omega)
     T = 2 * math.pi / omega
     ab = duffing_hb1(zeta, gamma, F, omega)
-    seeds = [(a, omega * b) for a, b in ab]
+    seeds = [((a, omega * b), 40, 30) for a, b in ab]
     if box is None:
         box = 1.5 * max(math.hypot(a, b) for a, b in ab)
     if grid:
         for x0 in np.linspace(-box, box, grid):
             for v0 in np.linspace(-omega * box, omega * box, grid):
-                seeds.append((x0, v0))
+                seeds.append(((x0, v0), 12, 5))
     found = []
-    for s in seeds:
+    for s, mi, mh in seeds:
         try:
-            y0, info = periodic_orbit(rhs, s, T, jac=jac, max_iter=25)
+            y0, info = periodic_orbit(rhs, s, T, jac=jac, max_iter=mi, max_halvings=mh)
         except (RuntimeError, np.linalg.LinAlgError):
             continue
         if any(np.linalg.norm(y0 - f["y0"]) < 1e-6 * (1 + np.linalg.norm(y0)) for f in found):
