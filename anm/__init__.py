@@ -16,7 +16,7 @@ import jax as _jax
 _jax.config.update("jax_enable_x64", True)
 
 from .branch import Branch, Step  # noqa: E402
-from .continuation import continuation  # noqa: E402
+from .continuation import continuation, periodic_solution  # noqa: E402
 from .errors import AnmError, ConvergenceError, InputError  # noqa: E402
 from .hbm import HarmonicBalance  # noqa: E402
 from .io import load  # noqa: E402
@@ -27,4 +27,4 @@ __version__ = "0.1.0"
 
 __all__ = ["AnmError", "Branch", "ContinuationSettings", "ConvergenceError", "HarmonicBalance",
            "InputError", "QuadraticSystem", "Step", "System", "build", "continuation", "load",
-           "load_system", "__version__"]
+           "load_system", "periodic_solution", "__version__"]

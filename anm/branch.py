@@ -245,6 +245,48 @@ class Branch:
         t = tau * self.period / omega if np.isfinite(omega) else tau
         return t, synthesize(X, tau)
 
+    def at(self, value: float) -> list[np.ndarray]:
+        """All points of the continuous branch where the continuation parameter equals `value`
+        (root finding on the step series), in branch order."""
+        out = []
+        for st in self.steps:
+            grid = np.linspace(0.0, st.length, 65)
+            lam = st.evaluate(grid)[:, -1] - value
+            for j in range(len(grid) - 1):
+                if lam[j] == 0.0 and (j > 0 or st is self.steps[0]):
+                    out.append(st.evaluate(grid[j]))
+                elif lam[j] * lam[j + 1] < 0:
+                    a = brentq(lambda x: st.evaluate(x)[-1] - value, grid[j], grid[j + 1],
+                               xtol=1e-15, rtol=1e-15)
+                    out.append(st.evaluate(a))
+        if self.steps:
+            last = self.steps[-1]
+            if last.evaluate(last.length)[-1] == value:
+                out.append(last.evaluate(last.length))
+        return out
+
+    def peak(self, var: str, harmonic: int | None = None) -> dict:
+        """The maximum of :meth:`amplitude` along the continuous branch (located on the series
+        with a bounded scalar search around the best sample).  Returns s, param, value, U."""
+        from scipy.optimize import minimize_scalar
+
+        s, U = self.dense(16)
+        amp = self.amplitude(var, harmonic, U=U)
+        j = int(np.argmax(amp))
+        lo, hi = s[max(j - 1, 0)], s[min(j + 1, len(s) - 1)]
+
+        def f(x):
+            return -float(self.amplitude(var, harmonic, U=self.evaluate(x)[None])[0])
+
+        best = s[j]
+        if hi > lo:
+            r = minimize_scalar(f, bounds=(lo, hi), method="bounded",
+                                options={"xatol": 1e-13 * max(1.0, self.length)})
+            if -r.fun >= amp[j]:
+                best = r.x
+        Ub = self.evaluate(best)
+        return {"s": float(best), "param": float(Ub[-1]), "value": -f(best), "U": Ub}
+
     def folds(self) -> list[dict]:
         """Limit points of the continuation parameter (d lambda / ds = 0), located on the
         series by root finding.  Each record: kind, s, step, param, U."""

@@ -155,6 +155,44 @@ def solve_start(hb: HarmonicBalance, settings: ContinuationSettings, guess=None,
     return np.asarray(Uc), it
 
 
+def periodic_solution(system: System, U_guess=None, **overrides) -> np.ndarray:
+    """The periodic solution at ``lambda = start`` (Newton at fixed parameter), as a U vector.
+
+    `U_guess`: a full vector in the HBM layout (e.g. a branch point, to polish it); default: the
+    system's initial guess.  `overrides`: ``harmonics=`` and continuation settings (e.g.
+    ``start=1.2`` for the parameter value).
+    """
+    if U_guess is not None and "start" not in overrides:
+        overrides["start"] = float(np.asarray(U_guess)[-1])
+    system = _with_overrides(system, overrides)
+    hb = HarmonicBalance.build(build(system), system.harmonics)
+    if U_guess is not None:
+        U_guess = np.asarray(U_guess, dtype=float).copy()
+        if U_guess.shape != (hb.size,):
+            raise InputError(f"U_guess has shape {U_guess.shape}, expected ({hb.size},) for "
+                             f"{hb.n} unknowns and H = {hb.H}")
+        U_guess[-1] = system.continuation.start
+    return solve_start(hb, system.continuation, system.initial_guess, U_guess)[0]
+
+
+def _with_overrides(system: System, overrides: dict) -> System:
+    overrides = dict(overrides)
+    harmonics = overrides.pop("harmonics", None)
+    changes = {}
+    if harmonics is not None:
+        changes["harmonics"] = harmonics
+    if overrides:
+        unknown = set(overrides) - {f.name for f in dataclasses.fields(ContinuationSettings)}
+        if unknown:
+            raise InputError(f"unknown continuation option(s): {', '.join(sorted(unknown))}")
+        changes["continuation"] = overrides
+    system = system.replace(**changes) if changes else system
+    if system.continuation is None:
+        raise InputError("no continuation settings: give parameter, start and end",
+                         source=system.source)
+    return system
+
+
 def _boundary_cut(lam_coeffs, a_max, lo, hi, span):
     """Smallest a in (0, a_max] where lambda(a) leaves [lo, hi], or None."""
     grid = np.linspace(0.0, a_max, 257)[1:]
@@ -194,21 +232,8 @@ def continuation(system: System, *, progress: bool = False,
     kept.  Bad input raises :class:`InputError`, a start point that does not converge
     :class:`ConvergenceError`.
     """
-    harmonics = overrides.pop("harmonics", None)
-    if harmonics is not None or overrides:
-        changes = {}
-        if harmonics is not None:
-            changes["harmonics"] = harmonics
-        if overrides:
-            unknown = set(overrides) - {f.name for f in dataclasses.fields(ContinuationSettings)}
-            if unknown:
-                raise InputError(f"unknown continuation option(s): {', '.join(sorted(unknown))}")
-            changes["continuation"] = overrides
-        system = system.replace(**changes)
+    system = _with_overrides(system, overrides)
     settings = system.continuation
-    if settings is None:
-        raise InputError("no continuation settings: give parameter, start and end",
-                         source=system.source)
     qs = build(system, settings.parameter)
     hb = HarmonicBalance.build(qs, system.harmonics)
     wall0 = time.perf_counter()

@@ -1,0 +1,109 @@
+"""Self-check of the shooting reference (not a pytest file).
+
+Run from anywhere:  python tests/reference/check_reference.py [--no-crosscheck]
+
+Prints the Duffing reference numbers (10 significant digits), compares them
+with published values, and (by default) cross-checks the fold-based peak
+values against a plain 1-D maximisation along the branch done with the
+generic physical-time shooting (periodic_orbit + orbit_max / FFT).
+"""
+
+import math
+import os
+import sys
+import time
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import shooting as S  # noqa: E402
+
+PUBLISHED = {
+    (0.05, 1.0, 0.1): dict(folds=(1.2287354913, 1.1579517117), H1=0.814357, A=0.82626),
+    (0.05, 1.0, 1.0): dict(folds=(3.0390547204, 1.6462496114), H1=3.24435, A=None),
+}
+
+
+def g10(x):
+    return f"{x:.10g}"
+
+
+def mults(mu):
+    return "[" + ", ".join(
+        (f"{m.real:.10g}" if abs(m.imag) < 1e-14 else f"{m.real:.10g}{m.imag:+.10g}j")
+        for m in mu) + "]"
+
+
+def branch_max_1d(zeta, gamma, F, omega0, y0, which):
+    """Independent check: maximise along the branch with omega as parameter."""
+    state = {"y": np.array(y0, float)}
+
+    def val(om):
+        rhs = S.duffing_rhs(zeta, gamma, F, om)
+        T = 2 * math.pi / om
+        y, _ = S.periodic_orbit(rhs, state["y"], T, jac=S.duffing_jac(zeta, gamma, F, om))
+        state["y"] = y
+        if which == "A":
+            return S.orbit_max(rhs, y, T)[0]
+        c = S.fourier_coefficients(S.orbit_samples(rhs, y, T, 128)[1][:, 0], 25)
+        return math.hypot(c[1], c[2])
+
+    r = minimize_scalar(lambda w: -val(w), bracket=(omega0 - 1e-3, omega0, omega0 + 5e-4),
+                        tol=1e-9)
+    return -r.fun, r.x
+
+
+def case(zeta, gamma, F, crosscheck):
+    print(f"\n=== zeta={zeta}, gamma={gamma}, F={F} ===")
+    t = time.time()
+    om, y0s, mus = S.duffing_folds(zeta, gamma, F)
+    print(f"folds (omega):         {', '.join(g10(w) for w in om)}   [{time.time() - t:.2f} s]")
+    for w, y, mu in zip(om, y0s, mus):
+        print(f"   omega={g10(w)}  y0(t=0)=({g10(y[0])}, {g10(y[1])})  multipliers={mults(mu)}")
+    t = time.time()
+    p = S.duffing_peak(zeta, gamma, F)
+    print(f"peak max x:            {g10(p['A_max'])} at omega={g10(p['omega_A'])}"
+          f"   [{time.time() - t:.2f} s, both peaks]")
+    print(f"peak |H1|:             {g10(p['H1_max'])} at omega={g10(p['omega_H1'])}"
+          f"  (c1, s1)=({g10(p['c1s1_H1'][0])}, {g10(p['c1s1_H1'][1])})")
+    ref = PUBLISHED.get((zeta, gamma, F))
+    if ref:
+        d = [a - b for a, b in zip(om, ref["folds"])]
+        print(f"   published folds {ref['folds']}: diff {d[0]:.2e}, {d[1]:.2e}")
+        print(f"   published |H1| peak {ref['H1']}: diff {p['H1_max'] - ref['H1']:.2e}")
+        if ref["A"] is not None:
+            print(f"   published max x peak {ref['A']}: diff {p['A_max'] - ref['A']:.2e}")
+    if crosscheck:
+        t = time.time()
+        a1, wa = branch_max_1d(zeta, gamma, F, p["omega_A"], p["y0_A"], "A")
+        h1, wh = branch_max_1d(zeta, gamma, F, p["omega_H1"], p["y0_H1"], "H1")
+        print(f"   1-D branch maximisation: max x {g10(a1)} (diff {a1 - p['A_max']:.1e}), "
+              f"|H1| {g10(h1)} (diff {h1 - p['H1_max']:.1e})   [{time.time() - t:.2f} s]")
+    return om, p
+
+
+def main():
+    crosscheck = "--no-crosscheck" not in sys.argv
+    t_all = time.time()
+    case(0.05, 1.0, 0.1, crosscheck)
+    case(0.05, 1.0, 1.0, crosscheck)
+    om, _ = case(0.05, 0.1, 0.18, crosscheck)
+
+    zeta, gamma, F = 0.05, 0.1, 0.18
+    w_lo, w_hi = min(om), max(om)
+    print(f"\nmultivalued range for gamma=0.1, F=0.18: [{g10(w_lo)}, {g10(w_hi)}]"
+          " (1.45 lies outside it; omega=1.102 is used as the 3-solution point)")
+    for w in (0.7, 1.25, 1.45, 1.102):
+        t = time.time()
+        sols = S.duffing_periodic_solutions(zeta, gamma, F, w)
+        print(f"omega={w}: {len(sols)} periodic solution(s)   [{time.time() - t:.2f} s]")
+        for s in sols:
+            print(f"   max x={g10(s['xmax'])}  y0(t=0)=({g10(s['y0'][0])}, {g10(s['y0'][1])})"
+                  f"  multipliers={mults(s['multipliers'])}  "
+                  f"{'stable' if s['stable'] else 'UNSTABLE'}")
+    print(f"\ntotal {time.time() - t_all:.1f} s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,140 @@
+"""ANM continuation: order independence, closed forms, consistency, compile-once, stops."""
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+import anm
+from anm.continuation import TRACES
+
+from conftest import SYSTEMS
+
+LINEAR = anm.System(
+    name="linear", parameters={"zeta": 0.05, "F": 0.3, "omega": 0.2},
+    equations={"x": "x' = v", "v": "v' = -2*zeta*v - x + F*cos(omega*t)"}, harmonics=3,
+    continuation={"parameter": "omega", "start": 0.2, "end": 3.0})
+
+
+@pytest.fixture(scope="module")
+def duffing():
+    return anm.load_system(SYSTEMS / "duffing.yaml")
+
+
+@pytest.fixture(scope="module")
+def duffing_branch(duffing):
+    return anm.continuation(duffing)
+
+
+@pytest.mark.parametrize("tol, rtol", [(1e-8, 1e-6), (1e-12, 1e-10)])
+def test_linear_oscillator_closed_form(tol, rtol):
+    # the accuracy of the points follows the range-of-validity tolerance
+    b = anm.continuation(LINEAR, tolerance=tol, residual_tol=tol * 10)
+    w = b.param
+    exact = 0.3 / np.sqrt((1 - w**2) ** 2 + (2 * 0.05 * w) ** 2)
+    np.testing.assert_allclose(b.amplitude("x", 1), exact, rtol=rtol)
+    np.testing.assert_allclose(b.amplitude("x"), exact, rtol=rtol)
+    # phase: x = a cos + b sin with b/a = 2 zeta w / (1 - w^2)
+    X = b.coefficients("x")
+    np.testing.assert_allclose(X[:, 2] * (1 - w**2), X[:, 1] * 2 * 0.05 * w, atol=rtol)
+    assert b.status == "end" and b.param[-1] == pytest.approx(3.0, abs=1e-12)
+
+
+def test_branch_reaches_end_exactly_and_passes_both_folds(duffing_branch):
+    b = duffing_branch
+    assert b.status == "end"
+    assert b.param[0] == 0.5 and b.param[-1] == pytest.approx(1.6, abs=1e-12)
+    folds = b.folds()
+    assert len(folds) == 2
+    assert folds[0]["param"] > folds[1]["param"]      # upper fold first, then the lower one
+    assert not np.any(b.param < 0.5 - 1e-12)
+
+
+def test_series_is_a_continuous_solution(duffing, duffing_branch):
+    b = duffing_branch
+    hb = anm.HarmonicBalance.build(anm.build(duffing), duffing.harmonics)
+    rng = np.random.default_rng(0)
+    for s in rng.uniform(0, b.length, 25):
+        assert np.linalg.norm(hb.residual(b.evaluate(s))) < 1e-7
+    # the series of each step ends at the next step's start
+    for k, st in enumerate(b.steps):
+        np.testing.assert_allclose(b.evaluate(st.s0 + st.length), b.points[k + 1], atol=1e-7)
+
+
+@pytest.mark.parametrize("order", [5, 10, 30])
+def test_orders_agree(duffing, duffing_branch, order):
+    ref = duffing_branch  # order 20
+    b = anm.continuation(duffing, order=order, max_steps=2000)
+    assert b.status == "end"
+    f_ref = [f["param"] for f in ref.folds()]
+    f = [f["param"] for f in b.folds()]
+    np.testing.assert_allclose(f, f_ref, rtol=1e-7)
+    # outside the fold region the branch is a graph over omega: compare max|x| there
+    for w in (0.7, 0.95, 1.05, 1.3, 1.55):
+        amp = [_amp_at(br, w) for br in (b, ref)]
+        assert amp[0] == pytest.approx(amp[1], rel=1e-7)
+    # most steps need no Newton correction
+    assert b.stats["newton_corrections"] <= 0.1 * len(b.steps)
+    if order >= 10:
+        assert len(b.steps) < 60
+
+
+def _amp_at(branch, w):
+    s, U = branch.dense(8)
+    lam = U[:, -1] - w
+    j = int(np.flatnonzero(np.sign(lam[:-1]) != np.sign(lam[1:]))[0])
+    sj = brentq(lambda x: branch.evaluate(x)[-1] - w, s[j], s[j + 1], xtol=1e-14)
+    return float(branch.amplitude("x", U=branch.evaluate(sj)[None])[0])
+
+
+def test_any_parameter_can_be_continued(duffing):
+    # continue F at fixed omega = 1.3 up to 0.18: must land on the omega-branch point at 1.3
+    tight = {"tolerance": 1e-12, "residual_tol": 1e-11}
+    s = duffing.replace(parameters={**duffing.parameters, "omega": 1.3, "F": 0.01})
+    b = anm.continuation(s, parameter="F", start=0.01, end=0.18, **tight)
+    assert b.status == "end" and b.param[-1] == pytest.approx(0.18, abs=1e-12)
+    ref = anm.continuation(duffing, start=1.6, end=1.3, **tight)
+    assert b.amplitude("x")[-1] == pytest.approx(ref.amplitude("x")[-1], rel=1e-9)
+    np.testing.assert_allclose(b.omega, 1.3)
+
+
+def test_continuation_downwards(duffing, duffing_branch):
+    b = anm.continuation(duffing, start=1.6, end=0.5)
+    assert b.status == "end" and b.param[-1] == pytest.approx(0.5, abs=1e-12)
+    f = sorted(x["param"] for x in b.folds())
+    np.testing.assert_allclose(f, sorted(x["param"] for x in duffing_branch.folds()), rtol=1e-8)
+
+
+def test_compiled_once_per_shape(duffing, duffing_branch):
+    before = dict(TRACES)
+    s2 = duffing.replace(parameters={**duffing.parameters, "F": 0.1, "zeta": 0.07})
+    b = anm.continuation(s2, max_steps=5)
+    assert len(b.steps) == 5
+    assert dict(TRACES) == before, "a new parameter set of the same shape must not retrace"
+
+
+def test_interrupt_keeps_the_steps_done(duffing):
+    calls = []
+
+    def stop_after_three(step):
+        calls.append(step)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+
+    b = anm.continuation(duffing, callback=stop_after_three)
+    assert b.status == "interrupted" and len(b.steps) == 3 and len(b) == 4
+
+
+def test_max_steps_stop(duffing):
+    b = anm.continuation(duffing, max_steps=4)
+    assert b.status == "max_steps" and len(b.steps) == 4
+
+
+def test_time_series_and_rms(duffing_branch):
+    b = duffing_branch
+    t, x = b.time_series(5, "x", n=512)
+    assert t[-1] < 2 * np.pi / b.omega[5]
+    assert np.sqrt(np.mean(x**2)) == pytest.approx(b.rms("x")[5], rel=1e-12)
+    assert np.max(np.abs(x)) == pytest.approx(b.amplitude("x")[5], rel=1e-4)
+    assert np.max(np.abs(x)) <= b.amplitude("x")[5] * (1 + 1e-14)
+    with pytest.raises(KeyError, match="not an unknown"):
+        b.amplitude("y")

@@ -1,0 +1,116 @@
+"""Harmonic balance residual, operators and Jacobian against independent numpy computations."""
+
+import numpy as np
+import pytest
+
+import anm
+from anm.hbm import HarmonicBalance, derivative_matrix
+
+from conftest import SYSTEMS
+
+
+def fourier_project(y, H):
+    """[c0, c1, s1, ..., cH, sH] of equally spaced samples of one period (numpy FFT)."""
+    m = y.shape[-1]
+    Y = np.fft.rfft(y) / m
+    out = np.zeros(y.shape[:-1] + (2 * H + 1,))
+    out[..., 0] = Y[..., 0].real
+    out[..., 1::2] = 2 * Y[..., 1:H + 1].real
+    out[..., 2::2] = -2 * Y[..., 1:H + 1].imag
+    return out
+
+
+def signal(X, tau, deriv=False):
+    H = (len(X) - 1) // 2
+    k = np.arange(1, H + 1)
+    c, s = X[1::2], X[2::2]
+    if deriv:
+        return (-c * k) @ np.sin(np.outer(k, tau)) + (s * k) @ np.cos(np.outer(k, tau))
+    return X[0] + c @ np.cos(np.outer(k, tau)) + s @ np.sin(np.outer(k, tau))
+
+
+@pytest.fixture(scope="module")
+def duffing():
+    system = anm.load_system(SYSTEMS / "duffing.yaml")
+    H = 6
+    return system, HarmonicBalance.build(anm.build(system), H), H
+
+
+def natural_residual(system, U, H, m=1024):
+    """Duffing residuals in time (tau = omega t), projected on harmonics 0..H, with numpy."""
+    p = system.parameters
+    X = U[:-1].reshape(3, 2 * H + 1)
+    w = U[-1]
+    tau = 2 * np.pi * np.arange(m) / m
+    x, v, r = (signal(Xi, tau) for Xi in X)
+    xd, vd = signal(X[0], tau, True), signal(X[1], tau, True)
+    res = np.array([w * xd - v,
+                    w * vd - (-2 * p["zeta"] * v - x - p["gamma"] * x * r + p["F"] * np.cos(tau)),
+                    r - x * x])
+    return fourier_project(res, H).reshape(-1)
+
+
+def test_residual_matches_numpy_fft(duffing):
+    system, hb, H = duffing
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        U = rng.normal(size=hb.size) / np.arange(1, hb.size + 1) ** 0.3
+        U[-1] = rng.uniform(0.5, 2.0)
+        np.testing.assert_allclose(np.asarray(hb.residual(U)), natural_residual(system, U, H),
+                                   atol=1e-12, rtol=0)
+
+
+def test_quadratic_decomposition_and_bilinearity(duffing):
+    _, hb, _ = duffing
+    rng = np.random.default_rng(1)
+    U, V, W = rng.normal(size=(3, hb.size))
+    c, L, Q = hb.constant(), hb.linear, hb.quadratic
+    np.testing.assert_allclose(hb.residual(U), c + L(U) + Q(U, U), atol=1e-12)
+    np.testing.assert_allclose(Q(2 * U - 3 * V, W), 2 * Q(U, W) - 3 * Q(V, W), atol=1e-12)
+    np.testing.assert_allclose(L(2 * U - 3 * V), 2 * L(U) - 3 * L(V), atol=1e-12)
+    # forcing F cos(tau) lives in c: harmonic c1 of the v equation
+    assert abs(c[hb.index("v", "c1")] + 0.18) < 1e-14
+
+
+def test_jacobian_matches_finite_differences(duffing):
+    _, hb, _ = duffing
+    rng = np.random.default_rng(2)
+    U = rng.normal(size=hb.size)
+    J = np.asarray(hb.jacobian(U))
+    h = 1e-6
+    for j in rng.choice(hb.size, 8, replace=False):
+        e = np.zeros(hb.size)
+        e[j] = h
+        fd = (np.asarray(hb.residual(U + e)) - np.asarray(hb.residual(U - e))) / (2 * h)
+        np.testing.assert_allclose(J[:, j], fd, atol=1e-8)
+
+
+def test_products_exact_up_to_H_and_truncated_above():
+    # r = x*x with x = cos(H tau): x^2 = 1/2 + cos(2H tau)/2 -> only the mean survives truncation
+    s = anm.System(name="sq", equations={"x": "0 = x - cos(3*omega*t)", "r": "0 = r - x*x"},
+                   parameters={"omega": 1.0},
+                   continuation={"parameter": "omega", "start": 1.0, "end": 2.0})
+    hb = HarmonicBalance.build(anm.build(s), 3)
+    U = np.zeros(hb.size)
+    U[hb.index("x", "c3")] = 1.0
+    U[-1] = 1.0
+    R = np.asarray(hb.residual(U))
+    r_part = R[7:14]
+    # R[r] = r - P_H(x^2) with r = 0: -(1/2) in c0, nothing else (aliasing would leak into c3)
+    np.testing.assert_allclose(r_part, np.r_[-0.5, np.zeros(6)], atol=1e-14)
+
+
+def test_derivative_matrix():
+    H = 4
+    D = derivative_matrix(H)
+    X = np.random.default_rng(3).normal(size=2 * H + 1)
+    tau = np.linspace(0, 2 * np.pi, 9)
+    np.testing.assert_allclose(signal(D @ X, tau), signal(X, tau, deriv=True), atol=1e-12)
+
+
+def test_layout_index():
+    s = anm.load_system(SYSTEMS / "duffing.yaml")
+    hb = HarmonicBalance.build(anm.build(s), 4)
+    assert hb.size == 3 * 9 + 1
+    assert hb.index("x", "c0") == 0 and hb.index("x", "c1") == 1 and hb.index("x", "s1") == 2
+    assert hb.index("v", "s4") == 9 + 8
