@@ -29,10 +29,12 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--order", type=int, help="override the series order")
     c.add_argument("--max-steps", type=int, help="override `max_steps`")
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
-    c.add_argument("--debug", action="store_true", help="show tracebacks")
+    c.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show tracebacks")
     k = sub.add_parser("check", help="validate a system file and print its quadratic form")
     k.add_argument("system", help="system YAML file")
-    k.add_argument("--debug", action="store_true", help="show tracebacks")
+    k.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show tracebacks")
     return p
 
 

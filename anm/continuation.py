@@ -299,6 +299,10 @@ def continuation(system: System, *, progress: bool = False,
             U0 = U_end
     except KeyboardInterrupt:
         status, message = "interrupted", "interrupted by the user; the branch so far is kept"
+    except Exception as exc:  # noqa: BLE001 - never lose the steps already computed
+        status = "error"
+        message = (f"stopped by an error after {len(steps)} steps ({type(exc).__name__}: "
+                   f"{exc}); the branch so far is kept")
     finally:
         if bar is not None:
             bar.close()

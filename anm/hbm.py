@@ -35,9 +35,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .errors import InputError
 from .quadratic import ONE, QuadraticSystem, trig_samples
 
 jax.config.update("jax_enable_x64", True)
+
+#: Largest HBM system (number of unknowns) assembled densely.
+MAX_DENSE_SIZE = 12000
 
 
 class Operators(NamedTuple):
@@ -103,6 +107,11 @@ class HarmonicBalance:
             warnings.warn(f"a known time function reaches harmonic {qs.max_forcing_harmonic} "
                           f"but only H = {H} harmonics are kept: its higher harmonics are "
                           "truncated; raise `harmonics`", stacklevel=2)
+        size = qs.n * (2 * H + 1) + 1
+        if size > MAX_DENSE_SIZE:
+            raise InputError(f"{qs.n} unknowns with H = {H} harmonics make {size} HBM unknowns, "
+                             f"more than the dense solver's limit of {MAX_DENSE_SIZE}: lower "
+                             "`harmonics`")
         M = 3 * H + qs.max_known_harmonic + 1
         M += M % 2
         E, Ed, A, tau = fourier_matrices(H, M)
