@@ -32,7 +32,7 @@ from scipy.optimize import brentq
 
 from .branch import Branch, Step
 from .errors import ConvergenceError, InputError
-from .hbm import HarmonicBalance, Operators, residual, signals
+from .hbm import HarmonicBalance, Operators, jacobian_matrix, residual, signals
 from .quadratic import build
 from .system import ContinuationSettings, System
 
@@ -40,16 +40,12 @@ from .system import ContinuationSettings, System
 TRACES: collections.Counter = collections.Counter()
 
 
-def _jacobian(ops, U):
-    return jax.jacfwd(residual.__wrapped__, argnums=1)(ops, U)
-
-
 @functools.partial(jax.jit, static_argnames=("order",))
 def anm_series(ops: Operators, U0, t_prev, tolerance, order: int):
     """Taylor series of the branch through U0: returns (series (N+1, size), a_max, ok)."""
     TRACES["anm_series"] += 1
     size = U0.shape[0]
-    K = jnp.vstack([_jacobian(ops, U0), t_prev[None, :]])
+    K = jnp.vstack([jacobian_matrix(ops, U0), t_prev[None, :]])
     lu = lu_factor(K)
     t = lu_solve(lu, jnp.zeros(size).at[-1].set(1.0))
     U1 = t / jnp.linalg.norm(t)
@@ -91,7 +87,7 @@ def newton(ops: Operators, U_guess, direction, tol, max_iter):
 
     def body(state):
         it, U, _, _ = state
-        K = jnp.vstack([_jacobian(ops, U), direction[None, :]])
+        K = jnp.vstack([jacobian_matrix(ops, U), direction[None, :]])
         rhs = jnp.concatenate([-residual.__wrapped__(ops, U),
                                jnp.atleast_1d(direction @ (U_guess - U))])
         dU = jnp.linalg.solve(K, rhs)

@@ -55,6 +55,15 @@ class Operators(NamedTuple):
     ib: jax.Array       # (T,) second signal of each term
     P: jax.Array        # (n, T) equation of each term (0/1)
     W: jax.Array        # (T, M) coefficient * known time function, sampled
+    # analytic Jacobian (see `jacobian`): multiplier signals of the structurally nonzero
+    # (equation, signal) pairs, split into value pairs (unknowns and lambda) and derivative pairs
+    Ag: jax.Array       # (2(4H+1), M) samples -> [alpha_-2H..2H, beta_-2H..2H]
+    T_idx: jax.Array    # (4, 2H+1, 2H+1) gather indices into gamma: value i1, i2; deriv i1, i2
+    T_sgn: jax.Array    # (4, 2H+1, 2H+1) signs/scales of those gathers
+    Cv: jax.Array       # (2, Pv, T) term -> value pair, through factor a (other b) / factor b
+    Cd: jax.Array       # (2, Pd, T) the same for derivative pairs
+    v_dest: jax.Array   # (2, Pv) equation, unknown (n for lambda) of each value pair
+    d_dest: jax.Array   # (2, Pd) equation, unknown of each derivative pair
 
 
 def fourier_matrices(H: int, M: int):
@@ -129,11 +138,12 @@ class HarmonicBalance:
         P = np.zeros((qs.n, len(keys)))
         P[eq, np.arange(len(keys))] = 1.0
         diff = np.flatnonzero(qs.differential)
+        jac = _jacobian_operators(qs, keys, H, tau)
         ops = Operators(E=jnp.asarray(E), Ed=jnp.asarray(Ed), A=jnp.asarray(A),
                         diff=jnp.asarray(diff, dtype=jnp.int32),
                         ia=jnp.asarray([k[1] for k in keys], dtype=jnp.int32),
                         ib=jnp.asarray([k[2] for k in keys], dtype=jnp.int32),
-                        P=jnp.asarray(P), W=jnp.asarray(W))
+                        P=jnp.asarray(P), W=jnp.asarray(W), **jac)
         return cls(qs=qs, H=H, ops=ops, M=M)
 
     # -- layout --------------------------------------------------------------------------
@@ -181,6 +191,97 @@ class HarmonicBalance:
         return self.residual(U) - self.constant() - self.quadratic(U, U)
 
 
+def _jacobian_operators(qs: QuadraticSystem, keys, H: int, tau: np.ndarray) -> dict:
+    """Constant arrays of the analytic Jacobian (multiplication operators of known signals).
+
+    For a signal g(tau) = a0 + sum_m a_m cos m tau + b_m sin m tau (m <= 2H), let
+    alpha_p = a_|p|/2 (alpha_0 = a0) and beta_p = sign(p) b_|p|/2.  The harmonics 0..H of
+    g * u, in the [c0, c1, s1, ...] layout, are  M(g) @ u  with
+        (cos k, cos l): alpha_{k-l} + alpha_{k+l}     (cos k, sin l): beta_{l+k} + beta_{l-k}
+        (sin k, cos l): beta_{k+l} + beta_{k-l}       (sin k, sin l): alpha_{k-l} - alpha_{k+l}
+    and the k = 0 row halved.  For a derivative signal the operator is M(g) @ D.
+    """
+    n, nsig = qs.n, len(qs.signals)
+    nd = sum(qs.differential)
+    diff_vars = [i for i, d in enumerate(qs.differential) if d]
+    L = 4 * H + 1
+    # analysis up to 2H, then the map to gamma = [alpha, beta]
+    M = len(tau)
+    m = np.arange(1, 2 * H + 1)
+    A2 = np.zeros((L, M))
+    A2[0] = 1.0 / M
+    A2[1::2] = np.cos(np.outer(m, tau)) * (2.0 / M)
+    A2[2::2] = np.sin(np.outer(m, tau)) * (2.0 / M)
+    G = np.zeros((2 * L, L))
+    for p in range(-2 * H, 2 * H + 1):
+        q = abs(p)
+        if q == 0:
+            G[2 * H, 0] = 1.0
+        else:
+            G[p + 2 * H, 2 * q - 1] = 0.5
+            G[L + p + 2 * H, 2 * q] = 0.5 * np.sign(p)
+    Ag = G @ A2
+    # gathers for the (2H+1)^2 operator
+    size = 2 * H + 1
+    i1 = np.zeros((size, size), dtype=np.int64)
+    i2 = np.zeros_like(i1)
+    s1 = np.zeros((size, size))
+    s2 = np.zeros_like(s1)
+    rows = [(0, "c")] + [(k, t) for k in range(1, H + 1) for t in "cs"]
+    al = lambda p: p + 2 * H           # noqa: E731
+    be = lambda p: L + p + 2 * H       # noqa: E731
+    for i, (k, rt) in enumerate(rows):
+        for j, (l, ct) in enumerate(rows):
+            if rt == "c" and ct == "c":
+                e = (al(k - l), 1.0, al(k + l), 1.0)
+            elif rt == "c":
+                e = (be(l + k), 1.0, be(l - k), 1.0)
+            elif ct == "c":
+                e = (be(k + l), 1.0, be(k - l), 1.0)
+            else:
+                e = (al(k - l), 1.0, al(k + l), -1.0)
+            half = 0.5 if i == 0 else 1.0
+            i1[i, j], s1[i, j], i2[i, j], s2[i, j] = e[0], e[1] * half, e[2], e[3] * half
+    # derivative columns: (M D)[:, c_l] = -l M[:, s_l], (M D)[:, s_l] = l M[:, c_l]
+    perm = np.zeros(size, dtype=np.int64)
+    scale = np.zeros(size)
+    for l in range(1, H + 1):
+        perm[2 * l - 1], scale[2 * l - 1] = 2 * l, -l
+        perm[2 * l], scale[2 * l] = 2 * l - 1, l
+    T_idx = np.stack([i1, i2, i1[:, perm], i2[:, perm]])
+    T_sgn = np.stack([s1, s2, s1[:, perm] * scale, s2[:, perm] * scale])
+    # structurally nonzero (equation, signal) pairs and the terms feeding them
+    pairs_v, pairs_d = {}, {}
+    for t, (e, a, b) in enumerate(keys):
+        for fac, other_slot in ((a, 0), (b, 1)):
+            if fac == ONE:
+                continue
+            if fac <= n:
+                dest, group = (e, fac - 1), pairs_v
+            elif fac < nsig - 1:
+                dest, group = (e, diff_vars[fac - n - 1]), pairs_d
+            else:
+                dest, group = (e, n), pairs_v
+            group.setdefault(dest, []).append((t, other_slot))
+
+    def matrices(group):
+        dests = sorted(group)
+        C = np.zeros((2, len(dests), len(keys)))
+        for r, d in enumerate(dests):
+            for t, slot in group[d]:
+                C[slot, r, t] += 1.0   # slot 0: factor a is the pair's signal, multiply by s_b
+        dest = np.array(dests, dtype=np.int32).reshape(-1, 2).T
+        return C, dest
+
+    Cv, v_dest = matrices(pairs_v)
+    Cd, d_dest = matrices(pairs_d)
+    assert nd == len(diff_vars)
+    return dict(Ag=jnp.asarray(Ag), T_idx=jnp.asarray(T_idx, dtype=jnp.int32),
+                T_sgn=jnp.asarray(T_sgn), Cv=jnp.asarray(Cv), Cd=jnp.asarray(Cd),
+                v_dest=jnp.asarray(v_dest, dtype=jnp.int32),
+                d_dest=jnp.asarray(d_dest, dtype=jnp.int32))
+
+
 # -- jitted kernels ------------------------------------------------------------------------
 
 
@@ -212,6 +313,37 @@ def quadratic(ops: Operators, Ua, Ub):
     return bilinear(ops, signals(ops, Ua, 0.0), signals(ops, Ub, 0.0))
 
 
+def jacobian_matrix(ops: Operators, U):
+    """dR/dU (n(2H+1) x n(2H+1)+1), assembled from multiplication operators.
+
+    For each structurally nonzero (equation e, signal s) pair, the multiplier
+    g(tau) = sum over the terms of e containing s of W * (the other factor) is projected on
+    harmonics 0..2H, and its (2H+1)^2 operator is gathered from those coefficients (see
+    `_jacobian_operators`): O(H^2) per block instead of the O(M H^2) of differentiating
+    through the samples.
+    """
+    n = ops.P.shape[0]
+    size = ops.E.shape[1]
+    S = signals(ops, U, 1.0)
+    # contributions of each term through factor a (times s_b) and through factor b (times s_a)
+    Wa, Wb = ops.W * S[ops.ib], ops.W * S[ops.ia]
+    J4 = jnp.zeros((n, size, n + 1, size), dtype=U.dtype)
+    for C, dest, k in ((ops.Cv, ops.v_dest, 0), (ops.Cd, ops.d_dest, 2)):
+        if C.shape[1] == 0:
+            continue
+        g = C[0] @ Wa + C[1] @ Wb                       # (P, M) multipliers
+        gam = g @ ops.Ag.T                              # (P, 2(4H+1))
+        blocks = (gam[:, ops.T_idx[k]] * ops.T_sgn[k] + gam[:, ops.T_idx[k + 1]] * ops.T_sgn[k + 1])
+        J4 = J4.at[dest[0], :, dest[1], :].add(blocks)
+    return J4.reshape(n * size, (n + 1) * size)[:, : n * size + 1]
+
+
 @jax.jit
 def jacobian(ops: Operators, U):
+    return jacobian_matrix(ops, U)
+
+
+@jax.jit
+def jacobian_ad(ops: Operators, U):
+    """dR/dU by forward-mode differentiation (the reference for `jacobian`)."""
     return jax.jacfwd(residual.__wrapped__, argnums=1)(ops, U)

@@ -138,3 +138,19 @@ def test_time_series_and_rms(duffing_branch):
     assert np.max(np.abs(x)) <= b.amplitude("x")[5] * (1 + 1e-14)
     with pytest.raises(KeyError, match="not an unknown"):
         b.amplitude("y")
+
+
+def test_step_collapse_stops_cleanly(duffing):
+    b = anm.continuation(duffing, min_step=1.0)
+    assert b.status == "step_collapsed" and len(b.steps) == 1
+    assert "collapsed" in b.message
+
+
+def test_error_mid_branch_keeps_the_steps(duffing):
+    def fail_on_third(step, seen=[]):
+        seen.append(step)
+        if len(seen) == 3:
+            raise RuntimeError("disk full")
+
+    b = anm.continuation(duffing, callback=fail_on_third)
+    assert b.status == "error" and len(b.steps) == 3 and "disk full" in b.message

@@ -85,6 +85,26 @@ def test_jacobian_matches_finite_differences(duffing):
         np.testing.assert_allclose(J[:, j], fd, atol=1e-8)
 
 
+@pytest.mark.parametrize("name, H, overrides", [
+    ("duffing.yaml", 6, {}),
+    ("duffing.yaml", 5, {"parameter": "F", "start": 0.1, "end": 0.2}),   # lambda = F
+    ("duffing.yaml", 4, {"period": 2}),
+    ("gear_pair.yaml", 9, {}),                                           # known multipliers
+])
+def test_analytic_jacobian_equals_automatic_differentiation(name, H, overrides):
+    from anm.hbm import jacobian, jacobian_ad
+
+    system = anm.load_system(SYSTEMS / name)
+    if "period" in overrides:
+        system = system.replace(period=overrides["period"])
+    elif overrides:
+        system = system.replace(continuation=overrides)
+    hb = HarmonicBalance.build(anm.build(system), H)
+    U = np.random.default_rng(4).normal(size=hb.size)
+    J, J_ad = np.asarray(jacobian(hb.ops, U)), np.asarray(jacobian_ad(hb.ops, U))
+    np.testing.assert_allclose(J, J_ad, atol=1e-12 * np.abs(J_ad).max())
+
+
 def test_products_exact_up_to_H_and_truncated_above():
     # r = x*x with x = cos(H tau): x^2 = 1/2 + cos(2H tau)/2 -> only the mean survives truncation
     s = anm.System(name="sq", equations={"x": "0 = x - cos(3*omega*t)", "r": "0 = r - x*x"},
