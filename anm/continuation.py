@@ -41,8 +41,12 @@ TRACES: collections.Counter = collections.Counter()
 
 
 @functools.partial(jax.jit, static_argnames=("order",))
-def anm_series(ops: Operators, U0, t_prev, tolerance, order: int):
-    """Taylor series of the branch through U0: returns (series (N+1, size), a_max, ok)."""
+def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
+    """Taylor series of the branch through U0.
+
+    Returns (series (N+1, size), a_max (at most `max_step`), ok (all finite), residual norm at
+    the series end U(a_max)) -- everything the driver needs, in one call and one transfer.
+    """
     TRACES["anm_series"] += 1
     size = U0.shape[0]
     K = jnp.vstack([jacobian_matrix(ops, U0), t_prev[None, :]])
@@ -67,8 +71,12 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, order: int):
 
     series, _ = jax.lax.fori_loop(2, order + 1, body, (series, sig))
     a_max = (tolerance / jnp.linalg.norm(series[order])) ** (1.0 / (order - 1))
+    a_max = jnp.minimum(a_max, max_step)
     ok = jnp.all(jnp.isfinite(series)) & jnp.isfinite(ut)
-    return series, a_max, ok
+    U_end = jax.lax.fori_loop(0, order + 1, lambda i, y: y * a_max + series[order - i],
+                              jnp.zeros(size))             # Horner over the orders
+    res = jnp.linalg.norm(residual.__wrapped__(ops, U_end))
+    return series, a_max, ok, res
 
 
 @jax.jit
@@ -248,20 +256,20 @@ def continuation(system: System, *, progress: bool = False,
     s0 = 0.0
     try:
         for _ in range(settings.max_steps):
-            series, a_max, ok = anm_series(hb.ops, jnp.asarray(U0), jnp.asarray(t_prev),
-                                           settings.tolerance, settings.order)
-            if not bool(ok):
+            series, a_max, ok, res = jax.device_get(anm_series(
+                hb.ops, jnp.asarray(U0), jnp.asarray(t_prev), settings.tolerance,
+                settings.max_step, settings.order))
+            if not ok:
                 status = "singular"
                 message = (f"the Jacobian is singular at {settings.parameter} = {U0[-1]:.10g} "
                            "(a bifurcation point exactly on the step start?); the branch so far "
                            "is kept: restart slightly beside this point or change `tolerance`")
                 break
-            series = np.asarray(series)
-            a_max = min(float(a_max), settings.max_step)
+            a_max = float(a_max)
             cut = _boundary_cut(series[:, -1], a_max, lo, hi, span)
             if cut is not None:
-                a_max = cut
-            step, U_end, ok, iters = _finish_step(hb, series, a_max, s0, settings)
+                a_max, res = cut, None
+            step, U_end, ok, iters = _finish_step(hb, series, a_max, s0, settings, res)
             if not ok:
                 status = "correction_failed"
                 message = (f"Newton could not correct the step end near {settings.parameter} = "
@@ -310,11 +318,13 @@ def continuation(system: System, *, progress: bool = False,
                              status=status, message=message, stats=stats)
 
 
-def _finish_step(hb, series, a_max, s0, settings):
-    """End point of a step: evaluate, correct only if needed; halve the step if Newton fails."""
+def _finish_step(hb, series, a_max, s0, settings, res=None):
+    """End point of a step: evaluate, correct only if needed; halve the step if Newton fails.
+    `res`: the residual norm at `a_max` if already known."""
     for _ in range(6):
         U_end = horner(series, a_max)
-        res = float(jnp.linalg.norm(hb.residual(U_end)))
+        if res is None:
+            res = float(jnp.linalg.norm(hb.residual(U_end)))
         if res <= settings.residual_tol:
             return Step(series=series, length=a_max, s0=s0, corrected=False,
                         residual=res, U_end=U_end), U_end, True, 0
@@ -327,6 +337,7 @@ def _finish_step(hb, series, a_max, s0, settings):
             return Step(series=series, length=a_max, s0=s0, corrected=True, residual=res,
                         U_end=Uc), Uc, True, int(it)
         a_max *= 0.5
+        res = None
     return None, None, False, 0
 
 

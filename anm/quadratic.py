@@ -21,6 +21,7 @@ from __future__ import annotations
 import ast
 import dataclasses
 import difflib
+import functools
 import keyword
 import math
 import re
@@ -110,11 +111,21 @@ class QuadraticSystem:
         if parameters:
             vals.update(parameters)
         args = [vals[str(s)] for s in self.param_symbols]
+        coeffs = tuple(t.coefficient for t in self.terms)
+        try:
+            with np.errstate(all="ignore"):
+                c = np.array(_coefficient_function(self.param_symbols, coeffs)(*args),
+                             dtype=float).reshape(len(self.terms))
+            if np.all(np.isfinite(c)):
+                return c
+        except (ValueError, ZeroDivisionError, OverflowError, TypeError):
+            pass
+        # find and name the culprit
         c = np.empty(len(self.terms))
         for k, t in enumerate(self.terms):
-            fn = sp.lambdify(self.param_symbols, t.coefficient, "math")
+            fn = _coefficient_function(self.param_symbols, (t.coefficient,))
             try:
-                c[k] = float(fn(*args))
+                c[k] = float(fn(*args)[0])
             except (ValueError, ZeroDivisionError, OverflowError, TypeError) as exc:
                 c[k] = np.nan
                 why = f" ({exc})"
@@ -144,6 +155,12 @@ class QuadraticSystem:
         return "\n".join(lines)
 
 
+@functools.lru_cache(maxsize=256)
+def _coefficient_function(symbols, coeffs):
+    """Compiled numerical function of the fixed parameters returning all coefficients."""
+    return sp.lambdify(symbols, list(coeffs), "math")
+
+
 def _trig_harmonic(trig) -> int:
     return sum(m * p for _, m, p in trig)
 
@@ -158,7 +175,27 @@ def build(system: System, parameter: str | None = None) -> QuadraticSystem:
     ----------
     system: the system.
     parameter: the continuation parameter (default: ``system.continuation.parameter``).
+
+    Results are cached on the equations, parameter values, period and continuation parameter
+    (a cached build is reused only when its error messages would name the same file).
     """
+    if parameter is None and system.continuation is not None:
+        parameter = system.continuation.parameter
+    key = (tuple(system.equations.items()), tuple(system.parameters.items()), system.period,
+           parameter, system.source, tuple(sorted(system.lines.items())))
+    qs = _BUILD_CACHE.get(key)
+    if qs is None:
+        qs = _build(system, parameter)
+        if len(_BUILD_CACHE) > 128:
+            _BUILD_CACHE.clear()
+        _BUILD_CACHE[key] = qs
+    return qs
+
+
+_BUILD_CACHE: dict = {}
+
+
+def _build(system: System, parameter: str | None) -> QuadraticSystem:
     if parameter is None:
         if system.continuation is None:
             raise InputError("no continuation parameter: give `continuation: {parameter: ..., "
