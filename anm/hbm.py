@@ -29,6 +29,7 @@ array *shape* (system size, H, number of terms) and reused across systems and pa
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Mapping, NamedTuple
 
 import jax
@@ -202,54 +203,8 @@ def _jacobian_operators(qs: QuadraticSystem, keys, H: int, tau: np.ndarray) -> d
     and the k = 0 row halved.  For a derivative signal the operator is M(g) @ D.
     """
     n, nsig = qs.n, len(qs.signals)
-    nd = sum(qs.differential)
     diff_vars = [i for i, d in enumerate(qs.differential) if d]
-    L = 4 * H + 1
-    # analysis up to 2H, then the map to gamma = [alpha, beta]
-    M = len(tau)
-    m = np.arange(1, 2 * H + 1)
-    A2 = np.zeros((L, M))
-    A2[0] = 1.0 / M
-    A2[1::2] = np.cos(np.outer(m, tau)) * (2.0 / M)
-    A2[2::2] = np.sin(np.outer(m, tau)) * (2.0 / M)
-    G = np.zeros((2 * L, L))
-    for p in range(-2 * H, 2 * H + 1):
-        q = abs(p)
-        if q == 0:
-            G[2 * H, 0] = 1.0
-        else:
-            G[p + 2 * H, 2 * q - 1] = 0.5
-            G[L + p + 2 * H, 2 * q] = 0.5 * np.sign(p)
-    Ag = G @ A2
-    # gathers for the (2H+1)^2 operator
-    size = 2 * H + 1
-    i1 = np.zeros((size, size), dtype=np.int64)
-    i2 = np.zeros_like(i1)
-    s1 = np.zeros((size, size))
-    s2 = np.zeros_like(s1)
-    rows = [(0, "c")] + [(k, t) for k in range(1, H + 1) for t in "cs"]
-    al = lambda p: p + 2 * H           # noqa: E731
-    be = lambda p: L + p + 2 * H       # noqa: E731
-    for i, (k, rt) in enumerate(rows):
-        for j, (l, ct) in enumerate(rows):
-            if rt == "c" and ct == "c":
-                e = (al(k - l), 1.0, al(k + l), 1.0)
-            elif rt == "c":
-                e = (be(l + k), 1.0, be(l - k), 1.0)
-            elif ct == "c":
-                e = (be(k + l), 1.0, be(k - l), 1.0)
-            else:
-                e = (al(k - l), 1.0, al(k + l), -1.0)
-            half = 0.5 if i == 0 else 1.0
-            i1[i, j], s1[i, j], i2[i, j], s2[i, j] = e[0], e[1] * half, e[2], e[3] * half
-    # derivative columns: (M D)[:, c_l] = -l M[:, s_l], (M D)[:, s_l] = l M[:, c_l]
-    perm = np.zeros(size, dtype=np.int64)
-    scale = np.zeros(size)
-    for l in range(1, H + 1):
-        perm[2 * l - 1], scale[2 * l - 1] = 2 * l, -l
-        perm[2 * l], scale[2 * l] = 2 * l - 1, l
-    T_idx = np.stack([i1, i2, i1[:, perm], i2[:, perm]])
-    T_sgn = np.stack([s1, s2, s1[:, perm] * scale, s2[:, perm] * scale])
+    Ag, T_idx, T_sgn = _multiplication_gathers(H, len(tau))
     # structurally nonzero (equation, signal) pairs and the terms feeding them
     pairs_v, pairs_d = {}, {}
     for t, (e, a, b) in enumerate(keys):
@@ -275,11 +230,49 @@ def _jacobian_operators(qs: QuadraticSystem, keys, H: int, tau: np.ndarray) -> d
 
     Cv, v_dest = matrices(pairs_v)
     Cd, d_dest = matrices(pairs_d)
-    assert nd == len(diff_vars)
-    return dict(Ag=jnp.asarray(Ag), T_idx=jnp.asarray(T_idx, dtype=jnp.int32),
-                T_sgn=jnp.asarray(T_sgn), Cv=jnp.asarray(Cv), Cd=jnp.asarray(Cd),
+    return dict(Ag=Ag, T_idx=T_idx, T_sgn=T_sgn, Cv=jnp.asarray(Cv), Cd=jnp.asarray(Cd),
                 v_dest=jnp.asarray(v_dest, dtype=jnp.int32),
                 d_dest=jnp.asarray(d_dest, dtype=jnp.int32))
+
+
+@functools.lru_cache(maxsize=16)
+def _multiplication_gathers(H: int, M: int):
+    """Ag (samples -> gamma = [alpha_-2H..2H, beta_-2H..2H]) and the gather indices and signs
+    of the multiplication operator, for values and for derivatives (see `_jacobian_operators`)."""
+    L = 4 * H + 1
+    tau = 2 * np.pi * np.arange(M) / M
+    m = np.arange(1, 2 * H + 1)
+    A2 = np.zeros((L, M))
+    A2[0] = 1.0 / M
+    A2[1::2] = np.cos(np.outer(m, tau)) * (2.0 / M)
+    A2[2::2] = np.sin(np.outer(m, tau)) * (2.0 / M)
+    G = np.zeros((2 * L, L))
+    G[2 * H, 0] = 1.0
+    G[2 * H + m, 2 * m - 1] = G[2 * H - m, 2 * m - 1] = 0.5          # alpha_{+-m} = a_m / 2
+    G[L + 2 * H + m, 2 * m] = 0.5                                    # beta_{+-m} = +-b_m / 2
+    G[L + 2 * H - m, 2 * m] = -0.5
+    Ag = G @ A2
+    size = 2 * H + 1
+    k = np.r_[0, np.repeat(np.arange(1, H + 1), 2)]                 # harmonic of each slot
+    is_sin = np.r_[False, np.tile([False, True], H)]
+    K, Lh = k[:, None], k[None, :]
+    rs, cs = is_sin[:, None], is_sin[None, :]
+    al, be = 2 * H, L + 2 * H                                        # offsets of alpha, beta
+    i1 = np.where(~rs & ~cs, al + K - Lh, np.where(~rs & cs, be + Lh + K,
+                  np.where(rs & ~cs, be + K + Lh, al + K - Lh)))
+    i2 = np.where(~rs & ~cs, al + K + Lh, np.where(~rs & cs, be + Lh - K,
+                  np.where(rs & ~cs, be + K - Lh, al + K + Lh)))
+    half = np.where(np.arange(size) == 0, 0.5, 1.0)[:, None]
+    s1 = np.ones((size, size)) * half
+    s2 = np.where(rs & cs, -1.0, 1.0) * half
+    # derivative columns: (M D)[:, c_l] = -l M[:, s_l], (M D)[:, s_l] = l M[:, c_l]
+    perm = np.arange(size)
+    perm[1::2], perm[2::2] = np.arange(2, size, 2), np.arange(1, size, 2)
+    scale = np.zeros(size)
+    scale[1::2], scale[2::2] = -np.arange(1, H + 1), np.arange(1, H + 1)
+    T_idx = np.stack([i1, i2, i1[:, perm], i2[:, perm]])
+    T_sgn = np.stack([s1, s2, s1[:, perm] * scale, s2[:, perm] * scale])
+    return jnp.asarray(Ag), jnp.asarray(T_idx, dtype=jnp.int32), jnp.asarray(T_sgn)
 
 
 # -- jitted kernels ------------------------------------------------------------------------
