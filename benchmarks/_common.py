@@ -24,10 +24,9 @@ def machine() -> str:
     except OSError:
         pass
     try:
-        from threadpoolctl import threadpool_info
-
-        blas = ", ".join(f"{i['internal_api']} {i.get('version')}" for i in threadpool_info())
-    except Exception:  # noqa: BLE001
+        cfg = np.show_config(mode="dicts")["Build Dependencies"]["blas"]
+        blas = f"{cfg.get('name')} {cfg.get('version')}"
+    except Exception:  # noqa: BLE001 - the description is informative only
         blas = "unknown BLAS"
     return (f"{cpu}, {os.cpu_count()} cores; Python {platform.python_version()}, numpy "
             f"{np.__version__} ({blas}), jax {jax.__version__} on {jax.default_backend()}; "
