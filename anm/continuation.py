@@ -124,8 +124,10 @@ def series_derivative(series: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------------------------
 
 
-def initial_vector(hb: HarmonicBalance, guess: Mapping | None, lam: float) -> np.ndarray:
-    """U from an initial guess mapping (unknown -> mean value or {c0, c1, s1, ...})."""
+def initial_vector(hb: HarmonicBalance, guess: Mapping | None, lam: float,
+                   parameters: Mapping[str, float] | None = None) -> np.ndarray:
+    """U from an initial guess mapping (unknown -> mean value or {c0, c1, s1, ...}); the
+    auxiliaries of the recast are evaluated from their explicit definitions on that guess."""
     U = np.zeros(hb.size)
     U[-1] = lam
     for var, val in (guess or {}).items():
@@ -134,7 +136,33 @@ def initial_vector(hb: HarmonicBalance, guess: Mapping | None, lam: float) -> np
             if int(coeff[1:]) > hb.H:
                 continue
             U[hb.index(var, coeff)] = float(v)
+    fill_auxiliaries(hb, U, parameters)
     return U
+
+
+def fill_auxiliaries(hb: HarmonicBalance, U: np.ndarray, parameters=None) -> None:
+    """Set the auxiliaries' coefficients in U from their definitions and the natural unknowns."""
+    qs = hb.qs
+    if not qs.auxiliaries:
+        return
+    from .hbm import fourier_matrices
+    from .recast import evaluate_auxiliaries
+
+    E, _, A, tau = fourier_matrices(hb.H, hb.M)
+    X = U[:-1].reshape(hb.n, -1)
+    values = {**qs.parameters, **(parameters or {})}
+    values[qs.parameter] = U[-1]
+    for i, var in enumerate(qs.variables[:qs.n_natural]):
+        values[var] = E @ X[i]
+    m = np.arange(1, 4 * hb.H + qs.max_forcing_harmonic + 2)
+    for k in m:
+        values[f"cos#{k}"] = np.cos(k * tau)
+        values[f"sin#{k}"] = np.sin(k * tau)
+    samples = evaluate_auxiliaries(qs.auxiliaries, values)
+    for name, v in samples.items():
+        i = qs.variables.index(name)
+        X[i] = A @ np.broadcast_to(v, tau.shape)
+    U[:-1] = X.reshape(-1)
 
 
 def solve_start(hb: HarmonicBalance, settings: ContinuationSettings, guess=None,

@@ -33,6 +33,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from .errors import InputError
+from .recast import Auxiliary, Recaster
 from .system import System
 
 ONE = 0  # index of the constant signal
@@ -40,9 +41,32 @@ ONE = 0  # index of the constant signal
 _FUNCS = {"sqrt": sp.sqrt, "exp": sp.exp, "log": sp.log, "sin": sp.sin, "cos": sp.cos,
           "tan": sp.tan, "tanh": sp.tanh, "sinh": sp.sinh, "cosh": sp.cosh, "atan": sp.atan,
           "abs": sp.Abs}
+#: Non-smooth functions and the smoothed form to use instead (abs of a parameter is fine).
+_NONSMOOTH = {"abs": "smooth_abs(x, eta)", "sign": "smooth_sign(x, eta)",
+              "max": "smooth_max(x, y, eta)", "min": "smooth_min(x, y, eta)",
+              "Heaviside": "(1 + smooth_sign(x, eta))/2", "heaviside": "(1 + smooth_sign(x, eta))/2"}
+_SMOOTH = ("smooth_abs", "smooth_sign", "smooth_max", "smooth_min", "deadzone")
+
+
+def _smooth_expr(fname, args):
+    """The smoothed forms (their exact twins: abs, sign, max, min and the dead zone)."""
+    if fname == "smooth_abs":
+        x, eta = args
+        return sp.sqrt(x**2 + eta**2)
+    if fname == "smooth_sign":
+        x, eta = args
+        return x / sp.sqrt(x**2 + eta**2)
+    if fname == "smooth_max":
+        x, y, eta = args
+        return (x + y + sp.sqrt((x - y) ** 2 + eta**2)) / 2
+    if fname == "smooth_min":
+        x, y, eta = args
+        return (x + y - sp.sqrt((x - y) ** 2 + eta**2)) / 2
+    x, h, eta = args   # deadzone, thesis eq. 25 with half gap h
+    return x + (sp.sqrt((x - h) ** 2 + 4 * eta**2) - sp.sqrt((x + h) ** 2 + 4 * eta**2)) / 2
 _CONSTANTS = {"pi": sp.pi}
 _MAX_LEN = 20000
-_MAX_TRIG_POWER = 16
+_MAX_POWER = 64
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,6 +111,13 @@ class QuadraticSystem:
     terms: tuple[Term, ...]
     parameters: Mapping[str, float]
     param_symbols: tuple[sp.Symbol, ...]
+    auxiliaries: tuple[Auxiliary, ...] = ()
+    natural: tuple[str, ...] = ()
+
+    @property
+    def n_natural(self) -> int:
+        """Unknowns of the natural system (user unknowns and velocities of x'' equations)."""
+        return len(self.natural)
 
     @property
     def n(self) -> int:
@@ -205,22 +236,59 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
         raise InputError(f"continuation parameter {parameter!r} is not a parameter",
                          source=system.source)
     for name in (*system.parameters, *system.equations):
-        if keyword.iskeyword(name) or name in _FUNCS or name in _CONSTANTS:
+        if keyword.iskeyword(name) or name in _FUNCS or name in _CONSTANTS or name in _SMOOTH \
+                or name in _NONSMOOTH:
             raise InputError(f"{name!r} is a reserved word (Python keyword, function or "
                              "constant): rename it", source=system.source)
-    variables = tuple(system.equations)
-    parser = _Parser(system, parameter)
-    residuals, differential = [], []
-    for i, var in enumerate(variables):
-        r, is_diff = parser.equation(var, system.equations[var])
-        residuals.append(r)
-        differential.append(is_diff)
+    orders = {var: _equation_order(system, var) for var in system.equations}
+    variables = []
+    for var in system.equations:
+        if var.startswith("aux_"):
+            raise InputError(f"the unknown name {var!r} starts with 'aux_', which is reserved for "
+                             "the auxiliaries of the automatic recast: rename it",
+                             source=system.source, line=system.equation_line(var))
+        variables.append(var)
+        if orders[var] == 2:
+            dot = var + "_dot"
+            if dot in system.equations or dot in system.parameters:
+                raise InputError(f"the second-order equation of {var!r} introduces its velocity "
+                                 f"{dot!r}, but {dot!r} is already a user name: rename it or "
+                                 f"write the first-order form yourself",
+                                 source=system.source, line=system.equation_line(var),
+                                 where=None if system.equation_line(var) else f"equation {var!r}")
+            variables.append(dot)
+    parser = _Parser(system, parameter, variables, orders)
+    natural, residuals, differential = [], [], []
+    for var in system.equations:
+        for name, r, is_diff in parser.equation(var, system.equations[var]):
+            natural.append((var, name, r))
+            differential.append(is_diff)
+    recaster = Recaster(unknowns=[parser.sym[v] for v in variables] + [parser.params[parameter]]
+                        + [parser.sym[v + "'"] for v in variables],
+                        known=parser.trig_syms, taken=[*variables, *system.parameters],
+                        error=lambda msg: InputError(msg), lam=parser.params[parameter])
+    for var, name, r in natural:
+        if not system.recast:
+            parser.strict(var, r)
+            residuals.append(sp.expand(r))
+            continue
+        try:
+            residuals.append(recaster.recast(r))
+        except InputError as exc:
+            raise parser.error(var, exc.message) from None
+    for aux in recaster.aux:
+        variables.append(aux.name)
+        parser.sym[aux.name] = recaster.symbols[aux.name]
+        residuals.append(aux.relation)
+        differential.append(False)
+    variables = tuple(variables)
     derivs = tuple(v + "'" for v, d in zip(variables, differential) if d)
     signals = ("1", *variables, *derivs, parameter)
     sig_sym = [parser.sym[s] for s in signals[1:]]
     terms = []
     incidence = np.zeros((len(variables), len(variables)), dtype=bool)
-    for i, (var, r) in enumerate(zip(variables, residuals)):
+    owners = [v for v, _, _ in natural] + [a.name for a in recaster.aux]
+    for i, (var, r) in enumerate(zip(owners, residuals)):
         terms.extend(parser.terms(i, var, r, sig_sym, signals))
     for t in terms:
         for f in t.factors:
@@ -234,9 +302,18 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
     qs = QuadraticSystem(variables=variables, differential=tuple(differential),
                          parameter=parameter, period=system.period, signals=signals,
                          terms=tuple(terms), parameters=dict(system.parameters),
-                         param_symbols=tuple(sp.Symbol(p) for p in fixed))
+                         param_symbols=tuple(sp.Symbol(p) for p in fixed),
+                         auxiliaries=tuple(recaster.aux),
+                         natural=tuple(v for v in variables if not v.startswith("aux_")))
     qs.coefficients()  # fail now, naming the term, if a coefficient is not finite
     return qs
+
+
+def _equation_order(system: System, var: str) -> int:
+    """0 for ``0 = ...``, 1 for ``x' = ...``, 2 for ``x'' = ...`` (errors are reported later)."""
+    lhs = system.equations[var].partition("=")[0].strip()
+    m = re.fullmatch(r"([A-Za-z_]\w*)\s*('+)", lhs)
+    return len(m.group(2)) if m and m.group(1) == var and len(m.group(2)) <= 2 else 0
 
 
 def _check_structure(system: System, variables, incidence):
@@ -265,16 +342,18 @@ def _check_structure(system: System, variables, incidence):
 class _Parser:
     """Converts equation text to sympy, checking every construct on the way."""
 
-    def __init__(self, system: System, parameter: str):
+    def __init__(self, system: System, parameter: str, variables=None, orders=None):
         self.system = system
         self.parameter = parameter
-        self.sym = {v: sp.Symbol(v) for v in system.equations}
-        self.sym.update({v + "'": sp.Symbol(v + "'") for v in system.equations})
+        self.variables = list(variables if variables is not None else system.equations)
+        self.orders = dict(orders or {})
+        self.sym = {v: sp.Symbol(v) for v in self.variables}
+        self.sym.update({v + "'": sp.Symbol(v + "'") for v in self.variables})
         self.params = {p: sp.Symbol(p) for p in system.parameters}
         self.sym[parameter] = self.params[parameter]
         self.t = sp.Symbol("t")
         self.used_params: set[str] = set()
-        self.unknown_syms = {self.sym[v] for v in system.equations} | {self.params[parameter]}
+        self.unknown_syms = {self.sym[v] for v in self.variables} | {self.params[parameter]}
         self.trig_syms: dict[sp.Symbol, tuple[str, int]] = {}
 
     # -- errors --------------------------------------------------------------------------
@@ -286,7 +365,8 @@ class _Parser:
 
     # -- equations -----------------------------------------------------------------------
 
-    def equation(self, var: str, text: str) -> tuple[sp.Expr, bool]:
+    def equation(self, var: str, text: str) -> list[tuple[str, sp.Expr, bool]]:
+        """Residuals (name, residual, differential?) of one equation: one, or two for x''."""
         if len(text) > _MAX_LEN:
             raise self.error(var, f"the equation is longer than {_MAX_LEN} characters")
         lhs, sep, rhs = text.partition("=")
@@ -296,36 +376,69 @@ class _Parser:
         if rhs.startswith("="):
             raise self.error(var, "use a single '=' between the two sides")
         lhs = lhs.strip()
-        if "'" in rhs:
-            raise self.error(var, "a derivative (') may only stand on the left side, as "
-                             f"\"{var}' = ...\"")
+        rhs = self._velocities(var, rhs)
         m = re.fullmatch(r"([A-Za-z_]\w*)\s*('+)", lhs)
         if m:
             name, primes = m.group(1), m.group(2)
-            if len(primes) > 1:
-                raise self.error(var, f"second-order equations ({name}{primes}) are not "
-                                 f"supported yet: write {name}' = {name}_dot and "
-                                 f"{name}_dot' = ...")
+            if len(primes) > 2:
+                raise self.error(var, f"derivatives above the second ({name}{primes}) are not "
+                                 f"supported: write a first-order system")
             if name != var:
                 if name in self.system.equations:
                     hint = f"the equation of {name!r} is listed under {var!r}"
                 else:
                     hint = f"{name!r} is not an unknown"
-                raise self.error(var, f"the left side is {name}' but the equation is listed "
-                                 f"under {var!r} ({hint}): each unknown needs its own equation, "
-                                 f"\"{var}' = ...\" or \"0 = ...\"")
+                raise self.error(var, f"the left side is {name}{primes} but the equation is "
+                                 f"listed under {var!r} ({hint}): each unknown needs its own "
+                                 f"equation, \"{var}' = ...\" or \"0 = ...\"")
             f = self.expr(var, rhs)
             lam = self.params[self.parameter]
             omega = lam if self.parameter == "omega" else self._omega(var)
-            return omega / self.system.period * self.sym[var + "'"] - f, True
+            d = omega / self.system.period
+            if len(primes) == 2:
+                dot = var + "_dot"
+                return [(var, d * self.sym[var + "'"] - self.sym[dot], True),
+                        (dot, d * self.sym[dot + "'"] - f, True)]
+            return [(var, d * self.sym[var + "'"] - f, True)]
         try:
             zero = float(lhs)
         except ValueError:
             zero = None
         if zero != 0.0:
-            raise self.error(var, f"the left side must be \"{var}'\" (differential equation) or "
-                             f"\"0\" (algebraic equation), got {lhs!r}")
-        return self.expr(var, rhs), False
+            raise self.error(var, f"the left side must be \"{var}'\" (differential equation), "
+                             f"\"{var}''\" (second order) or \"0\" (algebraic equation), got "
+                             f"{lhs!r}")
+        return [(var, self.expr(var, rhs), False)]
+
+    def strict(self, var, r):
+        """With ``recast: false``: reject what only the recast could make quadratic."""
+        off = " (automatic recast is off: set `recast: true`, or introduce the auxiliary yourself)"
+        for e in sp.preorder_traversal(r):
+            if e.is_Pow and (self._depends(e.base) or self._timed(e.base)) and \
+                    not (e.exp.is_Integer and e.exp >= 0):
+                if e.exp.is_Integer:
+                    raise self.error(var, f"{e} divides by an expression of the unknowns or of "
+                                     "time; the quadratic form has no division: introduce an "
+                                     "auxiliary unknown w with \"0 = w*(...) - 1\" and multiply "
+                                     "by w" + off)
+                raise self.error(var, f"{e}: only non-negative integer powers of unknowns are "
+                                 "quadratic; introduce an auxiliary unknown y with "
+                                 "\"0 = y*y - (...)\"" + off)
+
+    def _velocities(self, var, rhs: str) -> str:
+        """In a right side, y' of a second-order unknown y is its velocity y_dot."""
+        def sub(m):
+            name = m.group(1)
+            if self.orders.get(name) == 2:
+                return name + "_dot"
+            raise self.error(var, f"{name}' may appear in a right side only when {name} has a "
+                             f"second-order equation ({name}'' = ...); otherwise a derivative "
+                             f"(') may only stand on the left side, as \"{var}' = ...\"")
+        rhs = re.sub(r"\b([A-Za-z_]\w*)\s*'(?!')", sub, rhs)
+        if "'" in rhs:
+            raise self.error(var, "a derivative (') may only stand on the left side, as "
+                             f"\"{var}' = ...\"")
+        return rhs
 
     def _omega(self, var):
         if "omega" not in self.params:
@@ -395,7 +508,7 @@ class _Parser:
                          "(only numbers, names, + - * / ** and functions)")
 
     def name(self, var, name) -> sp.Expr:
-        if name in self.system.equations:
+        if name in self.variables:
             return self.sym[name]
         if name in self.params:
             self.used_params.add(name)
@@ -406,8 +519,8 @@ class _Parser:
             return _CONSTANTS[name]
         if name in _FUNCS:
             raise self.error(var, f"{name!r} is a function: call it, e.g. {name}(x)")
-        if name in ("abs", "sign", "max", "min", "Heaviside"):
-            raise self.error(var, f"{name!r} is not smooth and not allowed")
+        if name in _NONSMOOTH or name in _SMOOTH:
+            raise self.error(var, f"{name!r} is a function: call it")
         known = [*self.system.equations, *self.params, "t", *_CONSTANTS]
         close = difflib.get_close_matches(name, known, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
@@ -422,41 +535,25 @@ class _Parser:
         return self.t in e.free_symbols or bool(e.free_symbols & set(self.trig_syms))
 
     def divide(self, var, a, b, src):
-        dep = self._depends(b)
-        if dep:
-            names = ", ".join(sorted(map(str, dep)))
-            raise self.error(var, f"{src!r} divides by an expression of the unknowns or the "
-                             f"continuation parameter ({names}); the quadratic form has no "
-                             "division. Introduce an auxiliary unknown w with \"0 = w*(...) - "
-                             "1\" and multiply by w (automatic recast is not available yet)")
-        if self._timed(b):
-            raise self.error(var, f"{src!r} divides by a function of time; only products of "
-                             "cos(k*omega*t) and sin(k*omega*t) are allowed")
         if b == 0:
             raise self.error(var, f"{src!r} divides by zero")
-        return a / b
+        return a / b   # by unknowns or time functions: the recast introduces an inverse
 
     def power(self, var, a, b, src):
         if self._depends(b) or self._timed(b):
             raise self.error(var, f"the exponent in {src!r} depends on the unknowns or on time; "
                              "exponents must be constants")
-        if self._depends(a) or self._timed(a):
-            if not (b.is_number and b == int(b) and b >= 0):
-                raise self.error(var, f"{src!r}: only non-negative integer powers of unknowns "
-                                 "or time functions are allowed (automatic recast of other "
-                                 "powers is not available yet)")
-            k = int(b)
-            limit = _MAX_TRIG_POWER if not self._depends(a) else 2
-            if k > limit:
-                what = ("is of degree {k} in the unknowns; the quadratic form allows degree 2 "
-                        "at most: introduce an auxiliary unknown, e.g. \"0 = r - x*x\", and "
-                        "write the term with it (automatic recast is not available yet)")
-                if not self._depends(a):
-                    what = f"raises a time function to a power above {_MAX_TRIG_POWER}"
-                raise self.error(var, f"{src!r} " + what.format(k=k))
-            return a ** k
         if b.is_number and abs(b) > 1000:
             raise self.error(var, f"the exponent in {src!r} is too large")
+        if self._depends(a) or self._timed(a):
+            if not b.is_number:
+                b = self._evaluate(var, b, src)
+            if b.is_Integer and b > _MAX_POWER:
+                raise self.error(var, f"{src!r}: a power above {_MAX_POWER} of the unknowns or "
+                                 "of time functions is not supported")
+            if not b.is_Integer and not b.is_real:
+                raise self.error(var, f"{src!r} is not a real power")
+            return a ** b
         if a.is_number and b.is_number:
             try:
                 val = float(a) ** float(b)
@@ -466,35 +563,74 @@ class _Parser:
                 raise self.error(var, f"{src!r} is not a finite real number")
         return a ** b
 
+    def _evaluate(self, var, e, src):
+        """A constant expression of parameters, as a number (exponents of unknowns)."""
+        vals = {self.params[p]: v for p, v in self.system.parameters.items()}
+        try:
+            v = float(e.subs(vals))
+        except (TypeError, ValueError):
+            raise self.error(var, f"the exponent in {src!r} cannot be evaluated") from None
+        for s in e.free_symbols:
+            self.used_params.add(str(s))
+        return sp.Integer(round(v)) if abs(v - round(v)) < 1e-12 else sp.Float(v, 17)
+
     def call(self, var, n, src):
         if not isinstance(n.func, ast.Name):
             raise self.error(var, f"{src!r}: only plain function calls such as cos(x) are allowed")
         fname = n.func.id
-        if fname in ("sign", "max", "min", "Heaviside", "heaviside"):
-            raise self.error(var, f"{fname}() is not smooth and cannot be balanced harmonically; "
-                             "smoothed forms come with automatic recast (not available yet)")
-        if fname not in _FUNCS:
-            known = difflib.get_close_matches(fname, list(_FUNCS), n=1)
+        if n.keywords:
+            raise self.error(var, f"{src!r}: keyword arguments are not allowed")
+        if fname in _SMOOTH:
+            return self.smooth(var, fname, n, src)
+        if fname not in _FUNCS and fname not in _NONSMOOTH:
+            known = difflib.get_close_matches(fname, [*_FUNCS, *_SMOOTH], n=1)
             hint = f" (did you mean {known[0]!r}?)" if known else ""
             raise self.error(var, f"unknown function {fname!r}{hint}; allowed: "
-                             f"{', '.join(_FUNCS)}")
-        if n.keywords or len(n.args) != 1:
+                             f"{', '.join([*_FUNCS, *_SMOOTH])}")
+        args = [self.node(var, a) for a in n.args]
+        dependent = any(self._depends(a) or self._timed(a) for a in args)
+        if fname in _NONSMOOTH and (dependent or fname != "abs"):
+            raise self.error(var, f"{fname}() is not smooth, so harmonic balance cannot treat it; "
+                             f"use its smoothed form {_NONSMOOTH[fname]} with an explicit "
+                             "regularisation parameter eta")
+        if len(args) != 1:
             raise self.error(var, f"{fname}() takes exactly one argument, in {src!r}")
-        arg = self.node(var, n.args[0])
+        arg = args[0]
         if self.t in arg.free_symbols:
-            if fname not in ("cos", "sin"):
-                raise self.error(var, f"{src!r}: time may only appear in cos(k*omega*t) or "
-                                 "sin(k*omega*t)")
-            return self.trig(var, fname, arg, src)
+            if fname in ("cos", "sin") and not (arg.free_symbols & set(self.trig_syms)):
+                return self.trig(var, fname, arg, src)
+            raise self.error(var, f"{src!r}: time may only appear as cos(k*omega*t + phase) or "
+                             "sin(k*omega*t + phase)")
         if self._depends(arg) or self._timed(arg):
-            names = ", ".join(sorted(map(str, self._depends(arg)))) or "a time function"
-            raise self.error(var, f"{src!r} is a function of {names}, which is not quadratic; "
-                             "automatic recast is not available yet: introduce an auxiliary "
-                             "unknown with a quadratic defining equation")
+            if fname == "sqrt":
+                return sp.sqrt(arg)
+            return self.transcendental(var, fname, arg, src)
         e = _FUNCS[fname](arg)
         if e.is_number and not e.is_real:
             raise self.error(var, f"{src!r} is not a real number")
         return e
+
+    def transcendental(self, var, fname, arg, src):
+        raise self.error(var, f"{src!r}: {fname}() of the unknowns cannot be recast into "
+                         "quadratic form yet (only polynomials, divisions, sqrt and rational "
+                         "powers are)")
+
+    def smooth(self, var, fname, n, src):
+        """Smoothed non-smooth functions, with an explicit regularisation parameter."""
+        arity = {"smooth_abs": 2, "smooth_sign": 2, "smooth_max": 3, "smooth_min": 3,
+                 "deadzone": 3}[fname]
+        if len(n.args) != arity:
+            sig = {"smooth_abs": "smooth_abs(x, eta)", "smooth_sign": "smooth_sign(x, eta)",
+                   "smooth_max": "smooth_max(x, y, eta)", "smooth_min": "smooth_min(x, y, eta)",
+                   "deadzone": "deadzone(x, half_gap, eta)"}[fname]
+            raise self.error(var, f"{src!r}: {fname} takes {arity} arguments, {sig}")
+        args = [self.node(var, a) for a in n.args]
+        consts = args[1:] if fname in ("smooth_abs", "smooth_sign", "deadzone") else args[2:]
+        for c in consts:
+            if self._depends(c) or self._timed(c):
+                raise self.error(var, f"{src!r}: the regularisation parameter (and the half gap "
+                                 "of deadzone) must be constants, not unknowns or time functions")
+        return _smooth_expr(fname, args)
 
     def trig(self, var, fname, arg, src):
         """cos/sin(k*omega*t + phase): a known periodic signal."""
@@ -570,7 +706,7 @@ class _Parser:
                                  "continuation parameter; the quadratic form allows degree 2 at "
                                  f"most: introduce an auxiliary unknown, e.g. {aux}: \"0 = {aux} "
                                  f"- {names[0]}*{names[1]}\", and write the term with it "
-                                 "(automatic recast is not available yet)")
+                                 "(automatic recast is off: set `recast: true` to let anm do it)")
             if coeff.free_symbols & ({self.t} | self.unknown_syms):
                 raise self.error(var, f"the term with coefficient {coeff} is not polynomial in the "
                                  "unknowns")

@@ -97,7 +97,7 @@ class ContinuationSettings:
 
 CONTINUATION_KEYS = {f.name for f in dataclasses.fields(ContinuationSettings)}
 TOP_KEYS = ("name", "description", "parameters", "equations", "harmonics", "period",
-            "continuation", "initial_guess", "output")
+            "continuation", "initial_guess", "output", "recast")
 
 
 def _finite(v) -> bool:
@@ -128,6 +128,8 @@ class System:
     continuation: a :class:`ContinuationSettings` or a mapping of its fields.
     initial_guess: mapping unknown -> mean value, or unknown -> {"c0": .., "c1": .., "s1": ..}.
     description, output: free text; default output path of ``anm continue``.
+    recast: recast natural equations to quadratic form automatically (default True); with
+        False every equation must already be quadratic, as MANLAB requires.
     source, text, lines: where the description came from (file name, full text, and the
         YAML line of each key) -- used in error messages and stored in result files.
     """
@@ -141,6 +143,7 @@ class System:
     initial_guess: Mapping[str, Any] | None = None
     description: str = ""
     output: str | None = None
+    recast: bool = True
     source: str | None = None
     text: str | None = None
     lines: Mapping[str, int] = dataclasses.field(default_factory=dict, repr=False)
@@ -195,6 +198,8 @@ class System:
             raise err(f"continuation parameter {self.continuation.parameter!r} is not among "
                       f"the parameters ({_names(params)}){_suggest(self.continuation.parameter, params)}",
                       "continuation.parameter")
+        if not isinstance(self.recast, bool):
+            raise err(f"`recast` must be true or false, got {self.recast!r}", "recast")
         if self.initial_guess is not None:
             _check_guess(self.initial_guess, self.equations, self._error)
 
@@ -255,7 +260,7 @@ class System:
                    parameters=data["parameters"], harmonics=data.get("harmonics", 5),
                    period=data.get("period", 1), continuation=data.get("continuation"),
                    initial_guess=data.get("initial_guess"), description=desc, output=out,
-                   source=source, text=text, lines=lines)
+                   recast=data.get("recast", True), source=source, text=text, lines=lines)
 
     @staticmethod
     def _error_static(message, key, source, lines):
@@ -288,6 +293,8 @@ class System:
             d["initial_guess"] = _plain(self.initial_guess)
         if self.output is not None:
             d["output"] = self.output
+        if not self.recast:
+            d["recast"] = False
         return d
 
     @property

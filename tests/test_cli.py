@@ -44,8 +44,10 @@ def test_default_output_next_to_cwd(tmp_path):
 
 
 @pytest.mark.parametrize("text, words", [
-    ("name: t\nparameters: {omega: 1}\nequations: {x: \"x' = -x*x*x\"}\n"
-     "continuation: {parameter: omega, start: 1, end: 2}\n", [":3:", "cubic"]),
+    ("name: t\nrecast: false\nparameters: {omega: 1}\nequations: {x: \"x' = -x*x*x\"}\n"
+     "continuation: {parameter: omega, start: 1, end: 2}\n", [":4:", "cubic"]),
+    ("name: t\nparameters: {omega: 1}\nequations: {x: \"x' = -abs(x)\"}\n"
+     "continuation: {parameter: omega, start: 1, end: 2}\n", [":3:", "smooth_abs(x, eta)"]),
     ("name: t\nparameters: {omega: 1\n", ["YAML syntax error"]),
     ("name: t\nparameters: {omega: 1}\nequations: {x: \"x' = -y\"}\n"
      "continuation: {parameter: omega, start: 1, end: 2}\n", ["unknown name 'y'"]),

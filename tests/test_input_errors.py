@@ -10,6 +10,8 @@ from anm import ConvergenceError, InputError, System, build, load_system
 
 
 def system(equations, parameters=None, **kw):
+    """A test system; quadratic only (recast off) unless recast=True is passed."""
+    kw.setdefault("recast", False)
     parameters = parameters or {"zeta": 0.05, "F": 0.1, "omega": 1.0, "gamma": 0.1}
     kw.setdefault("continuation", {"parameter": "omega", "start": 0.5, "end": 1.5})
     return System(name="t", equations=equations, parameters=parameters, **kw)
@@ -24,11 +26,11 @@ def build_error(equations, **kw):
 def test_cubic_term_names_equation_term_and_fix():
     msg = build_error({"x": "x' = v", "v": "v' = -x - gamma*x*x*x"})
     assert "equation 'v'" in msg and "cubic" in msg and "x*x*x" in msg
-    assert "auxiliary" in msg and "x_x" in msg and "not available yet" in msg
+    assert "auxiliary" in msg and "x_x" in msg and "recast: true" in msg
 
 
 def test_cubic_through_power_and_through_parameter():
-    assert "degree 3" in build_error({"x": "x' = v", "v": "v' = -x**3"})
+    assert "cubic" in build_error({"x": "x' = v", "v": "v' = -x**3"})
     # omega is the continuation parameter: omega*x*v is cubic in (unknowns, lambda)
     msg = build_error({"x": "x' = v", "v": "v' = -omega*x*v"})
     assert "cubic" in msg and "omega" in msg
@@ -37,6 +39,7 @@ def test_cubic_through_power_and_through_parameter():
 def test_cubic_error_has_file_and_line(write_yaml):
     p = write_yaml(textwrap.dedent("""\
         name: bad
+        recast: false
         parameters: {omega: 1.0}
         equations:
           x: "x' = v"
@@ -45,7 +48,7 @@ def test_cubic_error_has_file_and_line(write_yaml):
         """))
     with pytest.raises(InputError) as exc:
         build(load_system(p))
-    assert str(exc.value).startswith(f"{p}:5: equation 'v':")
+    assert str(exc.value).startswith(f"{p}:6: equation 'v':")
 
 
 def test_undefined_name_with_suggestion():
@@ -82,7 +85,7 @@ def test_structurally_singular_system():
     ("F*cos(2*t)", ["integer multiple of omega"]),
     ("F*cos(omega*t*t)", ["linear in t"]),
     ("F*cos(omega*t + x)", ["phase must not depend"]),
-    ("F*exp(t)", ["time may only appear in cos"]),
+    ("F*exp(t)", ["time may only appear as cos"]),
     ("F*t", ["outside cos"]),
 ])
 def test_bad_time_functions(expr, words):
@@ -108,14 +111,14 @@ def test_subharmonic_period_allows_fractional_multiples():
 
 
 @pytest.mark.parametrize("expr, words", [
-    ("F/x", ["divides by an expression of the unknowns", "w*(...) - 1"]),
+    ("F/x", ["divides by an expression of the unknowns", "w*(...) - 1", "recast: true"]),
     ("F/(1 + x*x)", ["divides by"]),
-    ("x/omega", ["continuation parameter"]),
-    ("sqrt(x)", ["function of x", "auxiliary"]),
+    ("x/omega", ["divides by"]),
+    ("sqrt(x)", ["non-negative integer powers", "y*y"]),
     ("x**0.5", ["non-negative integer powers"]),
     ("2**x", ["exponent"]),
     ("sign(x)", ["not smooth"]),
-    ("abs(x)", ["function of x"]),
+    ("abs(x)", ["not smooth", "smooth_abs(x, eta)"]),
     ("x^2", ["use ** for powers"]),
     ("x if x else 1", ["conditional"]),
     ("x > 1", ["comparison"]),
@@ -138,7 +141,7 @@ def test_bad_expressions(expr, words):
 @pytest.mark.parametrize("eq, words", [
     ("v' == -x", ["single '='"]),
     ("v' -x", ["no '='"]),
-    ("v'' = -x", ["second-order", "v_dot"]),
+    ("v''' = -x", ["derivatives above the second"]),
     ("1 = v", ["left side must be"]),
     ("v' = x'", ["derivative"]),
 ])

@@ -1,0 +1,291 @@
+"""Automatic quadratic recast: natural right-hand sides -> quadratic residuals + auxiliaries.
+
+The parser (:mod:`anm.quadratic`) turns each equation into a sympy residual that may contain any
+polynomial degree, divisions, roots and powers of expressions of the unknowns.  :class:`Recaster`
+rewrites it into residuals of degree <= 2 in the unknowns, the auxiliaries and the continuation
+parameter, introducing auxiliary unknowns with *algebraic* quadratic defining relations:
+
+=====================  ==================================  ===================================
+natural                auxiliary (explicit definition)      quadratic relation (residual = 0)
+=====================  ==================================  ===================================
+``x*x*x``              ``x_sq = x**2``                      ``x_sq - x*x``; the term is ``x*x_sq``
+``a/(1 + x*x)``        ``u = 1 + x**2``, ``w = 1/u``        ``u - (1 + x*x)``, ``w*u - 1``
+``sqrt(B)``            ``y = sqrt(B)``                      ``y*y - B``   (B of degree <= 2)
+``B**(1/3)``           ``y = B**(1/3)``, ``y_sq = y**2``    ``y_sq - y*y``, ``y*y_sq - B``
+``B**(m/q)``           the root, then its integer powers    as above (q <= 4)
+=====================  ==================================  ===================================
+
+Every auxiliary keeps its explicit definition in terms of the natural unknowns, so initial
+guesses (and a time integrator) can evaluate it.  Common sub-expressions share one auxiliary:
+the cache is keyed on the natural sub-expression and on each product pair.  A division or root
+whose argument is of degree 2 first gets a linear auxiliary ``u = argument`` so the defining
+relation stays quadratic.  See ``docs/recast.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+import sympy as sp
+
+from .errors import InputError
+
+_MAX_ROOT = 4
+
+
+@dataclasses.dataclass(frozen=True)
+class Auxiliary:
+    """An auxiliary unknown: its name, explicit definition and quadratic defining relation."""
+
+    name: str
+    definition: sp.Expr       # in the natural unknowns, parameters, lambda and known signals
+    relation: sp.Expr         # quadratic residual (= 0) in unknowns and auxiliaries
+    kind: str                 # "product", "linear", "inverse", "root"
+    positive_root: bool = False   # a root: the principal (positive) branch is meant
+
+
+class Recaster:
+    """Rewrites sympy residuals into quadratic form, collecting auxiliaries.
+
+    Parameters
+    ----------
+    unknowns: symbols of the unknowns (natural variables and the continuation parameter).
+    known: symbols of known time signals (cos/sin of m tau): polynomial in them is fine, but a
+        non-polynomial function of them gets an auxiliary like a function of an unknown.
+    taken: names already used (unknowns, parameters); auxiliary names avoid them.
+    error: callable(message) -> Exception, for messages that name the equation.
+    lam: the continuation parameter's symbol: product auxiliaries pair other factors first.
+    """
+
+    def __init__(self, unknowns, known, taken, error: Callable[[str], Exception], lam=None):
+        self.lam = lam
+        self.unknowns = set(unknowns)
+        self.known = set(known)
+        self.taken = set(taken)
+        self.error = error
+        self.aux: list[Auxiliary] = []
+        self.symbols: dict[str, sp.Symbol] = {}
+        self._cache: dict[sp.Expr, sp.Symbol] = {}
+        self._products: dict[tuple[sp.Symbol, sp.Symbol], sp.Symbol] = {}
+        self._definition: dict[sp.Symbol, sp.Expr] = {}
+
+    # -- public -----------------------------------------------------------------------------
+
+    @property
+    def aux_symbols(self) -> set:
+        return set(self.symbols.values())
+
+    def recast(self, expr: sp.Expr) -> sp.Expr:
+        """An expression of degree <= 2 in unknowns and auxiliaries equal to `expr`."""
+        return self._reduce(self._rec(expr))
+
+    def definition(self, s: sp.Symbol) -> sp.Expr:
+        return self._definition.get(s, s)
+
+    # -- helpers ----------------------------------------------------------------------------
+
+    def _deg_symbols(self):
+        return self.unknowns | self.aux_symbols
+
+    def _dep(self, e) -> bool:
+        return bool(e.free_symbols & (self._deg_symbols() | self.known))
+
+    def _degree(self, e) -> int:
+        gens = sorted(e.free_symbols & self._deg_symbols(), key=str)
+        if not gens:
+            return 0
+        return sp.Poly(sp.expand(e), *gens).total_degree()
+
+    def _natural(self, e):
+        """Explicit definition of an expression of unknowns and auxiliaries."""
+        return e.xreplace(self._definition)
+
+    def _new(self, stem: str, definition, relation_of, kind, positive_root=False) -> sp.Symbol:
+        name = self._fresh(stem)
+        s = sp.Symbol(name)
+        self.symbols[name] = s
+        self._definition[s] = definition
+        relation = relation_of(s)
+        self.aux.append(Auxiliary(name, definition, relation, kind, positive_root))
+        return s
+
+    def _fresh(self, stem: str) -> str:
+        stem = "aux_" + "".join(ch if ch.isalnum() or ch == "_" else "_" for ch in stem)
+        stem = stem[:40].rstrip("_")
+        name, k = stem, 1
+        while name in self.taken or name in self.symbols:
+            k += 1
+            name = f"{stem}{k}"
+        return name
+
+    def _stem(self, e):
+        return _stem(e, {str(u) for u in self.unknowns} | set(self.symbols))
+
+    # -- non-polynomial operations, bottom up ------------------------------------------------
+
+    def _rec(self, e):
+        if not self._dep(e) or e.is_Symbol or e.is_Number:
+            return e
+        if e.is_Add:
+            return sp.Add(*[self._rec(a) for a in e.args])
+        if e.is_Mul:
+            return sp.Mul(*[self._rec(a) for a in e.args])
+        if e.is_Pow:
+            base, p = e.args
+            if self._dep(p):
+                raise self.error(f"the exponent of {e} depends on the unknowns or on time; "
+                                 "exponents must be constants")
+            rb = self._rec(base)
+            if p.is_Integer:
+                if p >= 0:
+                    return rb ** p
+                return self._inverse(rb, base) ** (-p)
+            q = sp.nsimplify(p, rational=True, tolerance=1e-12) if p.is_Float else p
+            if q.is_Rational and q.q <= _MAX_ROOT:
+                root = self._root(rb, base, int(q.q))
+                m = int(q.p)
+                return root ** m if m >= 0 else self._inverse(root, self._natural(root)) ** (-m)
+            raise self.error(f"{e}: powers of unknowns with the exponent {p} are recast only "
+                             f"for rational exponents m/q with q <= {_MAX_ROOT}")
+        raise self.error(f"{e} is a function of the unknowns or of time that cannot be recast "
+                         "into quadratic form")
+
+    def _linear(self, rb, natural, stem) -> sp.Expr:
+        """rb itself if of degree <= 1, else a linear auxiliary u = rb."""
+        reduced = self._reduce(rb)
+        if self._degree(reduced) <= 1:
+            return reduced
+        key = ("lin", sp.expand(natural))
+        if key in self._cache:
+            return self._cache[key]
+        u = self._new(stem, natural, lambda s: s - reduced, "linear")
+        self._cache[key] = u
+        return u
+
+    def _inverse(self, rb, natural) -> sp.Symbol:
+        key = ("inv", sp.expand(natural))
+        if key in self._cache:
+            return self._cache[key]
+        if rb.is_Symbol and rb in self._definition and self._definition[rb] != natural:
+            natural = self._definition[rb]
+        lin = self._linear(rb, natural, self._stem(natural))
+        w = self._new(f"inv_{self._stem(natural)}", 1 / natural, lambda s: s * lin - 1, "inverse")
+        self._cache[key] = w
+        return w
+
+    def _root(self, rb, natural, q: int) -> sp.Symbol:
+        key = ("root", q, sp.expand(natural))
+        if key in self._cache:
+            return self._cache[key]
+        reduced = self._reduce(rb)
+        if q == 2:
+            arg = reduced if self._degree(reduced) <= 2 else self._linear(rb, natural,
+                                                                           self._stem(natural))
+
+            def rel(s):
+                return s * s - arg
+        else:
+            arg = self._linear(rb, natural, self._stem(natural))
+
+            def rel(s):
+                return self._reduce(s ** q) - arg
+        name = {2: "sqrt", 3: "cbrt", 4: "root4"}[q]
+        y = self._new(f"{name}_{self._stem(natural)}", natural ** sp.Rational(1, q), rel, "root",
+                      positive_root=True)
+        self._cache[key] = y
+        # the relation of a cube or fourth root may need products of y: recast them now
+        self.aux[-1] = dataclasses.replace(self.aux[-1], relation=self._reduce(self.aux[-1].relation))
+        return y
+
+    # -- polynomial degree reduction ---------------------------------------------------------
+
+    def _reduce(self, e):
+        """Expand and replace every monomial factor beyond degree 2 by product auxiliaries."""
+        e = sp.expand(e)
+        gens = sorted(e.free_symbols & self._deg_symbols(), key=str)
+        if not gens:
+            return e
+        poly = sp.Poly(e, *gens)
+        if poly.total_degree() <= 2:
+            return e
+        out = []
+        for monom, coeff in poly.terms():
+            factors = [g for g, p in zip(gens, monom) for _ in range(p)]
+            while len(factors) > 2:
+                factors = self._pair(factors)
+            out.append(coeff * sp.Mul(*factors))
+        return sp.Add(*out)
+
+    def _pair(self, factors):
+        """Replace two factors by their product auxiliary, preferring existing products and
+        factors other than the continuation parameter."""
+        best = None
+        for i in range(len(factors)):
+            for j in range(i + 1, len(factors)):
+                key = tuple(sorted((factors[i], factors[j]), key=str))
+                score = (key in self._products, self.lam not in key, factors[i] == factors[j])
+                if best is None or score > best[0]:
+                    best = (score, i, j, key)
+        _, i, j, key = best
+        if key not in self._products:
+            a, b = key
+            stem = f"{a}_sq" if a == b else f"{a}_{b}"
+            da, db = self.definition(a), self.definition(b)
+            self._products[key] = self._new(stem.replace("aux_", ""), da * db,
+                                            lambda s, a=a, b=b: s - a * b, "product")
+        rest = [f for k, f in enumerate(factors) if k not in (i, j)]
+        return rest + [self._products[key]]
+
+
+def _stem(e, names=None) -> str:
+    """A short readable name for an expression (for auxiliary names): its unknowns."""
+    if e.is_Symbol:
+        return str(e).replace("aux_", "")
+    syms = sorted(str(s) for s in e.free_symbols if names is None or str(s) in names)
+    return "_".join(s.replace("aux_", "").replace("#", "") for s in syms[:3]) or "t"
+
+
+def evaluate_auxiliaries(auxiliaries, values: dict, describe=str):
+    """Sample the explicit definitions of the auxiliaries.
+
+    `values` maps symbol names (natural unknowns, parameters, the continuation parameter,
+    known signals ``cos#m``/``sin#m``) to numbers or sample arrays; returns name -> samples.
+    Raises InputError when a definition is singular on these samples (a root of a non-positive
+    value, a division by a value that reaches zero), naming the expression.
+    """
+    import numpy as np
+
+    out = {}
+    for aux in auxiliaries:
+        syms = sorted(aux.definition.free_symbols, key=str)
+        missing = [str(s) for s in syms if str(s) not in values]
+        if missing:
+            raise InputError(f"cannot evaluate the auxiliary {aux.name} = {aux.definition}: "
+                             f"no value for {', '.join(missing)}")
+        args = [np.asarray(values[str(s)], dtype=float) for s in syms]
+        if aux.kind == "root":
+            radicand = aux.definition.base if aux.definition.is_Pow else aux.definition
+            r = sp.lambdify(syms, radicand, "numpy")(*args)
+            if np.min(r) <= 0:
+                raise InputError(f"singular recast: {describe(radicand)} reaches "
+                                 f"{np.min(r):.3g} <= 0 at the start guess, so its root "
+                                 f"{aux.name} = {aux.definition} is not real or has a singular "
+                                 "relation there; give an `initial_guess` where it stays positive")
+        if aux.kind == "inverse":
+            den = 1 / aux.definition
+            d = np.asarray(sp.lambdify(syms, den, "numpy")(*args), dtype=float)
+            if np.min(np.abs(d)) < 1e-12 * max(1.0, np.max(np.abs(d))) or \
+                    (np.min(d) < 0 < np.max(d)):
+                raise InputError(f"singular recast: the denominator {describe(den)} reaches "
+                                 "zero at the start guess; give an `initial_guess` where it "
+                                 "keeps one sign")
+        with np.errstate(all="ignore"):
+            v = sp.lambdify(syms, aux.definition, "numpy")(*args)
+        v = np.broadcast_to(np.asarray(v, dtype=float), np.broadcast(*args).shape if args else ())
+        if not np.all(np.isfinite(v)):
+            raise InputError(f"singular recast: the auxiliary {aux.name} = {aux.definition} is "
+                             "not finite at the start guess; give an `initial_guess`")
+        out[aux.name] = v
+        values = {**values, aux.name: v}
+    return out
