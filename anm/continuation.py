@@ -32,7 +32,8 @@ from scipy.optimize import brentq
 
 from .branch import Branch, Step
 from .errors import ConvergenceError, InputError
-from .hbm import HarmonicBalance, Operators, jacobian_matrix, residual, signals
+from .hbm import (HarmonicBalance, Operators, anchor_function, anchor_values,
+                  jacobian_matrix, residual, signals)
 from .quadratic import build
 from .system import ContinuationSettings, System
 
@@ -58,18 +59,28 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
     S1 = signals(ops, U1, 0.0)
     sig = jnp.zeros((order + 1, *S1.shape)).at[1].set(S1)
     ks = jnp.arange(order + 1)
+    # anchors: Taylor series of B(a) = B(tau=0) and F(a) = f(B(a)) (see anm.recast.Auxiliary)
+    _, B0 = anchor_values(ops, U0)
+    F0, dF0 = anchor_function(ops, B0)
+    _, B1 = anchor_values(ops, U1)
+    Bs = jnp.zeros((B0.shape[0], order + 1)).at[:, 0].set(B0).at[:, 1].set(B1)
+    Fs = jnp.zeros_like(Bs).at[:, 0].set(F0).at[:, 1].set(dF0 * B1)
 
     def body(p, carry):
-        series, sig = carry
+        series, sig, Bs, Fs = carry
         mask = ((ks >= 1) & (ks <= p - 1)).astype(U0.dtype)
         partner = sig[jnp.clip(p - ks, 0, order)]
         prod = jnp.einsum("k,ktm,ktm->tm", mask, sig[:, ops.ia], partner[:, ops.ib])
         rhs = -(ops.P @ (ops.W * prod) @ ops.A.T).reshape(-1)
+        rem = anchor_remainder(ops, p, Bs, Fs, mask, ks, order)
+        rhs = rhs.at[ops.anc_row].set(rem)
         z = lu_solve(lu, jnp.concatenate([rhs, jnp.zeros(1)]))
         Up = z - (U1 @ z) / ut * t
-        return series.at[p].set(Up), sig.at[p].set(signals(ops, Up, 0.0))
+        _, Bp = anchor_values(ops, Up)
+        Bs, Fs = Bs.at[:, p].set(Bp), Fs.at[:, p].set(dF0 * Bp + rem)
+        return series.at[p].set(Up), sig.at[p].set(signals(ops, Up, 0.0)), Bs, Fs
 
-    series, _ = jax.lax.fori_loop(2, order + 1, body, (series, sig))
+    series, _, _, _ = jax.lax.fori_loop(2, order + 1, body, (series, sig, Bs, Fs))
     a_max = (tolerance / jnp.linalg.norm(series[order])) ** (1.0 / (order - 1))
     a_max = jnp.minimum(a_max, max_step)
     ok = jnp.all(jnp.isfinite(series)) & jnp.isfinite(ut)
@@ -77,6 +88,36 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
                               jnp.zeros(size))             # Horner over the orders
     res = jnp.linalg.norm(residual.__wrapped__(ops, U_end))
     return series, a_max, ok, res
+
+
+def anchor_remainder(ops: Operators, p, Bs, Fs, mask, ks, order):
+    """Order-p coefficient of f(B(a)) minus its part f'(B0) B_p, from the orders below p.
+
+    Classical recurrences of the elementary functions' ODEs in the path parameter:
+    exp F' = F B';  sin/cos S' = C B', C' = -S B';  tanh F' = (1 - F^2) B';
+    log B F' = B';  pow B F' = q F B'.
+    """
+    if ops.anc_row.shape[0] == 0:
+        return jnp.zeros(0)
+    k, q = ops.anc_kind[:, None], ops.anc_p[:, None]
+    Fp = Fs[:, jnp.clip(p - ks, 0, order)]            # F_{p-j}
+    Gp = Fs[ops.anc_partner][:, jnp.clip(p - ks, 0, order)]
+    jB = ks * Bs * mask                                # j B_j, j = 1..p-1
+    # tanh: G = 1 - F^2, G_m = delta_m0 - sum_i F_i F_{m-i}, needed for m = p - j
+    conv = jnp.einsum("ai,aim->am", Fs, Fs[:, jnp.clip(ks[None, :] - ks[:, None], 0, order)]
+                      * (ks[None, :] >= ks[:, None]))
+    Gt = (ks == 0) - conv
+    Gtp = Gt[:, jnp.clip(p - ks, 0, order)]
+    B0 = jnp.where(Bs[:, :1] == 0, 1.0, Bs[:, :1])
+    rem = jnp.select(
+        [k == 0, k == 2, k == 3, k == 4, k == 1],
+        [jnp.sum(jB * Fp, 1, keepdims=True) / p,
+         jnp.sum(jB * Gp, 1, keepdims=True) / p,
+         -jnp.sum(jB * Gp, 1, keepdims=True) / p,
+         jnp.sum(jB * Gtp, 1, keepdims=True) / p,
+         -jnp.sum((p - ks) * Bs * mask * Fp, 1, keepdims=True) / (p * B0)],
+        jnp.sum((q * ks - (p - ks)) * Bs * mask * Fp, 1, keepdims=True) / (p * B0))
+    return rem[:, 0]
 
 
 @jax.jit

@@ -41,6 +41,8 @@ from .quadratic import ONE, QuadraticSystem, trig_samples
 
 jax.config.update("jax_enable_x64", True)
 
+ANCHOR_KINDS = ("exp", "log", "sin", "cos", "tanh", "pow")
+
 #: Largest HBM system (number of unknowns) assembled densely.
 MAX_DENSE_SIZE = 12000
 
@@ -65,6 +67,15 @@ class Operators(NamedTuple):
     Cd: jax.Array       # (2, Pd, T) the same for derivative pairs
     v_dest: jax.Array   # (2, Pv) equation, unknown (n for lambda) of each value pair
     d_dest: jax.Array   # (2, Pd) equation, unknown of each derivative pair
+    # anchors of transcendental auxiliaries z = f(B): row z*(2H+1) (the mean of z's relation)
+    # is replaced by z(0) - f(B(0)) = 0 (see anm.recast.Auxiliary)
+    anc_row: jax.Array      # (A,) flat residual row
+    anc_z: jax.Array        # (A,) unknown z
+    anc_B: jax.Array        # (A,) unknown B
+    anc_kind: jax.Array     # (A,) index into ANCHOR_KINDS
+    anc_p: jax.Array        # (A,) exponent of "pow"
+    anc_partner: jax.Array  # (A,) the cos anchor of a sin anchor and vice versa (else itself)
+    at_zero: jax.Array      # (2H+1,) value at tau = 0 of each coefficient (1 for c_k, 0 for s_k)
 
 
 def fourier_matrices(H: int, M: int):
@@ -138,8 +149,9 @@ class HarmonicBalance:
         eq = np.array([k[0] for k in keys])
         P = np.zeros((qs.n, len(keys)))
         P[eq, np.arange(len(keys))] = 1.0
-        diff = np.flatnonzero(qs.differential)
+        diff = np.asarray(qs.derivatives, dtype=np.int64)
         jac = _jacobian_operators(qs, keys, H, tau)
+        jac.update(_anchor_operators(qs, H))
         ops = Operators(E=jnp.asarray(E), Ed=jnp.asarray(Ed), A=jnp.asarray(A),
                         diff=jnp.asarray(diff, dtype=jnp.int32),
                         ia=jnp.asarray([k[1] for k in keys], dtype=jnp.int32),
@@ -181,6 +193,7 @@ class HarmonicBalance:
         return jacobian(self.ops, jnp.asarray(U))
 
     def quadratic(self, Ua, Ub) -> jax.Array:
+        """Q(Ua, Ub); the rows replaced by anchors (if any) hold their quadratic part."""
         return quadratic(self.ops, jnp.asarray(Ua), jnp.asarray(Ub))
 
     def constant(self) -> jax.Array:
@@ -203,7 +216,7 @@ def _jacobian_operators(qs: QuadraticSystem, keys, H: int, tau: np.ndarray) -> d
     and the k = 0 row halved.  For a derivative signal the operator is M(g) @ D.
     """
     n, nsig = qs.n, len(qs.signals)
-    diff_vars = [i for i, d in enumerate(qs.differential) if d]
+    diff_vars = list(qs.derivatives)
     Ag, T_idx, T_sgn = _multiplication_gathers(H, len(tau))
     # structurally nonzero (equation, signal) pairs and the terms feeding them
     pairs_v, pairs_d = {}, {}
@@ -233,6 +246,68 @@ def _jacobian_operators(qs: QuadraticSystem, keys, H: int, tau: np.ndarray) -> d
     return dict(Ag=Ag, T_idx=T_idx, T_sgn=T_sgn, Cv=jnp.asarray(Cv), Cd=jnp.asarray(Cd),
                 v_dest=jnp.asarray(v_dest, dtype=jnp.int32),
                 d_dest=jnp.asarray(d_dest, dtype=jnp.int32))
+
+
+def _anchor_operators(qs: QuadraticSystem, H: int) -> dict:
+    anchors = qs.anchors
+    size = 2 * H + 1
+    z = np.array([a[0] for a in anchors], dtype=np.int32)
+    B = np.array([a[2] for a in anchors], dtype=np.int32)
+    kind = np.array([ANCHOR_KINDS.index(a[1]) for a in anchors], dtype=np.int32)
+    partner = np.arange(len(anchors), dtype=np.int32)
+    for i, a in enumerate(anchors):
+        if a[1] in ("sin", "cos"):
+            other = "cos" if a[1] == "sin" else "sin"
+            partner[i] = next(j for j, b in enumerate(anchors) if b[1] == other and b[2] == a[2])
+    at_zero = np.zeros(size)
+    at_zero[0] = 1.0
+    at_zero[1::2] = 1.0
+    return dict(anc_row=jnp.asarray(z * size, dtype=jnp.int32), anc_z=jnp.asarray(z),
+                anc_B=jnp.asarray(B), anc_kind=jnp.asarray(kind),
+                anc_p=jnp.asarray([a[3] for a in anchors], dtype=float).reshape(-1),
+                anc_partner=jnp.asarray(partner), at_zero=jnp.asarray(at_zero))
+
+
+def anchor_function(ops: Operators, B):
+    """f(B) and f'(B) for every anchor (vectorised over the anchor kinds)."""
+    k, p = ops.anc_kind, ops.anc_p
+    safe = jnp.where((k == 1) | (k == 5), B, 1.0)    # log and pow need B > 0
+    t = jnp.tanh(B)
+    f = jnp.select([k == 0, k == 1, k == 2, k == 3, k == 4],
+                   [jnp.exp(B), jnp.log(safe), jnp.sin(B), jnp.cos(B), t], safe ** p)
+    df = jnp.select([k == 0, k == 1, k == 2, k == 3, k == 4],
+                    [jnp.exp(B), 1.0 / safe, jnp.cos(B), -jnp.sin(B), 1.0 - t * t],
+                    p * safe ** (p - 1.0))
+    return f, df
+
+
+def anchor_values(ops: Operators, U):
+    """(z(0), B(0)) of every anchor."""
+    X = U[:-1].reshape(ops.P.shape[0], -1)
+    return X[ops.anc_z] @ ops.at_zero, X[ops.anc_B] @ ops.at_zero
+
+
+def _with_anchor_rows(ops: Operators, R, U):
+    if ops.anc_row.shape[0] == 0:
+        return R
+    z0, B0 = anchor_values(ops, U)
+    f, _ = anchor_function(ops, B0)
+    return R.at[ops.anc_row].set(z0 - f)
+
+
+def _anchor_jacobian_rows(ops: Operators, J, U):
+    A = ops.anc_row.shape[0]
+    if A == 0:
+        return J
+    size = ops.E.shape[1]
+    _, B0 = anchor_values(ops, U)
+    _, df = anchor_function(ops, B0)
+    rows = jnp.zeros((A, J.shape[1]), dtype=J.dtype)
+    cols = jnp.arange(size)
+    rows = rows.at[jnp.arange(A)[:, None], ops.anc_z[:, None] * size + cols].add(ops.at_zero)
+    rows = rows.at[jnp.arange(A)[:, None], ops.anc_B[:, None] * size + cols].add(
+        -df[:, None] * ops.at_zero)
+    return J.at[ops.anc_row].set(rows)
 
 
 @functools.lru_cache(maxsize=16)
@@ -298,7 +373,7 @@ def bilinear(ops: Operators, Sa, Sb):
 @jax.jit
 def residual(ops: Operators, U):
     S = signals(ops, U, 1.0)
-    return bilinear(ops, S, S)
+    return _with_anchor_rows(ops, bilinear(ops, S, S), U)
 
 
 @jax.jit
@@ -328,7 +403,8 @@ def jacobian_matrix(ops: Operators, U):
         gam = g @ ops.Ag.T                              # (P, 2(4H+1))
         blocks = (gam[:, ops.T_idx[k]] * ops.T_sgn[k] + gam[:, ops.T_idx[k + 1]] * ops.T_sgn[k + 1])
         J4 = J4.at[dest[0], :, dest[1], :].add(blocks)
-    return J4.reshape(n * size, (n + 1) * size)[:, : n * size + 1]
+    J = J4.reshape(n * size, (n + 1) * size)[:, : n * size + 1]
+    return _anchor_jacobian_rows(ops, J, U)
 
 
 @jax.jit

@@ -96,6 +96,8 @@ class QuadraticSystem:
     ----------
     variables: the unknowns, in equation order.
     differential: for each unknown, whether its equation is ``x' = f``.
+    derivatives: indices of the unknowns whose tau-derivative is a signal (the differential
+        unknowns and the arguments and values of transcendental auxiliaries).
     parameter: the continuation parameter (lambda).
     period: n of the period ``n * 2 pi / omega``.
     signals: names of the signals: ``["1", *variables, *derivatives, parameter]``.
@@ -113,6 +115,19 @@ class QuadraticSystem:
     param_symbols: tuple[sp.Symbol, ...]
     auxiliaries: tuple[Auxiliary, ...] = ()
     natural: tuple[str, ...] = ()
+    derivatives: tuple[int, ...] = ()
+
+    @property
+    def anchors(self) -> list[tuple[int, str, int, float]]:
+        """(row unknown z, function, argument unknown B, exponent) of each anchored auxiliary:
+        the mean-value row of z's differential relation is replaced by z(0) = f(B(0))."""
+        out = []
+        for a in self.auxiliaries:
+            if a.anchor is not None:
+                f, B, p = a.anchor
+                out.append((self.variables.index(a.name), f, self.variables.index(B),
+                            0.0 if p is None else float(p)))
+        return out
 
     @property
     def n_natural(self) -> int:
@@ -279,10 +294,13 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
     for aux in recaster.aux:
         variables.append(aux.name)
         parser.sym[aux.name] = recaster.symbols[aux.name]
+        parser.sym[aux.name + "'"] = sp.Symbol(aux.name + "'")
         residuals.append(aux.relation)
         differential.append(False)
     variables = tuple(variables)
-    derivs = tuple(v + "'" for v, d in zip(variables, differential) if d)
+    used = set().union(*(r.free_symbols for r in residuals))
+    derivatives = tuple(i for i, v in enumerate(variables) if parser.sym[v + "'"] in used)
+    derivs = tuple(variables[i] + "'" for i in derivatives)
     signals = ("1", *variables, *derivs, parameter)
     sig_sym = [parser.sym[s] for s in signals[1:]]
     terms = []
@@ -303,7 +321,7 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
                          parameter=parameter, period=system.period, signals=signals,
                          terms=tuple(terms), parameters=dict(system.parameters),
                          param_symbols=tuple(sp.Symbol(p) for p in fixed),
-                         auxiliaries=tuple(recaster.aux),
+                         auxiliaries=tuple(recaster.aux), derivatives=derivatives,
                          natural=tuple(v for v in variables if not v.startswith("aux_")))
     qs.coefficients()  # fail now, naming the term, if a coefficient is not finite
     return qs
@@ -611,9 +629,10 @@ class _Parser:
         return e
 
     def transcendental(self, var, fname, arg, src):
-        raise self.error(var, f"{src!r}: {fname}() of the unknowns cannot be recast into "
-                         "quadratic form yet (only polynomials, divisions, sqrt and rational "
-                         "powers are)")
+        """A function of the unknowns (or of time): kept symbolic for the recast."""
+        if fname == "abs":
+            raise self.error(var, f"{src!r}: abs() is not smooth; use smooth_abs(x, eta)")
+        return _FUNCS[fname](arg)
 
     def smooth(self, var, fname, n, src):
         """Smoothed non-smooth functions, with an explicit regularisation parameter."""

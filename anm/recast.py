@@ -41,8 +41,12 @@ class Auxiliary:
     name: str
     definition: sp.Expr       # in the natural unknowns, parameters, lambda and known signals
     relation: sp.Expr         # quadratic residual (= 0) in unknowns and auxiliaries
-    kind: str                 # "product", "linear", "inverse", "root"
+    kind: str                 # "product", "linear", "inverse", "root", "transcendental"
     positive_root: bool = False   # a root: the principal (positive) branch is meant
+    #: for a differential (transcendental) auxiliary z = f(B): (f, B's name, exponent); the
+    #: constant of its differential relation is fixed by the anchor z(tau=0) = f(B(tau=0)),
+    #: which replaces the mean-value row of the relation in the harmonic balance
+    anchor: tuple | None = None
 
 
 class Recaster:
@@ -101,13 +105,15 @@ class Recaster:
         """Explicit definition of an expression of unknowns and auxiliaries."""
         return e.xreplace(self._definition)
 
-    def _new(self, stem: str, definition, relation_of, kind, positive_root=False) -> sp.Symbol:
+    def _new(self, stem: str, definition, relation_of, kind, positive_root=False,
+             anchor=None) -> sp.Symbol:
         name = self._fresh(stem)
         s = sp.Symbol(name)
         self.symbols[name] = s
+        self.unknowns.add(sp.Symbol(name + "'"))
         self._definition[s] = definition
         relation = relation_of(s)
-        self.aux.append(Auxiliary(name, definition, relation, kind, positive_root))
+        self.aux.append(Auxiliary(name, definition, relation, kind, positive_root, anchor))
         return s
 
     def _fresh(self, stem: str) -> str:
@@ -146,10 +152,99 @@ class Recaster:
                 root = self._root(rb, base, int(q.q))
                 m = int(q.p)
                 return root ** m if m >= 0 else self._inverse(root, self._natural(root)) ** (-m)
-            raise self.error(f"{e}: powers of unknowns with the exponent {p} are recast only "
-                             f"for rational exponents m/q with q <= {_MAX_ROOT}")
-        raise self.error(f"{e} is a function of the unknowns or of time that cannot be recast "
-                         "into quadratic form")
+            if not p.is_real:
+                raise self.error(f"{e} is not a real power")
+            return self._transcendental("pow", rb, base, float(p))
+        if isinstance(e, (sp.exp, sp.log, sp.sin, sp.cos, sp.tanh)):
+            kind = type(e).__name__
+            return self._transcendental(kind, self._rec(e.args[0]), e.args[0])
+        if isinstance(e, (sp.sinh, sp.cosh, sp.tan)):
+            return self._rec(e.rewrite(sp.exp) if not isinstance(e, sp.tan) else
+                             sp.sin(e.args[0]) / sp.cos(e.args[0]))
+        name = type(e).__name__
+        raise self.error(f"{e}: {name}() of the unknowns or of time cannot be recast into "
+                         "quadratic form; recastable: polynomials, divisions, sqrt and powers, "
+                         "exp, log, sin, cos, tan, sinh, cosh, tanh, and the smoothed forms")
+
+    def _argument(self, rb, natural):
+        """The argument of a transcendental function as one unknown B (a linear auxiliary if
+        it is an expression), so that the anchor B(tau=0) is one unknown's value."""
+        reduced = self._reduce(rb)
+        if reduced.is_Symbol and reduced in self._deg_symbols() and reduced != self.lam:
+            return reduced
+        if not (reduced.free_symbols & ((self._deg_symbols() - {self.lam}) | self.known)):
+            raise self.error(f"{natural}: a transcendental function of the continuation "
+                             "parameter alone cannot be recast; continue another parameter "
+                             "or make it a parameter")
+        key = ("lin", sp.expand(natural))
+        if key in self._cache:
+            return self._cache[key]
+        u = self._new(self._stem(natural), natural, lambda s: s - reduced, "linear")
+        self._cache[key] = u
+        return u
+
+    def _transcendental(self, kind, rb, natural, exponent=None):
+        """z = f(B) by its differential relation in tau, anchored at tau = 0 (see Auxiliary)."""
+        key = ("fn", kind, exponent, sp.expand(natural))
+        if key in self._cache:
+            return self._cache[key]
+        B = self._argument(rb, natural)
+        dB = sp.Symbol(str(B) + "'")
+        d = lambda s: sp.Symbol(str(s) + "'")  # noqa: E731
+        stem = self._stem(natural)
+        if kind == "exp":
+            z = self._new(f"exp_{stem}", sp.exp(natural), lambda s: d(s) - s * dB,
+                          "transcendental", anchor=("exp", str(B), None))
+        elif kind == "log":
+            w = self._inverse(B, self.definition(B))
+            z = self._new(f"log_{stem}", sp.log(natural), lambda s: d(s) - w * dB,
+                          "transcendental", anchor=("log", str(B), None))
+        elif kind in ("sin", "cos"):
+            # both, together: s' = c B', c' = -s B'
+            names = {k: self._fresh(f"{k}_{stem}") for k in ("sin", "cos")}
+            sym = {k: sp.Symbol(v) for k, v in names.items()}
+            for k in ("sin", "cos"):
+                self.symbols[names[k]] = sym[k]
+                self.unknowns.add(d(sym[k]))
+                self._definition[sym[k]] = getattr(sp, k)(natural)
+            rel = {"sin": d(sym["sin"]) - sym["cos"] * dB, "cos": d(sym["cos"]) + sym["sin"] * dB}
+            for k in ("sin", "cos"):
+                self.aux.append(Auxiliary(names[k], getattr(sp, k)(natural), rel[k],
+                                          "transcendental", anchor=(k, str(B), None)))
+                self._cache[("fn", k, None, sp.expand(natural))] = sym[k]
+            return sym[kind]
+        elif kind == "tanh":
+            holder = {}
+
+            def rel(s):
+                holder["z"] = s
+                return sp.Integer(0)
+            z = self._new(f"tanh_{stem}", sp.tanh(natural), rel, "transcendental",
+                          anchor=("tanh", str(B), None))
+            sq = self._product(z, z)
+            self._set_relation(z, d(z) - dB + sq * dB)
+        else:  # real power B**p: z' = p z w B' with q = z w
+            w = self._inverse(B, self.definition(B))
+            z = self._new(f"pow_{stem}", natural ** exponent, lambda s: sp.Integer(0),
+                          "transcendental", anchor=("pow", str(B), exponent))
+            q = self._product(z, w)
+            self._set_relation(z, d(z) - exponent * q * dB)
+        self._cache[key] = z
+        return z
+
+    def _set_relation(self, s, relation):
+        for k, a in enumerate(self.aux):
+            if a.name == str(s):
+                self.aux[k] = dataclasses.replace(a, relation=relation)
+
+    def _product(self, a, b):
+        key = tuple(sorted((a, b), key=str))
+        if key not in self._products:
+            stem = f"{key[0]}_sq" if key[0] == key[1] else f"{key[0]}_{key[1]}"
+            self._products[key] = self._new(stem.replace("aux_", ""),
+                                            self.definition(key[0]) * self.definition(key[1]),
+                                            lambda s, a=key[0], b=key[1]: s - a * b, "product")
+        return self._products[key]
 
     def _linear(self, rb, natural, stem) -> sp.Expr:
         """rb itself if of degree <= 1, else a linear auxiliary u = rb."""
@@ -228,14 +323,8 @@ class Recaster:
                 if best is None or score > best[0]:
                     best = (score, i, j, key)
         _, i, j, key = best
-        if key not in self._products:
-            a, b = key
-            stem = f"{a}_sq" if a == b else f"{a}_{b}"
-            da, db = self.definition(a), self.definition(b)
-            self._products[key] = self._new(stem.replace("aux_", ""), da * db,
-                                            lambda s, a=a, b=b: s - a * b, "product")
         rest = [f for k, f in enumerate(factors) if k not in (i, j)]
-        return rest + [self._products[key]]
+        return rest + [self._product(*key)]
 
 
 def _stem(e, names=None) -> str:
