@@ -184,6 +184,23 @@ class QuadraticSystem:
                                  "parameters", where=f"equation {var!r}")
         return c.reshape(len(self.terms))
 
+    def evaluate(self, values: Mapping[str, float], parameters: Mapping[str, float] | None = None):
+        """The residual of every equation at one instant, from signal values.
+
+        `values` maps signal names -- unknowns, derivatives ``"x'"`` (d/dtau), the continuation
+        parameter, known signals ``"cos#m"``/``"sin#m"`` (cos/sin of m tau) -- to numbers.
+        Anchored rows are evaluated as their differential relation (no anchor).
+        """
+        coef = self.coefficients(parameters)
+        sig = np.array([1.0] + [float(values[name]) for name in self.signals[1:]])
+        out = np.zeros(self.n)
+        for t, c in zip(self.terms, coef):
+            known = 1.0
+            for kind, m, p in t.trig:
+                known *= float(values[f"{kind}#{m}"]) ** p
+            out[t.equation] += c * known * sig[t.factors[0]] * sig[t.factors[1]]
+        return out
+
     def describe(self) -> str:
         """The quadratic system as readable text, one residual per unknown."""
         lines = [f"unknowns: {', '.join(self.variables)};  continuation parameter: "

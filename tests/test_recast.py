@@ -1,0 +1,216 @@
+"""Automatic quadratic recast: exactness of the auxiliaries, equal branches, transcendental
+systems against periodic shooting of the natural equations, and its errors."""
+
+import numpy as np
+import pytest
+import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import anm
+from anm import InputError
+from reference import shooting as S
+
+from conftest import SYSTEMS
+
+# -- the auxiliaries are exact: property-based over expression shapes -------------------------
+
+SHAPES = [
+    "x**3", "x**2*y", "x**5", "x**3*y**2", "1/(1 + x**2)", "x/(2 + y)", "sqrt(1 + x**2)",
+    "sqrt(1 + x**2)/(1 + y**2)", "(2 + x)**0.3", "(1 + x**2)**1.5", "(3 + x)**(1/3)",
+    "(2 + y)**(-0.5)", "exp(x)", "exp(-x**2)", "log(2 + x**2)", "sin(x)", "cos(x)*sin(y)",
+    "sin(x)*cos(y)", "tanh(x)", "tan(x/3)", "sinh(x) + cosh(y)", "exp(sin(x))",
+    "sqrt(exp(x) + y**2)", "smooth_abs(x, 0.1)", "smooth_sign(y, 0.1)", "smooth_max(x, y, 0.1)",
+    "smooth_min(x, y, 0.2)", "deadzone(x, 1, 0.05)", "x**4/(1 + exp(y))", "omega*x*y",
+]
+
+
+def _system(expr):
+    return anm.System(
+        name="shape", parameters={"omega": 1.3, "F": 0.2},
+        equations={"x": "x' = y", "y": f"y' = -x + F*cos(omega*t) - ({expr})"},
+        continuation={"parameter": "omega", "start": 0.5, "end": 1.5})
+
+
+@pytest.fixture(scope="module")
+def recast_shapes():
+    out = {}
+    for expr in SHAPES:
+        qs = anm.build(_system(expr))
+        nat = sp.sympify(expr.replace("smooth_", "_s_"), locals=_SMOOTH_LOCALS)
+        out[expr] = (qs, nat)
+    return out
+
+
+_x, _y, _eta = sp.symbols("x y eta")
+_SMOOTH_LOCALS = {
+    "_s_abs": lambda x, e: sp.sqrt(x**2 + e**2),
+    "_s_sign": lambda x, e: x / sp.sqrt(x**2 + e**2),
+    "_s_max": lambda x, y, e: (x + y + sp.sqrt((x - y) ** 2 + e**2)) / 2,
+    "_s_min": lambda x, y, e: (x + y - sp.sqrt((x - y) ** 2 + e**2)) / 2,
+    "deadzone": lambda x, h, e: x + (sp.sqrt((x - h) ** 2 + 4 * e**2) - sp.sqrt((x + h) ** 2 + 4 * e**2)) / 2,
+    "x": _x, "y": _y, "omega": sp.Symbol("omega"),
+}
+
+
+def test_at_least_fifteen_shapes_and_all_recast_quadratic(recast_shapes):
+    assert len(SHAPES) >= 15
+    for expr, (qs, _) in recast_shapes.items():
+        assert all(t.degree <= 2 for t in qs.terms), expr
+        assert qs.auxiliaries or expr == "omega*x*y", expr
+
+
+@settings(max_examples=40, deadline=None)
+@given(x=st.floats(-1.4, 1.4), y=st.floats(-0.9, 1.4), dx=st.floats(-2, 2), dy=st.floats(-2, 2),
+       tau=st.floats(0, 2 * np.pi), omega=st.floats(0.5, 1.5))
+def test_auxiliaries_satisfy_relations_and_recast_equals_natural(recast_shapes, x, y, dx, dy,
+                                                                 tau, omega):
+    for expr, (qs, nat) in recast_shapes.items():
+        values = {"x": x, "y": y, "omega": omega, "x'": dx,
+                  "cos#1": np.cos(tau), "sin#1": np.sin(tau)}
+        subs = {_x: x, _y: y, sp.Symbol("omega"): omega}
+        # auxiliaries from their explicit definitions, derivatives by the chain rule
+        for aux in qs.auxiliaries:
+            d = aux.definition.subs({sp.Symbol("omega"): omega})
+            values[aux.name] = float(d.subs(subs))
+            values[aux.name + "'"] = float((sp.diff(d, _x) * dx + sp.diff(d, _y) * dy).subs(subs))
+        values["y'"] = dy
+        R = qs.evaluate(values)
+        scale = 1 + max(abs(v) for v in values.values())
+        # every defining relation holds (rows of the auxiliaries) ...
+        assert np.max(np.abs(R[2:]), initial=0) < 1e-12 * scale, (expr, R)
+        # ... and the recast right side equals the natural one
+        natural = omega * dy - (-x + 0.2 * np.cos(tau) - float(nat.subs(subs)))
+        assert abs(R[1] - natural) < 1e-12 * scale, (expr, R[1], natural)
+        assert abs(R[0] - (omega * dx - y)) < 1e-12 * scale
+
+
+def test_common_subexpressions_share_auxiliaries():
+    qs = anm.build(_system("x**3 + x**2*sqrt(1 + x**2) + 1/sqrt(1 + x**2) + sin(x)*cos(x)"))
+    names = [a.name for a in qs.auxiliaries]
+    assert sum(n.startswith("aux_sqrt") for n in names) == 1
+    assert sum(n.startswith("aux_sin") for n in names) == 1 and sum(n.startswith("aux_cos") for n in names) == 1
+    assert sum(a.kind == "product" and a.definition == _x**2 for a in qs.auxiliaries) == 1
+    assert len(names) <= 6, names
+
+
+# -- same branches as the hand recast -------------------------------------------------------
+
+def test_natural_duffing_equals_hand_recast():
+    hand = anm.load_system(SYSTEMS / "duffing.yaml")
+    p = hand.parameters
+    for eqs in ({"x": "x' = v", "v": "v' = -2*zeta*v - x - gamma*x**3 + F*cos(omega*t)"},
+                {"x": "x'' = -2*zeta*x' - x - gamma*x**3 + F*cos(omega*t)"}):
+        nat = anm.System(name="natural", parameters=p, equations=eqs, harmonics=7,
+                         continuation={"parameter": "omega", "start": 0.5, "end": 1.6})
+        b_nat, b_hand = anm.continuation(nat), anm.continuation(hand)
+        assert len(b_nat) == len(b_hand)
+        np.testing.assert_allclose(b_nat.coefficients("x"), b_hand.coefficients("x"), atol=1e-10)
+        np.testing.assert_allclose(b_nat.param, b_hand.param, atol=1e-10)
+        np.testing.assert_allclose([f["param"] for f in b_nat.folds()],
+                                   [f["param"] for f in b_hand.folds()], atol=1e-10)
+
+
+GEAR_NATURAL = ("x'' = F - 2*zeta*x' - (1 + dk/pi*(sin(pi*d)*cos(omega*t)"
+                " + sin(2*pi*d)/2*cos(2*omega*t) + sin(3*pi*d)/3*cos(3*omega*t)"
+                " + sin(4*pi*d)/4*cos(4*omega*t) + sin(5*pi*d)/5*cos(5*omega*t)"
+                " + sin(6*pi*d)/6*cos(6*omega*t) + sin(7*pi*d)/7*cos(7*omega*t)"
+                " + sin(8*pi*d)/8*cos(8*omega*t)))*deadzone(x, 1, eta)")
+
+
+def test_natural_gear_pair_with_deadzone_equals_eq29():
+    hand = anm.load_system(SYSTEMS / "gear_pair.yaml")           # eq. 29, recast by hand
+    nat = hand.replace(equations={"x": GEAR_NATURAL}, initial_guess={"x": 1.47})   # eq. 26
+    b_nat, b_hand = anm.continuation(nat), anm.continuation(hand)
+    assert b_nat.status == b_hand.status == "end"
+    np.testing.assert_allclose([f["param"] for f in b_nat.folds()],
+                               [f["param"] for f in b_hand.folds()], rtol=1e-9)
+    for w in (0.4, 0.78, 1.2):
+        a_nat = b_nat.amplitude("x", U=np.array(b_nat.at(w)))
+        a_hand = b_hand.amplitude("x", U=np.array(b_hand.at(w)))
+        np.testing.assert_allclose(np.sort(a_nat), np.sort(a_hand), rtol=1e-8)
+
+
+# -- transcendental systems against shooting of the natural equations ------------------------
+
+TRANSCENDENTAL = [
+    # name, equation, natural rhs, omegas
+    ("pendulum", "x'' = -2*zeta*x' - sin(x) + F*cos(omega*t)",
+     lambda x, v: -0.1 * v - np.sin(x), (0.6, 0.9, 1.2)),
+    ("exponential", "x'' = -2*zeta*x' - (exp(x) - 1) + F*cos(omega*t)",
+     lambda x, v: -0.1 * v - (np.exp(x) - 1), (0.6, 0.95, 1.3)),
+    ("rational", "x'' = -2*zeta*x' - x - 2*x**3/(1 + x**2) + F*cos(omega*t)",
+     lambda x, v: -0.1 * v - x - 2 * x**3 / (1 + x**2), (0.7, 1.0, 1.4)),
+    ("tanh-log", "x'' = -2*zeta*x' - tanh(x) - 0.2*log(1 + x**2) + F*cos(omega*t)",
+     lambda x, v: -0.1 * v - np.tanh(x) - 0.2 * np.log(1 + x**2), (0.6, 0.9, 1.3)),
+]
+
+
+@pytest.mark.parametrize("name, eq, f, omegas", TRANSCENDENTAL, ids=[t[0] for t in TRANSCENDENTAL])
+def test_transcendental_systems_match_shooting(name, eq, f, omegas):
+    s = anm.System(name=name, parameters={"zeta": 0.05, "F": 0.1, "omega": 0.5},
+                   equations={"x": eq}, harmonics=20,
+                   continuation={"parameter": "omega", "start": 0.5, "end": 1.5})
+    b = anm.continuation(s)
+    assert b.status == "end"
+    for w in omegas:
+        pts = b.at(w)
+        assert len(pts) == 1
+        X, V = b.coefficients("x", pts[0]), b.coefficients("x_dot", pts[0])
+
+        def rhs(t, y, w=w):
+            return [y[1], f(y[0], y[1]) + 0.1 * np.cos(w * t)]
+
+        y0, info = S.periodic_orbit(rhs, np.array([X[0] + X[1::2].sum(), V[0] + V[1::2].sum()]),
+                                    2 * np.pi / w)
+        # the orbit itself, at 64 instants, and its positive peak
+        _, Y = S.orbit_samples(rhs, y0, 2 * np.pi / w, 64)
+        xt = anm.branch.synthesize(X, 2 * np.pi * np.arange(64) / 64)
+        assert np.max(np.abs(xt - Y[:, 0])) < 1e-6
+        peak = S.orbit_max(rhs, y0, 2 * np.pi / w)[0]
+        assert float(anm.branch.max_abs(np.r_[X[0] + 10, X[1:]])[0]) - 10 == \
+            pytest.approx(peak, rel=1e-6)
+
+
+# -- errors -------------------------------------------------------------------------------
+
+def _err(eqs, **kw):
+    s = anm.System(name="e", parameters={"omega": 1.0, "eta": 0.1},
+                   equations=eqs, continuation={"parameter": "omega", "start": 0.5, "end": 1.5},
+                   **kw)
+    with pytest.raises((InputError, anm.ConvergenceError)) as exc:
+        anm.continuation(s, max_steps=2)
+    return str(exc.value)
+
+
+@pytest.mark.parametrize("fn, smooth", [("abs(x)", "smooth_abs(x, eta)"),
+                                       ("sign(x)", "smooth_sign(x, eta)"),
+                                       ("max(x, 0)", "smooth_max(x, y, eta)"),
+                                       ("min(x, 1)", "smooth_min(x, y, eta)"),
+                                       ("Heaviside(x)", "smooth_sign(x, eta)")])
+def test_non_smooth_functions_name_their_smoothed_form(fn, smooth):
+    msg = _err({"x": f"x' = -{fn}"})
+    assert "not smooth" in msg and smooth in msg and "equation 'x'" in msg
+
+
+def test_function_that_cannot_be_recast_is_named():
+    msg = _err({"x": "x' = -atan(x)"})
+    assert "atan() of the unknowns" in msg and "cannot be recast" in msg and "recastable" in msg
+
+
+def test_auxiliary_name_clashes():
+    assert "reserved for the auxiliaries" in _err({"aux_y": "aux_y' = -aux_y"})
+    msg = _err({"x": "x'' = -x", "x_dot": "0 = x_dot - 1"})
+    assert "introduces its velocity 'x_dot'" in msg and "already a user name" in msg
+
+
+@pytest.mark.parametrize("eq, guess, words", [
+    ("x' = -x + sqrt(x)", None, ["singular recast", "x reaches", "<= 0"]),
+    ("x' = -x + sqrt(x - 2)", {"x": 1.0}, ["singular recast", "x - 2"]),
+    ("x' = -x + 1/(x - 1)", {"x": {"c0": 1.0, "c1": 0.5}}, ["singular recast", "denominator"]),
+    ("x' = -x + log(x)", {"x": -1.0}, ["singular recast", "log"]),
+])
+def test_singular_recast_at_the_start_point(eq, guess, words):
+    msg = _err({"x": eq}, initial_guess=guess)
+    for w in words:
+        assert w in msg, msg
