@@ -31,6 +31,13 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
     c.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show tracebacks")
+    r = sub.add_parser("recast", help="print the quadratic form of a system and optionally "
+                       "write it as a system file")
+    r.add_argument("system", help="system YAML file")
+    r.add_argument("-o", "--output", help="write the quadratic form as YAML (accepted by "
+                   "`anm continue` unchanged)")
+    r.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show tracebacks")
     k = sub.add_parser("check", help="validate a system file and print its quadratic form")
     k.add_argument("system", help="system YAML file")
     k.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
@@ -43,7 +50,7 @@ def main(argv=None) -> int:
     try:
         if args.command == "continue":
             return _continue(args)
-        if args.command == "check":
+        if args.command in ("check", "recast"):
             return _check(args)
     except KeyboardInterrupt:
         print("anm: interrupted", file=sys.stderr)
@@ -72,8 +79,12 @@ def _check(args) -> int:
 
     system = load_system(args.system)
     qs = build(system)
-    print(f"{system.name}: {qs.n} unknowns, {len(qs.terms)} terms, harmonics {system.harmonics}")
+    print(f"{system.name}: {qs.n} unknowns ({len(qs.auxiliaries)} auxiliaries from the recast), "
+          f"{len(qs.terms)} terms, harmonics {system.harmonics}")
     print(qs.describe())
+    if getattr(args, "output", None):
+        Path(args.output).write_text(qs.to_yaml(system))
+        print(f"wrote {args.output}")
     return 0
 
 

@@ -184,7 +184,7 @@ def initial_vector(hb: HarmonicBalance, guess: Mapping | None, lam: float,
 def fill_auxiliaries(hb: HarmonicBalance, U: np.ndarray, parameters=None) -> None:
     """Set the auxiliaries' coefficients in U from their definitions and the natural unknowns."""
     qs = hb.qs
-    if not qs.auxiliaries:
+    if not qs.auxiliaries and not qs.definitions:
         return
     from .hbm import fourier_matrices
     from .recast import evaluate_auxiliaries
@@ -199,7 +199,7 @@ def fill_auxiliaries(hb: HarmonicBalance, U: np.ndarray, parameters=None) -> Non
     for k in m:
         values[f"cos#{k}"] = np.cos(k * tau)
         values[f"sin#{k}"] = np.sin(k * tau)
-    samples = evaluate_auxiliaries(qs.auxiliaries, values)
+    samples = evaluate_auxiliaries((*qs.definitions, *qs.auxiliaries), values)
     for name, v in samples.items():
         i = qs.variables.index(name)
         X[i] = A @ np.broadcast_to(v, tau.shape)

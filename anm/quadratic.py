@@ -46,6 +46,7 @@ _NONSMOOTH = {"abs": "smooth_abs(x, eta)", "sign": "smooth_sign(x, eta)",
               "max": "smooth_max(x, y, eta)", "min": "smooth_min(x, y, eta)",
               "Heaviside": "(1 + smooth_sign(x, eta))/2", "heaviside": "(1 + smooth_sign(x, eta))/2"}
 _SMOOTH = ("smooth_abs", "smooth_sign", "smooth_max", "smooth_min", "deadzone")
+_RATE = "__rate"   # internal name of y' in a right side
 
 
 def _smooth_expr(fname, args):
@@ -116,13 +117,17 @@ class QuadraticSystem:
     auxiliaries: tuple[Auxiliary, ...] = ()
     natural: tuple[str, ...] = ()
     derivatives: tuple[int, ...] = ()
+    definitions: tuple[Auxiliary, ...] = ()
+    #: per equation: "differential" (x' = f, balanced with omega), "rate" (a relation between
+    #: rates, balanced in tau) or "algebraic"
+    forms: tuple[str, ...] = ()
 
     @property
     def anchors(self) -> list[tuple[int, str, int, float]]:
         """(row unknown z, function, argument unknown B, exponent) of each anchored auxiliary:
         the mean-value row of z's differential relation is replaced by z(0) = f(B(0))."""
         out = []
-        for a in self.auxiliaries:
+        for a in (*self.definitions, *self.auxiliaries):
             if a.anchor is not None:
                 f, B, p = a.anchor
                 out.append((self.variables.index(a.name), f, self.variables.index(B),
@@ -213,15 +218,83 @@ class QuadraticSystem:
                 fac = [self.signals[f] for f in t.factors if f != ONE]
                 fac += [f"{k}({m}*tau)" + (f"**{p}" if p > 1 else "") for k, m, p in t.trig]
                 parts.append(f"({t.coefficient})" + "".join("*" + f for f in fac))
-            kind = "differential" if self.differential[i] else "algebraic"
+            kind = self.forms[i] if self.forms else "?"
             lines.append(f"  R[{var}] ({kind}) = " + (" + ".join(parts) or "0"))
+        defs = [*self.definitions, *self.auxiliaries]
+        if defs:
+            lines.append("definitions:")
+            for a in defs:
+                anchor = " (anchored at t = 0)" if a.anchor else ""
+                lines.append(f"  {a.name} = {_printable(a.definition, self.period)}{anchor}")
         return "\n".join(lines)
+
+    def residual_expression(self, i: int) -> sp.Expr:
+        """Residual of equation i as a sympy expression of the signals (names as in
+        `signals`: ``x``, ``x'`` for d/dtau, the continuation parameter)."""
+        out = sp.Integer(0)
+        for t in self.terms:
+            if t.equation != i:
+                continue
+            e = t.coefficient
+            for kind, m, p in t.trig:
+                e = e * sp.Symbol(f"{kind}#{m}") ** p
+            for f in t.factors:
+                if f != ONE:
+                    e = e * sp.Symbol(self.signals[f])
+            out += e
+        return out
+
+    def to_yaml(self, system) -> str:
+        """This quadratic form as a system file that ``anm continue`` accepts unchanged."""
+        import yaml
+
+        omega = sp.Symbol("omega")
+        eqs = {}
+        for i, var in enumerate(self.variables):
+            R = self.residual_expression(i)
+            form = self.forms[i]
+            if form == "algebraic":
+                eqs[var] = f"0 = {_printable(R, self.period)}"
+                continue
+            rate = sp.Symbol(var + "'")
+            lhs = rate * (omega / self.period if form == "differential" else 1)
+            rhs = sp.expand(lhs - R)
+            if rate in rhs.free_symbols:
+                raise InputError(f"cannot write the equation of {var!r} as {var}' = ...")
+            eqs[var] = f"{var}' = {_printable(rhs, self.period)}"
+        defs = {a.name: _printable(a.definition, self.period)
+                for a in (*self.definitions, *self.auxiliaries)}
+        d = {"name": f"{system.name}_quadratic",
+             "description": f"quadratic form of {system.name!r}, written by `anm recast`"
+                            + (f": {system.description}" if system.description else ""),
+             "recast": False, "parameters": dict(system.parameters), "equations": eqs}
+        if defs:
+            d["definitions"] = defs
+        d["harmonics"] = system.harmonics
+        d["period"] = system.period
+        if system.continuation is not None:
+            d["continuation"] = dataclasses.asdict(system.continuation)
+        if system.initial_guess:
+            d["initial_guess"] = {k: v for k, v in system.initial_guess.items()}
+        return yaml.safe_dump(d, sort_keys=False, width=100)
 
 
 @functools.lru_cache(maxsize=256)
 def _coefficient_function(symbols, coeffs):
     """Compiled numerical function of the fixed parameters returning all coefficients."""
     return sp.lambdify(symbols, list(coeffs), "math")
+
+
+def _printable(e, period: int) -> str:
+    """sympy expression -> equation text: known signals back to cos(k*omega*t)."""
+    omega, t = sp.Symbol("omega"), sp.Symbol("t")
+    subs = {}
+    for s in e.free_symbols:
+        name = str(s)
+        if "#" in name:
+            kind, m = name.split("#")
+            subs[s] = getattr(sp, kind)(sp.Integer(int(m)) / period * omega * t)
+    return sp.sstr(e.xreplace(subs))
 
 
 def _trig_harmonic(trig) -> int:
@@ -275,9 +348,10 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
     orders = {var: _equation_order(system, var) for var in system.equations}
     variables = []
     for var in system.equations:
-        if var.startswith("aux_"):
+        if var.startswith("aux_") and system.recast:
             raise InputError(f"the unknown name {var!r} starts with 'aux_', which is reserved for "
-                             "the auxiliaries of the automatic recast: rename it",
+                             "the auxiliaries of the automatic recast: rename it (or set "
+                             "`recast: false` for a system already in quadratic form)",
                              source=system.source, line=system.equation_line(var))
         variables.append(var)
         if orders[var] == 2:
@@ -295,6 +369,14 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
         for name, r, is_diff in parser.equation(var, system.equations[var]):
             natural.append((var, name, r))
             differential.append(is_diff)
+    defined = []
+    for name, text in (system.definitions or {}).items():
+        if name not in variables:
+            raise InputError(f"`definitions` names {name!r}, which is not an unknown",
+                             source=system.source, line=system.lines.get(f"definitions.{name}"))
+        expr = parser.expr(name, text)
+        anchor = parser.definition_anchor(name, expr) if name in parser.rate_vars else None
+        defined.append(Auxiliary(name, expr, sp.Integer(0), "definition", anchor=anchor))
     recaster = Recaster(unknowns=[parser.sym[v] for v in variables] + [parser.params[parameter]]
                         + [parser.sym[v + "'"] for v in variables],
                         known=parser.trig_syms, taken=[*variables, *system.parameters],
@@ -315,6 +397,9 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
         residuals.append(aux.relation)
         differential.append(False)
     variables = tuple(variables)
+    forms = ["rate" if name in parser.rate_vars else ("differential" if d else "algebraic")
+             for (_, name, _), d in zip(natural, differential)]
+    forms += ["rate" if a.anchor is not None else "algebraic" for a in recaster.aux]
     used = set().union(*(r.free_symbols for r in residuals))
     derivatives = tuple(i for i, v in enumerate(variables) if parser.sym[v + "'"] in used)
     derivs = tuple(variables[i] + "'" for i in derivatives)
@@ -339,6 +424,7 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
                          terms=tuple(terms), parameters=dict(system.parameters),
                          param_symbols=tuple(sp.Symbol(p) for p in fixed),
                          auxiliaries=tuple(recaster.aux), derivatives=derivatives,
+                         definitions=tuple(defined), forms=tuple(forms),
                          natural=tuple(v for v in variables if not v.startswith("aux_")))
     qs.coefficients()  # fail now, naming the term, if a coefficient is not finite
     return qs
@@ -390,6 +476,7 @@ class _Parser:
         self.used_params: set[str] = set()
         self.unknown_syms = {self.sym[v] for v in self.variables} | {self.params[parameter]}
         self.trig_syms: dict[sp.Symbol, tuple[str, int]] = {}
+        self.rate_vars: set[str] = set()
 
     # -- errors --------------------------------------------------------------------------
 
@@ -427,6 +514,9 @@ class _Parser:
                                  f"listed under {var!r} ({hint}): each unknown needs its own "
                                  f"equation, \"{var}' = ...\" or \"0 = ...\"")
             f = self.expr(var, rhs)
+            rates = {self.sym[v + "'"] for v in self.variables} & f.free_symbols
+            if rates:
+                return [(var, self.rate_relation(var, primes, f), True)]
             lam = self.params[self.parameter]
             omega = lam if self.parameter == "omega" else self._omega(var)
             d = omega / self.system.period
@@ -445,6 +535,38 @@ class _Parser:
                              f"{lhs!r}")
         return [(var, self.expr(var, rhs), False)]
 
+    def rate_relation(self, var, primes, f):
+        """z' = f with rates in f (every term with exactly one rate factor): a relation between
+        rates, balanced in tau without the omega factor; its constant is fixed by the anchor
+        z(0) = definition(z) at tau = 0 (the `definitions` entry of z)."""
+        if len(primes) != 1:
+            raise self.error(var, "rates (y') may appear only in a first-order equation z' = ...")
+        rate_syms = {self.sym[v + "'"] for v in self.variables}
+        for term in sp.Add.make_args(sp.expand(f)):
+            n = sum(int(p) for b, p in term.as_powers_dict().items() if b in rate_syms)
+            if n != 1:
+                raise self.error(var, f"in a relation between rates every term must contain "
+                                 f"exactly one rate (y'); the term {term} has {n}")
+        if var not in (self.system.definitions or {}):
+            raise self.error(var, f"the relation between rates {var}' = ... fixes {var} only up "
+                             "to a constant: give its explicit definition, e.g. "
+                             f"definitions: {{{var}: \"exp(x)\"}}, whose value at t = 0 "
+                             "anchors it")
+        self.rate_vars.add(var)
+        return self.sym[var + "'"] - f
+
+    def definition_anchor(self, var, expr):
+        """(function, argument, exponent) of a definition f(B), B an unknown."""
+        if isinstance(expr, (sp.exp, sp.log, sp.sin, sp.cos, sp.tanh)) and expr.args[0].is_Symbol \
+                and str(expr.args[0]) in self.variables:
+            return (type(expr).__name__, str(expr.args[0]), None)
+        if expr.is_Pow and expr.base.is_Symbol and str(expr.base) in self.variables and \
+                expr.exp.is_number:
+            return ("pow", str(expr.base), float(expr.exp))
+        raise self.error(var, f"the definition {expr} of an unknown with a relation between "
+                         "rates must be exp, log, sin, cos or tanh of one unknown, or a real "
+                         "power of one unknown")
+
     def strict(self, var, r):
         """With ``recast: false``: reject what only the recast could make quadratic."""
         off = " (automatic recast is off: set `recast: true`, or introduce the auxiliary yourself)"
@@ -461,14 +583,16 @@ class _Parser:
                                  "\"0 = y*y - (...)\"" + off)
 
     def _velocities(self, var, rhs: str) -> str:
-        """In a right side, y' of a second-order unknown y is its velocity y_dot."""
+        """In a right side, y' of a second-order unknown y is its velocity y_dot; any other
+        y' is a rate (allowed only in a relation between rates, see `equation`)."""
         def sub(m):
             name = m.group(1)
             if self.orders.get(name) == 2:
                 return name + "_dot"
-            raise self.error(var, f"{name}' may appear in a right side only when {name} has a "
-                             f"second-order equation ({name}'' = ...); otherwise a derivative "
-                             f"(') may only stand on the left side, as \"{var}' = ...\"")
+            if name in self.variables:
+                return name + _RATE
+            raise self.error(var, f"{name}' is the derivative of {name!r}, which is not an "
+                             "unknown")
         rhs = re.sub(r"\b([A-Za-z_]\w*)\s*'(?!')", sub, rhs)
         if "'" in rhs:
             raise self.error(var, "a derivative (') may only stand on the left side, as "
@@ -545,6 +669,8 @@ class _Parser:
     def name(self, var, name) -> sp.Expr:
         if name in self.variables:
             return self.sym[name]
+        if name.endswith(_RATE) and name[: -len(_RATE)] in self.variables:
+            return self.sym[name[: -len(_RATE)] + "'"]
         if name in self.params:
             self.used_params.add(name)
             return self.params[name]

@@ -97,7 +97,7 @@ class ContinuationSettings:
 
 CONTINUATION_KEYS = {f.name for f in dataclasses.fields(ContinuationSettings)}
 TOP_KEYS = ("name", "description", "parameters", "equations", "harmonics", "period",
-            "continuation", "initial_guess", "output", "recast")
+            "continuation", "initial_guess", "output", "recast", "definitions")
 
 
 def _finite(v) -> bool:
@@ -130,6 +130,9 @@ class System:
     description, output: free text; default output path of ``anm continue``.
     recast: recast natural equations to quadratic form automatically (default True); with
         False every equation must already be quadratic, as MANLAB requires.
+    definitions: explicit definitions of unknowns (e.g. {"v1": "sqrt((x - 1)**2 + 4*eta**2)"}):
+        their initial guesses are computed from them, and an unknown with a relation between
+        rates (``z' = z*x'``) is anchored by its definition at t = 0 (``exp(x)``).
     source, text, lines: where the description came from (file name, full text, and the
         YAML line of each key) -- used in error messages and stored in result files.
     """
@@ -144,6 +147,7 @@ class System:
     description: str = ""
     output: str | None = None
     recast: bool = True
+    definitions: Mapping[str, str] | None = None
     source: str | None = None
     text: str | None = None
     lines: Mapping[str, int] = dataclasses.field(default_factory=dict, repr=False)
@@ -198,6 +202,11 @@ class System:
             raise err(f"continuation parameter {self.continuation.parameter!r} is not among "
                       f"the parameters ({_names(params)}){_suggest(self.continuation.parameter, params)}",
                       "continuation.parameter")
+        if self.definitions is not None:
+            if not isinstance(self.definitions, Mapping) or not all(
+                    isinstance(k, str) and isinstance(v, str) for k, v in self.definitions.items()):
+                raise err("`definitions` must map unknowns to expressions (strings)", "definitions")
+            object.__setattr__(self, "definitions", dict(self.definitions))
         if not isinstance(self.recast, bool):
             raise err(f"`recast` must be true or false, got {self.recast!r}", "recast")
         if self.initial_guess is not None:
@@ -260,7 +269,8 @@ class System:
                    parameters=data["parameters"], harmonics=data.get("harmonics", 5),
                    period=data.get("period", 1), continuation=data.get("continuation"),
                    initial_guess=data.get("initial_guess"), description=desc, output=out,
-                   recast=data.get("recast", True), source=source, text=text, lines=lines)
+                   recast=data.get("recast", True), definitions=data.get("definitions"),
+                   source=source, text=text, lines=lines)
 
     @staticmethod
     def _error_static(message, key, source, lines):
@@ -295,6 +305,8 @@ class System:
             d["output"] = self.output
         if not self.recast:
             d["recast"] = False
+        if self.definitions:
+            d["definitions"] = dict(self.definitions)
         return d
 
     @property

@@ -214,3 +214,56 @@ def test_singular_recast_at_the_start_point(eq, guess, words):
     msg = _err({"x": eq}, initial_guess=guess)
     for w in words:
         assert w in msg, msg
+
+
+# -- `anm recast`: the written quadratic form is accepted unchanged ---------------------------
+
+@pytest.mark.parametrize("name", ["gear_pair_natural.yaml", "pendulum"])
+def test_recast_cli_writes_a_quadratic_system_that_continues_identically(tmp_path, name, capsys):
+    from anm.cli import main
+
+    if name == "pendulum":
+        src = tmp_path / "pendulum.yaml"
+        src.write_text("name: pendulum\nparameters: {zeta: 0.05, F: 0.1, omega: 0.5}\n"
+                       "equations:\n  x: \"x'' = -2*zeta*x' - sin(x) + F*cos(omega*t)\"\n"
+                       "harmonics: 15\ncontinuation: {parameter: omega, start: 0.5, end: 1.5}\n")
+    else:
+        src = SYSTEMS / name
+    out = tmp_path / "quadratic.yaml"
+    assert main(["recast", str(src), "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "definitions:" in printed and "aux_" in printed
+    quad = anm.load_system(out)
+    assert not quad.recast and quad.definitions
+    assert not anm.build(quad).auxiliaries          # nothing left to recast
+    b_nat = anm.continuation(anm.load_system(src))
+    b_quad = anm.continuation(quad)
+    np.testing.assert_allclose(b_quad.points, b_nat.points, atol=1e-12)
+
+
+def test_hand_written_rate_relation_with_definition():
+    # the exponential oscillator written the way `anm recast` writes it
+    s = anm.System(name="e", parameters={"zeta": 0.05, "F": 0.1, "omega": 0.5}, recast=False,
+                   equations={"x": "x' = v", "v": "v' = -2*zeta*v - (e - 1) + F*cos(omega*t)",
+                              "e": "e' = e*x'"},
+                   definitions={"e": "exp(x)"}, harmonics=20,
+                   continuation={"parameter": "omega", "start": 0.5, "end": 1.5})
+    nat = s.replace(equations={"x": "x'' = -2*zeta*x' - (exp(x) - 1) + F*cos(omega*t)"},
+                    definitions=None, recast=True)
+    np.testing.assert_allclose(anm.continuation(s).coefficients("x"),
+                               anm.continuation(nat).coefficients("x"), atol=1e-12)
+
+
+@pytest.mark.parametrize("eqs, defs, words", [
+    ({"x": "x' = v", "v": "v' = -e", "e": "e' = e*x'"}, None, ["up to a constant", "definitions"]),
+    ({"x": "x' = v", "v": "v' = -e", "e": "e' = e*x' + x"}, {"e": "exp(x)"}, ["exactly one rate"]),
+    ({"x": "x' = v", "v": "v' = -e", "e": "e' = e*x'"}, {"e": "exp(x + 1)"}, ["of one unknown"]),
+    ({"x": "x' = v", "v": "v' = -x"}, {"y": "x"}, ["not an unknown"]),
+])
+def test_rate_relation_errors(eqs, defs, words):
+    s = anm.System(name="e", parameters={"omega": 1.0}, equations=eqs, definitions=defs,
+                   recast=False, continuation={"parameter": "omega", "start": 0.5, "end": 1.5})
+    with pytest.raises(InputError) as exc:
+        anm.build(s)
+    for w in words:
+        assert w in str(exc.value), str(exc.value)
