@@ -248,21 +248,22 @@ class Branch:
     def at(self, value: float) -> list[np.ndarray]:
         """All points of the continuous branch where the continuation parameter equals `value`
         (root finding on the step series), in branch order."""
-        out = []
+        found: list[float] = []
         for st in self.steps:
             grid = np.linspace(0.0, st.length, 65)
             lam = st.evaluate(grid)[:, -1] - value
-            for j in range(len(grid) - 1):
-                if lam[j] == 0.0 and (j > 0 or st is self.steps[0]):
-                    out.append(st.evaluate(grid[j]))
-                elif lam[j] * lam[j + 1] < 0:
+            for j in range(len(grid)):
+                if lam[j] == 0.0:
+                    found.append(st.s0 + grid[j])
+                elif j + 1 < len(grid) and lam[j] * lam[j + 1] < 0:
                     a = brentq(lambda x: st.evaluate(x)[-1] - value, grid[j], grid[j + 1],
                                xtol=1e-15, rtol=1e-15)
-                    out.append(st.evaluate(a))
-        if self.steps:
-            last = self.steps[-1]
-            if last.evaluate(last.length)[-1] == value:
-                out.append(last.evaluate(last.length))
+                    found.append(st.s0 + a)
+        out, last = [], None
+        for s in sorted(found):
+            if last is None or s - last > 1e-12 * max(1.0, self.length):
+                out.append(self.evaluate(min(s, self.length)))
+            last = s
         return out
 
     def peak(self, var: str, harmonic: int | None = None) -> dict:

@@ -73,6 +73,23 @@ def _one_line(exc) -> str:
     return " ".join(str(exc).split())
 
 
+def _check_writable(path: Path, what: str) -> None:
+    """Fail before the computation, not after it, on a path that cannot be written."""
+    import os
+
+    from .errors import InputError
+
+    if path.is_dir():
+        raise InputError(f"the {what} path {path} is a directory: give a file name")
+    parent = path.parent if str(path.parent) else Path(".")
+    probe = parent
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK):
+        raise InputError(f"cannot write the {what} file {path}: {probe} is not a writable "
+                         "directory")
+
+
 def _check(args) -> int:
     from .quadratic import build
     from .system import load_system
@@ -107,6 +124,21 @@ def _continue(args) -> int:
 
         raise InputError(f"--var {args.var!r} is not an unknown ({', '.join(system.equations)})")
     out = Path(args.output or system.output or Path(args.system).with_suffix(".h5").name)
+    png = None if args.no_plot else (Path(args.plot) if args.plot else out.with_suffix(".png"))
+    _check_writable(out, "output")
+    if png is not None:
+        _check_writable(png, "plot")
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from matplotlib.figure import Figure
+
+        kinds = Figure().canvas.get_supported_filetypes()
+        if png.suffix.lstrip(".").lower() not in kinds:
+            from .errors import InputError
+
+            raise InputError(f"--plot {png}: unknown image type {png.suffix!r}; use one of "
+                             f"{', '.join('.' + k for k in sorted(kinds))}")
     t0 = time.perf_counter()
     branch = continuation(system, progress=not args.no_progress, **overrides)
     branch.save(out, settings={"command": "anm continue", "overrides": overrides})
@@ -124,10 +156,9 @@ def _continue(args) -> int:
         f"  wall time {wall:.2f} s (continuation {s['wall_time']:.3f} s)",
         f"  wrote {out}",
     ]
-    if not args.no_plot:
+    if png is not None:
         from .plot import branch_diagram
 
-        png = Path(args.plot) if args.plot else out.with_suffix(".png")
         branch_diagram(branch, var=args.var, path=png)
         lines.append(f"  wrote {png}")
     print("\n".join(lines))

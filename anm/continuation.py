@@ -33,7 +33,7 @@ from scipy.optimize import brentq
 from .branch import Branch, Step
 from .errors import ConvergenceError, InputError
 from .hbm import (HarmonicBalance, Operators, anchor_function, anchor_values,
-                  jacobian_matrix, residual, signals)
+                  jacobian_matrix, relative_residual, residual, signals)
 from .quadratic import build
 from .system import ContinuationSettings, System
 
@@ -45,8 +45,8 @@ TRACES: collections.Counter = collections.Counter()
 def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
     """Taylor series of the branch through U0.
 
-    Returns (series (N+1, size), a_max (at most `max_step`), ok (all finite), residual norm at
-    the series end U(a_max)) -- everything the driver needs, in one call and one transfer.
+    Returns (series (N+1, size), a_max (at most `max_step`), ok (all finite), relative residual
+    at the series end U(a_max)) -- everything the driver needs, in one call and one transfer.
     """
     TRACES["anm_series"] += 1
     size = U0.shape[0]
@@ -86,8 +86,7 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
     ok = jnp.all(jnp.isfinite(series)) & jnp.isfinite(ut)
     U_end = jax.lax.fori_loop(0, order + 1, lambda i, y: y * a_max + series[order - i],
                               jnp.zeros(size))             # Horner over the orders
-    res = jnp.linalg.norm(residual.__wrapped__(ops, U_end))
-    return series, a_max, ok, res
+    return series, a_max, ok, relative_residual(ops, U_end)
 
 
 def anchor_remainder(ops: Operators, p, Bs, Fs, mask, ks, order):
@@ -125,8 +124,9 @@ def newton(ops: Operators, U_guess, direction, tol, max_iter):
     """Newton on [R(U) = 0, direction . (U - U_guess) = 0].
 
     With ``direction = e_lambda`` this solves at fixed lambda (the start point); with the branch
-    tangent it corrects a step end point orthogonally to the branch.
-    Returns (U, iterations, residual norm).
+    tangent it corrects a step end point orthogonally to the branch.  `tol` is relative to the
+    size of the equations' terms (:func:`anm.hbm.term_scale`).
+    Returns (U, iterations, relative residual).
     """
     TRACES["newton"] += 1
 
@@ -141,9 +141,9 @@ def newton(ops: Operators, U_guess, direction, tol, max_iter):
                                jnp.atleast_1d(direction @ (U_guess - U))])
         dU = jnp.linalg.solve(K, rhs)
         U = U + dU
-        return it + 1, U, jnp.linalg.norm(residual.__wrapped__(ops, U)), jnp.linalg.norm(dU)
+        return it + 1, U, relative_residual(ops, U), jnp.linalg.norm(dU)
 
-    res0 = jnp.linalg.norm(residual.__wrapped__(ops, U_guess))
+    res0 = relative_residual(ops, U_guess)
     it, U, res, _ = jax.lax.while_loop(cond, body, (0, U_guess, res0, jnp.inf))
     return U, it, res
 
@@ -210,7 +210,14 @@ def solve_start(hb: HarmonicBalance, settings: ContinuationSettings, guess=None,
                 U_guess=None) -> tuple[np.ndarray, int]:
     """Newton at lambda = start from a guess (default: zero, so the first step is the linear
     response).  Raises :class:`ConvergenceError` with the residual and what to try."""
-    U = initial_vector(hb, guess, settings.start) if U_guess is None else np.asarray(U_guess)
+    if U_guess is None:
+        U = initial_vector(hb, guess, settings.start)
+    else:
+        U = np.array(U_guess, dtype=float).reshape(-1)
+        if U.shape != (hb.size,):
+            raise InputError(f"the start vector has {U.size} entries, expected {hb.size} "
+                             f"({hb.n} unknowns x {2 * hb.H + 1} coefficients + the parameter)")
+        U[-1] = settings.start
     e_lam = np.zeros(hb.size)
     e_lam[-1] = 1.0
     Uc, it, res = newton(hb.ops, jnp.asarray(U), jnp.asarray(e_lam), settings.newton_tol,
@@ -219,7 +226,7 @@ def solve_start(hb: HarmonicBalance, settings: ContinuationSettings, guess=None,
     accept = max(settings.newton_tol * 10, 1e-10)
     if not np.isfinite(res) or res > accept:
         what = ("the Jacobian is singular or the iteration diverged" if not np.isfinite(res)
-                else f"residual norm {res:.3g} after {it} Newton iterations")
+                else f"relative residual {res:.3g} after {it} Newton iterations")
         raise ConvergenceError(
             f"the start point at {settings.parameter} = {settings.start:g} did not converge "
             f"({what}). Try: an `initial_guess` (unknowns defined by v*v = ... need a nonzero "
@@ -309,6 +316,14 @@ def continuation(system: System, *, progress: bool = False,
     settings = system.continuation
     qs = build(system, settings.parameter)
     hb = HarmonicBalance.build(qs, system.harmonics)
+    if not any(t.trig for t in qs.terms):
+        import warnings
+
+        warnings.warn(f"{system.name}: no equation depends on time (an autonomous system): its "
+                      "periodic solutions (limit cycles) need omega as an unknown with a phase "
+                      "condition, which is not available yet; this continuation follows the "
+                      "solution the start point converges to (typically an equilibrium)",
+                      stacklevel=2)
     wall0 = time.perf_counter()
     U0, start_iters = solve_start(hb, settings, system.initial_guess, U_start)
 
@@ -338,7 +353,8 @@ def continuation(system: System, *, progress: bool = False,
             cut = _boundary_cut(series[:, -1], a_max, lo, hi, span)
             if cut is not None:
                 a_max, res = cut, None
-            step, U_end, ok, iters = _finish_step(hb, series, a_max, s0, settings, res)
+            step, U_end, ok, iters = _finish_step(hb, series, a_max, s0, settings, res,
+                                                  fixed_lambda=cut is not None)
             if not ok:
                 status = "correction_failed"
                 message = (f"Newton could not correct the step end near {settings.parameter} = "
@@ -387,18 +403,24 @@ def continuation(system: System, *, progress: bool = False,
                              status=status, message=message, stats=stats)
 
 
-def _finish_step(hb, series, a_max, s0, settings, res=None):
+def _finish_step(hb, series, a_max, s0, settings, res=None, fixed_lambda=False):
     """End point of a step: evaluate, correct only if needed; halve the step if Newton fails.
-    `res`: the residual norm at `a_max` if already known."""
+    `res`: the relative residual at `a_max` if already known; `fixed_lambda`: correct at the
+    end's parameter value (the last step, cut at the range boundary) instead of orthogonally."""
     for _ in range(6):
         U_end = horner(series, a_max)
         if res is None:
-            res = float(jnp.linalg.norm(hb.residual(U_end)))
+            res = float(_relative_residual(hb.ops, jnp.asarray(U_end)))
         if res <= settings.residual_tol:
             return Step(series=series, length=a_max, s0=s0, corrected=False,
                         residual=res, U_end=U_end), U_end, True, 0
-        tangent = horner(series_derivative(series), a_max)
-        Uc, it, rc = newton(hb.ops, jnp.asarray(U_end), jnp.asarray(tangent / np.linalg.norm(tangent)),
+        if fixed_lambda:
+            direction = np.zeros(hb.size)
+            direction[-1] = 1.0
+        else:
+            tangent = horner(series_derivative(series), a_max)
+            direction = tangent / np.linalg.norm(tangent)
+        Uc, it, rc = newton(hb.ops, jnp.asarray(U_end), jnp.asarray(direction),
                             settings.newton_tol, settings.max_newton)
         rc = float(rc)
         if np.isfinite(rc) and rc <= max(settings.newton_tol * 10, 1e-10):
@@ -408,6 +430,9 @@ def _finish_step(hb, series, a_max, s0, settings, res=None):
         a_max *= 0.5
         res = None
     return None, None, False, 0
+
+
+_relative_residual = jax.jit(relative_residual)
 
 
 def _progress_bar(enabled, settings):

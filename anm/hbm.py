@@ -7,9 +7,10 @@ Layout of the unknown vector ``U`` (size ``n*(2H+1) + 1``)::
 
 with ``tau = omega t / period``.  The residual is the Fourier projection (harmonics 0..H) of each
 equation's time-domain residual, evaluated on ``M >= 3H + K + 1`` equally spaced samples, where K is
-the highest harmonic of the known time functions multiplying unknowns.  With that many samples the
-projection of every product of two truncated series (times a known function) is *exact* up to
-harmonic H -- the quadratic HBM system is exactly quadratic, so the ANM recurrences are exact.
+the highest harmonic of the known time functions multiplying unknowns (and ``M > H + m`` for a
+pure forcing of harmonic m).  With that many samples the projection of every product of two
+truncated series (times a known function) is *exact* up to harmonic H -- the quadratic HBM
+system is exactly quadratic, so the ANM recurrences are exact.
 
 All work is done by one bilinear map on signal samples,
 ``B(Sa, Sb)[e] = P_H( sum_{terms of e} w(tau) Sa[a](tau) Sb[b](tau) )``, where the signal matrix
@@ -20,7 +21,8 @@ unknowns and lambda.  Then::
     Q(Ua, Ub) = B(S(Ua, 0), S(Ub, 0))     (bilinear part)
     c         = B(S(0, 1), S(0, 1))       (constant part);  L(U) = R(U) - c - Q(U, U)
 
-The Jacobian is assembled densely by forward-mode differentiation of R (``jax.jacfwd``).
+The Jacobian is assembled densely from multiplication operators (:func:`jacobian_matrix`);
+``jacobian_ad`` (forward-mode ``jax.jacfwd`` of R) is kept as its reference.
 
 The jitted functions take an :class:`Operators` pytree of arrays, so they are compiled once per
 array *shape* (system size, H, number of terms) and reused across systems and parameter values.
@@ -126,14 +128,16 @@ class HarmonicBalance:
 
         if qs.max_forcing_harmonic > H:
             warnings.warn(f"a known time function reaches harmonic {qs.max_forcing_harmonic} "
-                          f"but only H = {H} harmonics are kept: its higher harmonics are "
-                          "truncated; raise `harmonics`", stacklevel=2)
+                          f"but only H = {H} harmonics are kept: the part above H is dropped "
+                          "from the balance; raise `harmonics`", stacklevel=2)
         size = qs.n * (2 * H + 1) + 1
         if size > MAX_DENSE_SIZE:
             raise InputError(f"{qs.n} unknowns with H = {H} harmonics make {size} HBM unknowns, "
                              f"more than the dense solver's limit of {MAX_DENSE_SIZE}: lower "
                              "`harmonics`")
-        M = 3 * H + qs.max_known_harmonic + 1
+        # products of two unknowns (times a known function of harmonic K) need M > 3H + K; a
+        # pure forcing of harmonic m needs M > m + H so that it does not alias below H
+        M = max(3 * H + qs.max_known_harmonic + 1, H + qs.max_forcing_harmonic + 1)
         M += M % 2
         E, Ed, A, tau = fourier_matrices(H, M)
         coef = qs.coefficients(parameters)
@@ -374,6 +378,23 @@ def bilinear(ops: Operators, Sa, Sb):
 def residual(ops: Operators, U):
     S = signals(ops, U, 1.0)
     return _with_anchor_rows(ops, bilinear(ops, S, S), U)
+
+
+def term_scale(ops: Operators, U):
+    """Size of the equations at U: the largest sum of |term| over an equation and an instant
+    (and the anchors' |f(B(0))|).  Residual tolerances are relative to it."""
+    S = signals(ops, U, 1.0)
+    size = jnp.max(ops.P @ jnp.abs(ops.W * S[ops.ia] * S[ops.ib]))
+    if ops.anc_row.shape[0]:
+        _, B0 = anchor_values(ops, U)
+        size = jnp.maximum(size, jnp.max(jnp.abs(anchor_function(ops, B0)[0])))
+    return size
+
+
+def relative_residual(ops: Operators, U):
+    """||R(U)|| / term_scale(U) (0 where both vanish)."""
+    r = jnp.linalg.norm(residual.__wrapped__(ops, U))
+    return jnp.where(r == 0, 0.0, r / jnp.maximum(term_scale(ops, U), 1e-300))
 
 
 @jax.jit

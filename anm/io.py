@@ -78,34 +78,42 @@ def save(branch, path, settings: dict | None = None) -> None:
 
 def load(path):
     """Read a branch written by :func:`save` (or ``anm continue``)."""
-    from .branch import Branch, Step
-    from .system import System
-
     path = Path(path)
     try:
         f = h5py.File(path, "r")
     except (OSError, ValueError) as exc:
         raise InputError(f"cannot open as HDF5: {exc}", source=str(path)) from None
     with f:
-        if f.attrs.get("format") != FORMAT:
-            raise InputError("not an anm branch file (attribute `format` is not "
-                             f"{FORMAT!r})", source=str(path))
-        text = f["system_yaml"][()].decode() if isinstance(f["system_yaml"][()], bytes) \
-            else str(f["system_yaml"][()])
-        system = System.from_yaml_text(text, source=f"{path}#system_yaml")
-        H = int(f.attrs["harmonics"])
-        U = f["points/U"][()]
-        g = f["steps"]
-        steps = []
-        s0 = g["s0"][()]
-        if "series" in g:
-            series = g["series"][()]
-            for k in range(series.shape[0]):
-                steps.append(Step(series=series[k], length=float(g["length"][k]),
-                                  s0=float(s0[k]), corrected=bool(g["corrected"][k]),
-                                  residual=float(g["residual"][k]), U_end=U[k + 1]))
-        stats = {k: (v.item() if hasattr(v, "item") else v) for k, v in f["stats"].attrs.items()}
-        return Branch(system=system, variables=json.loads(f.attrs["variables"]), H=H,
-                      parameter=str(f.attrs["parameter"]), steps=steps, points=U,
-                      status=str(f.attrs["status"]), message=str(f.attrs["message"]),
-                      stats=stats)
+        try:
+            return _read(f, path)
+        except KeyError as exc:
+            raise InputError(f"incomplete anm branch file (missing {exc}); it was probably "
+                             "written by an interrupted program", source=str(path)) from None
+
+
+def _read(f, path):
+    from .branch import Branch, Step
+    from .system import System
+
+    if f.attrs.get("format") != FORMAT:
+        raise InputError("not an anm branch file (attribute `format` is not "
+                         f"{FORMAT!r})", source=str(path))
+    text = f["system_yaml"][()].decode() if isinstance(f["system_yaml"][()], bytes) \
+        else str(f["system_yaml"][()])
+    system = System.from_yaml_text(text, source=f"{path}#system_yaml")
+    H = int(f.attrs["harmonics"])
+    U = f["points/U"][()]
+    g = f["steps"]
+    steps = []
+    s0 = g["s0"][()]
+    if "series" in g:
+        series = g["series"][()]
+        for k in range(series.shape[0]):
+            steps.append(Step(series=series[k], length=float(g["length"][k]),
+                              s0=float(s0[k]), corrected=bool(g["corrected"][k]),
+                              residual=float(g["residual"][k]), U_end=U[k + 1]))
+    stats = {k: (v.item() if hasattr(v, "item") else v) for k, v in f["stats"].attrs.items()}
+    return Branch(system=system, variables=json.loads(f.attrs["variables"]), H=H,
+                  parameter=str(f.attrs["parameter"]), steps=steps, points=U,
+                  status=str(f.attrs["status"]), message=str(f.attrs["message"]),
+                  stats=stats)

@@ -68,6 +68,7 @@ def _smooth_expr(fname, args):
 _CONSTANTS = {"pi": sp.pi}
 _MAX_LEN = 20000
 _MAX_POWER = 64
+_MAX_HARMONIC = 10000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -184,9 +185,11 @@ class QuadraticSystem:
                 why = ""
             if not np.isfinite(c[k]):
                 var = self.variables[t.equation]
-                raise InputError(f"the coefficient {t.coefficient} of a term is not a finite "
-                                 f"number with the given parameter values{why}: check the "
-                                 "parameters", where=f"equation {var!r}")
+                err = InputError(f"the coefficient {sp.sstr(sp.nsimplify(t.coefficient))} of a "
+                                 f"term is not a finite number with the given parameter values"
+                                 f"{why}: check the parameters", where=f"equation {var!r}")
+                err.equation = var
+                raise err
         return c.reshape(len(self.terms))
 
     def evaluate(self, values: Mapping[str, float], parameters: Mapping[str, float] | None = None):
@@ -426,7 +429,13 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
                          auxiliaries=tuple(recaster.aux), derivatives=derivatives,
                          definitions=tuple(defined), forms=tuple(forms),
                          natural=tuple(v for v in variables if not v.startswith("aux_")))
-    qs.coefficients()  # fail now, naming the term, if a coefficient is not finite
+    try:
+        qs.coefficients()  # fail now, naming the term, if a coefficient is not finite
+    except InputError as exc:
+        var = getattr(exc, "equation", None)
+        line = system.equation_line(var) if var in system.equations else None
+        raise InputError(exc.message, source=system.source, line=line,
+                         where=exc.where) from None
     return qs
 
 
@@ -616,9 +625,12 @@ class _Parser:
             tree = ast.parse(text, mode="eval")
         except SyntaxError as exc:
             col = f" at column {exc.offset}" if exc.offset else ""
-            raise self.error(var, f"cannot parse {text!r}{col}: {exc.msg}") from None
-        except (ValueError, RecursionError, MemoryError) as exc:
-            raise self.error(var, f"cannot parse {text!r}: {type(exc).__name__}") from None
+            raise self.error(var, f"cannot parse {_short(text)}{col}: {exc.msg}") from None
+        except (RecursionError, MemoryError):
+            raise self.error(var, "the expression is too long or nested too deeply to parse: "
+                             "split it with auxiliary unknowns or parameters") from None
+        except ValueError as exc:
+            raise self.error(var, f"cannot parse {_short(text)}: {exc}") from None
         try:
             e = self.node(var, tree.body)
         except RecursionError:
@@ -816,7 +828,11 @@ class _Parser:
         except (TypeError, ValueError):
             raise self.error(var, f"{src!r}: cannot evaluate the harmonic multiple") from None
         m = k * self.system.period
-        if not math.isfinite(m) or abs(m - round(m)) > 1e-9:
+        if math.isfinite(m) and abs(m) > _MAX_HARMONIC:
+            raise self.error(var, f"{src!r}: the harmonic multiple {m:g} is above "
+                             f"{_MAX_HARMONIC}; such a fast function cannot be balanced")
+        if not math.isfinite(m) or abs(m - round(m)) > 1e-9 * max(1.0, abs(m)) or \
+                (round(m) == 0 and m != 0):
             per = f" times the period {self.system.period}" if self.system.period != 1 else ""
             raise self.error(var, f"{src!r}: the harmonic multiple k = {k:g}{per} is not an "
                              "integer; the time functions must be periodic with the solution "
@@ -877,6 +893,10 @@ class _Parser:
                          for s, p in zip(trig_syms, trig_pows) if p)
             out.append(Term(i, factors, trig, coeff))
         return out
+
+
+def _short(text: str, n: int = 80) -> str:
+    return repr(text) if len(text) <= n else repr(text[:n]) + f"... ({len(text)} characters)"
 
 
 def _degree_name(d):

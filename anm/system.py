@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import numbers
 import re
 from pathlib import Path
 from typing import Any, Mapping
@@ -45,8 +46,9 @@ class ContinuationSettings:
     tolerance: range-of-validity tolerance epsilon: a step ends where the last series term
         reaches epsilon (``a_max = (epsilon/||U_N||)**(1/(N-1))``, ``||U_1|| = 1``).
     max_steps: the continuation stops after this many steps.
-    residual_tol: a step end point whose residual norm exceeds this is corrected by Newton.
-    newton_tol: Newton stops when the residual norm is below this.
+    residual_tol: a step end point whose relative residual exceeds this is corrected by Newton
+        (residual norm divided by the size of the largest term of the equations there).
+    newton_tol: Newton stops when the relative residual is below this.
     max_newton: Newton iterations allowed per correction.
     min_step: a step shorter than this (in arclength) stops the continuation.
     max_step: cap on the step length (for nearly linear problems whose series end early).
@@ -65,6 +67,15 @@ class ContinuationSettings:
     max_step: float = 1e3
 
     def __post_init__(self):
+        for f in ("start", "end", "tolerance", "residual_tol", "newton_tol", "min_step",
+                  "max_step"):
+            v = getattr(self, f)
+            if _finite(v):
+                object.__setattr__(self, f, float(v))
+        for f in ("order", "max_steps", "max_newton"):
+            v = getattr(self, f)
+            if _is_int(v):
+                object.__setattr__(self, f, int(v))
         checks = [
             (isinstance(self.parameter, str) and self.parameter.isidentifier(),
              f"`parameter` must be a parameter name, got {self.parameter!r}"),
@@ -101,11 +112,11 @@ TOP_KEYS = ("name", "description", "parameters", "equations", "harmonics", "peri
 
 
 def _finite(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    return isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(float(v))
 
 
 def _is_int(v) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
+    return isinstance(v, numbers.Integral) and not isinstance(v, bool)
 
 
 # --------------------------------------------------------------------------------------------
@@ -185,6 +196,10 @@ class System:
         object.__setattr__(self, "equations", dict(self.equations))
         if "t" in self.equations:
             raise err("`t` is time and cannot be an unknown", "equations.t")
+        if _is_int(self.harmonics):
+            object.__setattr__(self, "harmonics", int(self.harmonics))
+        if _is_int(self.period):
+            object.__setattr__(self, "period", int(self.period))
         if not _is_int(self.harmonics) or not 1 <= self.harmonics <= 5000:
             raise err(f"`harmonics` must be an integer between 1 and 5000, got "
                       f"{self.harmonics!r}", "harmonics")
@@ -280,6 +295,8 @@ class System:
             while parts and line is None:
                 line = lines.get(".".join(parts))
                 parts.pop()
+        if line == 0:   # an option set after loading (an override), not in the file
+            return InputError(message, where=f"option {key.split('.')[-1]!r}")
         return InputError(message, source=source, line=line, where=None if line else key)
 
     def replace(self, **changes) -> "System":
@@ -288,7 +305,17 @@ class System:
             base = dataclasses.asdict(self.continuation) if self.continuation else {}
             base.update(changes["continuation"])
             changes["continuation"] = base
-        new = dataclasses.replace(self, **changes)
+        # options changed here are not in the file: errors about them must not cite its lines
+        lines = dict(self.lines)
+        for c in changes:
+            if c != "continuation":
+                lines = {k: v for k, v in lines.items() if not k.startswith(c + ".")}
+                lines[c] = 0
+        if isinstance(changes.get("continuation"), Mapping):
+            for k, v in changes["continuation"].items():
+                if self.continuation is None or getattr(self.continuation, k, None) != v:
+                    lines[f"continuation.{k}"] = 0
+        new = dataclasses.replace(self, lines=lines, **changes)
         object.__setattr__(new, "text", yaml.safe_dump(new.to_dict(), sort_keys=False))
         return new
 
@@ -401,6 +428,11 @@ _Loader.add_implicit_resolver(
 def _load_yaml(text: str, source: str) -> tuple[Any, dict[str, int]]:
     """Parse YAML safely, returning the data and the 1-based line of every mapping key path."""
     try:
+        for event in yaml.parse(text, Loader=_Loader):
+            if isinstance(event, yaml.AliasEvent):
+                raise InputError("YAML aliases (*name) are not supported in system files: "
+                                 "write the value out", source=source,
+                                 line=event.start_mark.line + 1)
         node = yaml.compose(text, Loader=_Loader)
         data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
@@ -413,17 +445,20 @@ def _load_yaml(text: str, source: str) -> tuple[Any, dict[str, int]]:
     except (RecursionError, ValueError, TypeError) as exc:
         raise InputError(f"YAML could not be read: {exc}", source=source) from None
     lines: dict[str, int] = {}
-
-    def walk(n, prefix):
-        if isinstance(n, yaml.MappingNode):
-            for k, v in n.value:
-                key = str(k.value)
-                path = f"{prefix}.{key}" if prefix else key
-                lines.setdefault(path, k.start_mark.line + 1)
-                walk(v, path)
-
     if node is not None:
-        walk(node, "")
+        # iterative, each node once: aliases (even recursive ones) cannot make it loop
+        stack, seen = [(node, "")], set()
+        while stack:
+            n, prefix = stack.pop()
+            if id(n) in seen:
+                continue
+            seen.add(id(n))
+            if isinstance(n, yaml.MappingNode):
+                for k, v in n.value:
+                    key = str(k.value)
+                    path = f"{prefix}.{key}" if prefix else key
+                    lines.setdefault(path, k.start_mark.line + 1)
+                    stack.append((v, path))
         # duplicate keys are a classic YAML typo: PyYAML silently keeps the last one
         _check_duplicates(node, source)
     if data is None:
@@ -433,9 +468,12 @@ def _load_yaml(text: str, source: str) -> tuple[Any, dict[str, int]]:
 
 
 def _check_duplicates(node, source):
-    stack = [node]
+    stack, visited = [node], set()
     while stack:
         n = stack.pop()
+        if id(n) in visited:
+            continue
+        visited.add(id(n))
         if isinstance(n, yaml.MappingNode):
             seen = {}
             for k, v in n.value:

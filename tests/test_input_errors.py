@@ -143,7 +143,7 @@ def test_bad_expressions(expr, words):
     ("v' -x", ["no '='"]),
     ("v''' = -x", ["derivatives above the second"]),
     ("1 = v", ["left side must be"]),
-    ("v' = x'", ["derivative"]),
+    ("v' = x'", ["relation between rates", "up to a constant"]),
 ])
 def test_bad_equation_forms(eq, words):
     msg = build_error({"x": "x' = v", "v": eq})
