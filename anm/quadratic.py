@@ -49,8 +49,21 @@ _SMOOTH = ("smooth_abs", "smooth_sign", "smooth_max", "smooth_min", "deadzone")
 _RATE = "__rate"   # internal name of y' in a right side
 
 
-def _smooth_expr(fname, args):
-    """The smoothed forms (their exact twins: abs, sign, max, min and the dead zone)."""
+def _smooth_expr(fname, args, exact=False):
+    """The smoothed forms, or with `exact` their non-smooth twins (abs, sign, max, min and the
+    piecewise dead zone of thesis eq. 24), which they approach as eta -> 0."""
+    if exact:
+        x = args[0]
+        if fname == "smooth_abs":
+            return sp.Abs(x)
+        if fname == "smooth_sign":
+            return sp.sign(x)
+        if fname == "smooth_max":
+            return sp.Max(x, args[1])
+        if fname == "smooth_min":
+            return sp.Min(x, args[1])
+        h = args[1]
+        return sp.Piecewise((x - h, x > h), (x + h, x < -h), (0, True))
     if fname == "smooth_abs":
         x, eta = args
         return sp.sqrt(x**2 + eta**2)
@@ -472,8 +485,11 @@ def _check_structure(system: System, variables, incidence):
 class _Parser:
     """Converts equation text to sympy, checking every construct on the way."""
 
-    def __init__(self, system: System, parameter: str, variables=None, orders=None):
+    def __init__(self, system: System, parameter: str, variables=None, orders=None,
+                 exact=False):
         self.system = system
+        self.exact = exact
+        self.rhs: dict[str, sp.Expr] = {}   # natural right side of each differential unknown
         self.parameter = parameter
         self.variables = list(variables if variables is not None else system.equations)
         self.orders = dict(orders or {})
@@ -531,8 +547,10 @@ class _Parser:
             d = omega / self.system.period
             if len(primes) == 2:
                 dot = var + "_dot"
+                self.rhs[var], self.rhs[dot] = self.sym[dot], f
                 return [(var, d * self.sym[var + "'"] - self.sym[dot], True),
                         (dot, d * self.sym[dot + "'"] - f, True)]
+            self.rhs[var] = f
             return [(var, d * self.sym[var + "'"] - f, True)]
         try:
             zero = float(lhs)
@@ -804,7 +822,7 @@ class _Parser:
             if self._depends(c) or self._timed(c):
                 raise self.error(var, f"{src!r}: the regularisation parameter (and the half gap "
                                  "of deadzone) must be constants, not unknowns or time functions")
-        return _smooth_expr(fname, args)
+        return _smooth_expr(fname, args, exact=self.exact)
 
     def trig(self, var, fname, arg, src):
         """cos/sin(k*omega*t + phase): a known periodic signal."""

@@ -267,3 +267,53 @@ def test_rate_relation_errors(eqs, defs, words):
         anm.build(s)
     for w in words:
         assert w in str(exc.value), str(exc.value)
+
+
+# -- the natural equations and the exact twins of the smoothed forms --------------------------
+
+def test_natural_rhs_matches_independent_gear_rhs():
+    from anm.natural import natural_rhs
+
+    g = anm.load_system(SYSTEMS / "gear_pair_natural.yaml")
+    p = g.parameters
+    j = np.arange(1, 9)
+    ref = S.smoothed_gear_rhs(p["zeta"], p["F"], p["eta"], 0.6,
+                              p["dk"] * np.sin(j * np.pi * p["d"]) / (j * np.pi), np.zeros(8))
+    f, names = natural_rhs(g, parameters={"omega": 0.6})
+    assert names == ["x", "x_dot"]
+    rng = np.random.default_rng(0)
+    for t, x, v in rng.uniform([0, -3, -1], [10, 3, 1], size=(20, 3)):
+        np.testing.assert_allclose(f(t, [x, v]), ref(t, np.array([x, v])), rtol=1e-13, atol=1e-14)
+
+
+@pytest.mark.parametrize("fn, exact", [
+    ("smooth_abs(x, eta)", np.abs), ("smooth_sign(x, eta)", np.sign),
+    ("smooth_max(x, 0.3, eta)", lambda x: np.maximum(x, 0.3)),
+    ("smooth_min(x, 0.3, eta)", lambda x: np.minimum(x, 0.3)),
+    ("deadzone(x, 1, eta)", lambda x: np.where(x > 1, x - 1, np.where(x < -1, x + 1, 0.0))),
+])
+def test_exact_twins_and_smoothed_forms_converge(fn, exact):
+    from anm.natural import natural_rhs
+
+    xs = np.linspace(-3, 3, 601)
+    errs = []
+    for eta in (1e-1, 1e-2, 1e-3):
+        s = anm.System(name="s", parameters={"eta": eta, "omega": 1.0},
+                       equations={"x": f"x' = {fn}"},
+                       continuation={"parameter": "omega", "start": 1, "end": 2})
+        smooth, _ = natural_rhs(s)
+        sharp, _ = natural_rhs(s, exact=True)
+        ys = np.array([smooth(0.0, [x])[0] for x in xs])
+        ye = np.array([sharp(0.0, [x])[0] for x in xs])
+        np.testing.assert_allclose(ye, exact(xs), atol=1e-15)
+        far = np.min(np.abs(xs[:, None] - np.array([-1.0, 0.0, 0.3, 1.0])[None]), axis=1) > 0.1
+        errs.append(np.max(np.abs(ys - ye)[far]))
+    # away from the kinks (distance d >= 0.1) the error is O(eta^2 / d^2) (O(eta) for abs-like)
+    assert errs[0] > errs[1] > errs[2] and errs[2] < 1e-4
+
+
+def test_natural_rhs_rejects_daes():
+    from anm.natural import natural_rhs
+
+    with pytest.raises(InputError, match="algebraic"):
+        natural_rhs(anm.load_system(SYSTEMS / "duffing.yaml"))
