@@ -397,7 +397,7 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
                         + [parser.sym[v + "'"] for v in variables],
                         known=parser.trig_syms, taken=[*variables, *system.parameters],
                         error=lambda msg: InputError(msg), lam=parser.params[parameter])
-    for var, name, r in natural:
+    for var, _, r in natural:
         if not system.recast:
             parser.strict(var, r)
             residuals.append(sp.expand(r))

@@ -147,7 +147,9 @@ def test_step_collapse_stops_cleanly(duffing):
 
 
 def test_error_mid_branch_keeps_the_steps(duffing):
-    def fail_on_third(step, seen=[]):
+    seen = []
+
+    def fail_on_third(step):
         seen.append(step)
         if len(seen) == 3:
             raise RuntimeError("disk full")
