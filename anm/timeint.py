@@ -1,0 +1,350 @@
+"""Time-domain reference: fixed-step RK4 in JAX, steady states and quasi-static sweeps.
+
+The same system file that harmonic balance continues is integrated here in its *natural* form
+(:mod:`anm.natural`'s parser, no recast): second-order equations become ``x, x_dot``;
+algebraic unknowns are eliminated (solved for when their equation is linear in them, otherwise
+taken from their explicit ``definitions``); smoothed non-smooth forms stay smoothed, or with
+``exact=True`` become their exact twins (abs, sign, max, min, the piecewise dead zone).
+
+* :func:`rk4` -- fixed-step classical Runge-Kutta, ``lax.scan`` over decimated outputs, compiled
+  once per system (the parameters, omega included, are an argument: sweeps do not retrace).
+* :func:`steady_state` -- integrate past the transient until the stroboscopic (period-T) map
+  has converged, then return one period, its Fourier coefficients in the HBM layout, RMS and
+  peak values; ``periodic=False`` with the signal anyway when no periodic state is reached.
+* :func:`sweep` -- quasi-static run-up / run-down: the parameter is stepped and the state carried.
+* :func:`compare` -- sweep points against a continued branch: distance to the branch and jumps
+  against its folds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import Mapping, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import sympy as sp
+
+from .errors import ConvergenceError, InputError
+from .system import System
+
+jax.config.update("jax_enable_x64", True)
+
+
+@dataclasses.dataclass(frozen=True)
+class ODE:
+    """A system as ``dy/dt = f(t, y, p)`` (JAX-traceable), with what is needed around it."""
+
+    system: System
+    names: tuple[str, ...]           # state: unknowns (and x_dot of x'' equations)
+    params: tuple[str, ...]          # order of the parameter vector p
+    f: object                        # f(t, y, p) -> dy/dt, jnp arrays
+    eliminated: Mapping[str, object]  # algebraic unknown -> g(t, y, p) giving its value
+    exact: bool
+
+    def p(self, **values) -> jnp.ndarray:
+        v = {**self.system.parameters, **values}
+        return jnp.asarray([float(v[k]) for k in self.params])
+
+
+def ode(system: System, exact: bool = False) -> ODE:
+    """The natural equations of `system` as an :class:`ODE` (cached per system text)."""
+    return _ode(system.text or repr(system.to_dict()), system, exact)
+
+
+_ODE_CACHE: dict = {}
+
+
+def _ode(key, system: System, exact: bool) -> ODE:
+    from .quadratic import _equation_order, _Parser
+
+    if (key, exact) in _ODE_CACHE:
+        return _ODE_CACHE[(key, exact)]
+    orders = {v: _equation_order(system, v) for v in system.equations}
+    names = []
+    for v in system.equations:
+        names.append(v)
+        if orders[v] == 2:
+            names.append(v + "_dot")
+    parameter = system.continuation.parameter if system.continuation else "omega"
+    if parameter not in system.parameters:
+        parameter = next(iter(system.parameters))
+    parser = _Parser(system, parameter, names, orders, exact=exact)
+    algebraic = {}
+    for v in system.equations:
+        for name, r, diff in parser.equation(v, system.equations[v]):
+            if not diff or name in parser.rate_vars:
+                algebraic[name] = r
+    definitions = {n: parser.expr(n, t) for n, t in (system.definitions or {}).items()}
+    # eliminate the algebraic unknowns (and unknowns defined by rates) by explicit expressions
+    explicit = {}
+    for name, r in algebraic.items():
+        sym = parser.sym[name]
+        if name in definitions:
+            explicit[sym] = definitions[name]
+            continue
+        poly = sp.Poly(sp.expand(r), sym) if sym in r.free_symbols else None
+        if poly is None or poly.degree() != 1:
+            raise InputError(f"the algebraic unknown {name!r} cannot be eliminated for time "
+                             "integration (its equation is not linear in it): give its explicit "
+                             f"definition, e.g. definitions: {{{name}: \"sqrt(...)\"}}",
+                             source=system.source, line=system.equation_line(name))
+        a, b = poly.all_coeffs()
+        explicit[sym] = -b / a
+    for _ in range(len(explicit) + 1):
+        done = True
+        for s_, e in explicit.items():
+            new = e.xreplace(explicit)
+            if new != e:
+                explicit[s_], done = new, False
+        if done:
+            break
+    if any(e.free_symbols & set(explicit) for e in explicit.values()):
+        raise InputError("the algebraic unknowns depend on each other in a cycle; give "
+                         "explicit definitions", source=system.source)
+    states = [n for n in names if n not in algebraic]
+    omega, t = sp.Symbol("omega"), sp.Symbol("t")
+    trig = {s: getattr(sp, kind)(m * omega / system.period * t)
+            for s, (kind, m) in parser.trig_syms.items()}
+    params = tuple(system.parameters)
+    psyms = [parser.params[p] for p in params]
+    if "omega" not in params:
+        params, psyms = (*params, "omega"), [*psyms, omega]
+    y = [parser.sym[n] for n in states]
+
+    def compile_(exprs):
+        exprs = [sp.sympify(e).xreplace(explicit).xreplace(trig) for e in exprs]
+        fn = sp.lambdify([t, y, psyms], exprs, "jax")
+        return lambda t_, y_, p_: jnp.stack([jnp.asarray(v, dtype=jnp.float64) * jnp.ones(())
+                                             for v in fn(t_, [y_[i] for i in range(len(y))],
+                                                         [p_[i] for i in range(len(psyms))])])
+
+    missing = [n for n in states if n not in parser.rhs]
+    if missing:
+        raise InputError(f"no right side for {', '.join(missing)}", source=system.source)
+    f = compile_([parser.rhs[n] for n in states])
+    elim = {str(s_): compile_([e]) for s_, e in explicit.items()}
+    out = ODE(system=system, names=tuple(states), params=params, f=f, eliminated=elim,
+              exact=exact)
+    _ODE_CACHE[(key, exact)] = out
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+
+
+@functools.partial(jax.jit, static_argnums=(0, 4, 5))
+def _rk4(f, y0, t0, dt, n_out: int, every: int, p):
+    def step(carry, _):
+        t, y = carry
+        k1 = f(t, y, p)
+        k2 = f(t + dt / 2, y + dt / 2 * k1, p)
+        k3 = f(t + dt / 2, y + dt / 2 * k2, p)
+        k4 = f(t + dt, y + dt * k3, p)
+        return (t + dt, y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)), None
+
+    def block(carry, _):
+        carry, _ = jax.lax.scan(step, carry, None, length=every)
+        return carry, carry[1]
+
+    (t, y), ys = jax.lax.scan(block, (t0, y0), None, length=n_out)
+    return ys, t, y
+
+
+def rk4(o: ODE, y0, t0: float, dt: float, n_steps: int, every: int = 1, **params):
+    """Integrate ``n_steps`` fixed RK4 steps of size `dt` from ``(t0, y0)``.
+
+    Returns (t, Y): the ``n_steps // every`` states after every `every` steps (the start is
+    not included), so memory stays bounded on long runs.  Parameters default to the system's.
+    """
+    if n_steps % every:
+        raise InputError("n_steps must be a multiple of `every`")
+    n_out = n_steps // every
+    ys, _, _ = _rk4(o.f, jnp.asarray(y0, dtype=jnp.float64), jnp.float64(t0),
+                    jnp.float64(dt), n_out, every, o.p(**params))
+    t = t0 + dt * every * np.arange(1, n_out + 1)
+    return t, np.asarray(ys)
+
+
+def solve_ivp_reference(o: ODE, y0, t_span, method="DOP853", rtol=1e-11, atol=1e-12,
+                        t_eval=None, **params):
+    """The same system with scipy's adaptive ``solve_ivp`` (DOP853 or Radau)."""
+    from scipy.integrate import solve_ivp
+
+    p = o.p(**params)
+    f = jax.jit(o.f)
+    sol = solve_ivp(lambda t, y: np.asarray(f(t, jnp.asarray(y), p)), t_span, np.asarray(y0),
+                    method=method, rtol=rtol, atol=atol, t_eval=t_eval)
+    if not sol.success:
+        raise ConvergenceError(f"solve_ivp failed: {sol.message}")
+    return sol.t, sol.y.T
+
+
+# --------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass
+class SteadyState:
+    """One period of a steady state (or, if ``periodic`` is False, the last period integrated).
+
+    t, Y: one period, ``steps_per_period`` samples (state columns in ``names``);
+    coefficients: name -> Fourier coefficients [c0, c1, s1, ...] (HBM layout) of every natural
+    unknown, eliminated algebraic ones included; rms, peak: name -> value;
+    periods: periods integrated; mismatch: final stroboscopic mismatch (relative).
+    """
+
+    value: float
+    names: tuple[str, ...]
+    t: np.ndarray
+    Y: np.ndarray
+    coefficients: dict
+    rms: dict
+    peak: dict
+    periodic: bool
+    periods: int
+    mismatch: float
+    message: str
+    y_end: np.ndarray
+
+    def U(self, system: System, harmonics: int | None = None) -> np.ndarray:
+        """A start vector for :func:`anm.continuation` (``U_start=``): these coefficients,
+        auxiliaries of the recast from their definitions."""
+        from .continuation import fill_auxiliaries
+        from .hbm import HarmonicBalance
+        from .quadratic import build
+
+        hb = HarmonicBalance.build(build(system), harmonics or system.harmonics)
+        U = np.zeros(hb.size)
+        U[-1] = self.value
+        for name, c in self.coefficients.items():
+            if name in hb.qs.variables:
+                i = hb.qs.variables.index(name)
+                k = min(len(c), 2 * hb.H + 1)
+                U[i * (2 * hb.H + 1): i * (2 * hb.H + 1) + k] = c[:k]
+        fill_auxiliaries(hb, U)
+        return U
+
+
+def _fourier(samples: np.ndarray, H: int) -> np.ndarray:
+    m = samples.shape[-1]
+    Y = np.fft.rfft(samples) / m
+    H = min(H, (m - 1) // 2)
+    out = np.zeros(2 * H + 1)
+    out[0] = Y[0].real
+    out[1::2] = 2 * Y[1:H + 1].real
+    out[2::2] = -2 * Y[1:H + 1].imag
+    return out
+
+
+def steady_state(system: System, value: float | None = None, y0=None, *,
+                 steps_per_period: int = 512, tol: float = 1e-10, max_periods: int = 5000,
+                 chunk: int = 25, harmonics: int | None = None, exact: bool = False,
+                 t0: float = 0.0) -> SteadyState:
+    """The steady state at ``parameter = value`` (default: the system's value), from `y0`
+    (default zero, or the initial guess' mean values).
+
+    Converged when the stroboscopic map moves less than `tol` (relative to the state's size)
+    over three consecutive periods.  Time starts at `t0` (a multiple of the period keeps the
+    phase of the forcing, so coefficients compare directly with harmonic balance).
+    """
+    o = ode(system, exact)
+    parameter = system.continuation.parameter if system.continuation else "omega"
+    params = dict(system.parameters)
+    if value is not None:
+        params[parameter] = float(value)
+    omega = params.get("omega")
+    if not omega:
+        raise InputError("steady_state needs omega (the forcing frequency) among the parameters")
+    T = system.period * 2 * np.pi / omega
+    dt = T / steps_per_period
+    if y0 is None:
+        y0 = np.zeros(len(o.names))
+        for i, n in enumerate(o.names):
+            g = (system.initial_guess or {}).get(n)
+            if isinstance(g, (int, float)):
+                y0[i] = g
+            elif isinstance(g, Mapping):
+                y0[i] = g.get("c0", 0.0) + sum(v for k, v in g.items() if k.startswith("c")
+                                                and k != "c0")
+    y = np.asarray(y0, dtype=float)
+    t = t0
+    history = [y.copy()]
+    periodic, periods, mismatch = False, 0, np.inf
+    while periods < max_periods:
+        _, Ys = rk4(o, y, t, dt, chunk * steps_per_period, every=steps_per_period, **params)
+        t += chunk * T
+        periods += chunk
+        if not np.all(np.isfinite(Ys)):
+            raise ConvergenceError(f"the integration diverged at {parameter} = {params[parameter]:g}"
+                                   ": reduce the step (steps_per_period) or check the system")
+        history.extend(Ys)
+        h = np.array(history[-4:])
+        scale = 1.0 + np.max(np.abs(h))
+        mismatch = float(np.max(np.abs(np.diff(h, axis=0))) / scale)
+        y = Ys[-1]
+        if len(history) >= 4 and mismatch < tol:
+            periodic = True
+            break
+    ts, Y = rk4(o, y, t, dt, steps_per_period, every=1, **params)
+    Y = np.vstack([y[None], Y[:-1]])
+    ts = np.concatenate([[t], ts[:-1]])
+    H = harmonics or system.harmonics
+    p = o.p(**params)
+    signals = {n: Y[:, i] for i, n in enumerate(o.names)}
+    for name, g in o.eliminated.items():
+        signals[name] = np.array([np.asarray(g(ti, jnp.asarray(yi), p))[0] for ti, yi in zip(ts, Y)])
+    coefficients = {n: _fourier(v, H) for n, v in signals.items()}
+    rms = {n: float(np.sqrt(np.mean(v**2))) for n, v in signals.items()}
+    peak = {n: float(np.max(np.abs(v))) for n, v in signals.items()}
+    msg = (f"periodic after {periods} periods (stroboscopic mismatch {mismatch:.2g})" if periodic
+           else f"no periodic state within {periods} periods (mismatch {mismatch:.2g}): "
+                "quasi-periodic, chaotic or slowly converging; the last period is returned")
+    return SteadyState(value=float(params[parameter]), names=o.names, t=ts, Y=Y,
+                       coefficients=coefficients, rms=rms, peak=peak, periodic=periodic,
+                       periods=periods, mismatch=mismatch, message=msg, y_end=Y[-1].copy())
+
+
+def sweep(system: System, values: Sequence[float], y0=None, progress: bool = False,
+          **kw) -> list[SteadyState]:
+    """Quasi-static sweep: a steady state at each value in order, each starting from the last
+    state of the one before (so a run-up follows a branch until it ends at a fold).  The start
+    time of each point is kept a multiple of its period so the forcing phase is continuous."""
+    out = []
+    y = y0
+    it = values
+    if progress:
+        from tqdm.auto import tqdm
+
+        it = tqdm(values, desc="anm simulate", unit="point", leave=False)
+    for v in it:
+        s = steady_state(system, v, y, **kw)
+        out.append(s)
+        y = s.y_end
+    return out
+
+
+def compare(branch, states: Sequence[SteadyState], var: str | None = None) -> dict:
+    """Sweep points against a branch: per point, the relative distance of the RMS of `var` to
+    that of the nearest branch point at the same parameter value (the RMS of a sampled period is
+    spectrally accurate, unlike a sampled peak); the jumps of the sweep (changes of the peak
+    between neighbours ten times the typical one) and the branch folds."""
+    var = var or branch.variables[0]
+    rows = []
+    for s in states:
+        pts = branch.at(s.value)
+        rms = branch.rms(var, U=np.array(pts)) if pts else np.array([])
+        a = s.rms[var]
+        d = float(np.min(np.abs(rms - a)) / max(a, 1e-300)) if rms.size else np.nan
+        rows.append({"value": s.value, "peak": s.peak[var], "rms": a, "distance": d,
+                     "periodic": s.periodic})
+    peaks = np.array([r["peak"] for r in rows])
+    jumps = []
+    if len(peaks) > 2:
+        d = np.abs(np.diff(peaks))
+        typical = np.median(d)
+        for j in np.flatnonzero(d > 10 * max(typical, 1e-300)):
+            jumps.append({"from": states[j].value, "to": states[j + 1].value,
+                          "peak_before": peaks[j], "peak_after": peaks[j + 1]})
+    return {"points": rows, "jumps": jumps, "folds": [f["param"] for f in branch.folds()]}

@@ -1,0 +1,87 @@
+"""RK4 time integration: order, agreement with DOP853 and harmonic balance, sweeps at folds."""
+
+import numpy as np
+import pytest
+
+import anm
+from anm import timeint as ti
+
+from conftest import SYSTEMS
+
+
+def test_rk4_is_fourth_order_on_an_exact_solution():
+    # x'' = -x, x(0) = 1, x'(0) = 0: x = cos t
+    s = anm.System(name="h", parameters={"omega": 1.0}, equations={"x": "x'' = -x"},
+                   continuation={"parameter": "omega", "start": 1, "end": 2})
+    o = ti.ode(s)
+    errs, dts = [], [0.2, 0.1, 0.05, 0.025]
+    for dt in dts:
+        n = int(round(10.0 / dt))
+        t, Y = ti.rk4(o, [1.0, 0.0], 0.0, dt, n, every=n)
+        errs.append(abs(Y[-1, 0] - np.cos(10.0)))
+    slope = np.polyfit(np.log(dts), np.log(errs), 1)[0]
+    assert abs(slope - 4) < 0.2, (slope, errs)
+
+
+@pytest.mark.parametrize("name, omega, y0", [("duffing.yaml", 1.05, [0.3, 0.0]),
+                                             ("gear_pair_natural.yaml", 0.6, [1.4, 0.0])])
+def test_rk4_matches_dop853(name, omega, y0):
+    s = anm.load_system(SYSTEMS / name)
+    o = ti.ode(s)
+    T = 2 * np.pi / omega
+    n = 20 * 400
+    t, Y = ti.rk4(o, y0, 0.0, 20 * T / n, n, every=400, omega=omega)
+    tr, Yr = ti.solve_ivp_reference(o, y0, (0.0, 20 * T), t_eval=t, omega=omega)
+    assert np.max(np.abs(Y - Yr)) < 1e-8 * (1 + np.max(np.abs(Yr)))
+
+
+def test_eliminates_algebraic_unknowns_and_needs_definitions_for_roots():
+    o = ti.ode(anm.load_system(SYSTEMS / "duffing.yaml"))
+    assert o.names == ("x", "v") and list(o.eliminated) == ["r"]
+    gear = anm.load_system(SYSTEMS / "gear_pair.yaml")
+    with pytest.raises(anm.InputError, match="definition"):
+        ti.ode(gear.replace(definitions=None))
+
+
+@pytest.fixture(scope="module")
+def duffing():
+    s = anm.load_system(SYSTEMS / "duffing.yaml")
+    return s, anm.continuation(s, harmonics=15)
+
+
+@pytest.mark.parametrize("omega", [0.7, 1.3])
+def test_steady_state_matches_the_hbm_branch(duffing, omega):
+    s, b = duffing
+    st = ti.steady_state(s, omega)
+    assert st.periodic
+    U = b.at(omega)[0]
+    X = b.coefficients("x", U)
+    np.testing.assert_allclose(st.coefficients["x"][:15], X[:15], atol=1e-6 * np.max(np.abs(X)))
+    assert st.rms["x"] == pytest.approx(float(b.rms("x", U=U)), rel=1e-6)
+
+
+def test_steady_state_seeds_a_continuation(duffing):
+    s, b = duffing
+    st = ti.steady_state(s, 1.3)
+    c = anm.continuation(s.replace(initial_guess=None), U_start=st.U(s), start=1.3, end=1.6)
+    assert c.status == "end" and c.stats["start_newton_iterations"] <= 4
+    ref = anm.continuation(s, start=1.6, end=1.3).points[-1]     # same H, from the other side
+    np.testing.assert_allclose(c.points[0], ref, atol=1e-9)
+
+
+def test_sweeps_jump_at_the_folds(duffing):
+    s, b = duffing
+    upper, lower = [f["param"] for f in b.folds()]
+    kw = dict(steps_per_period=128, tol=1e-8, max_periods=3000)
+    step = 0.0015
+    up = ti.sweep(s, np.arange(1.095, 1.1101, step), **kw)
+    down = ti.sweep(s, np.arange(1.110, 1.0949, -step), **kw)
+    cu, cd = ti.compare(b, up), ti.compare(b, down)
+    assert len(cu["jumps"]) == 1 and len(cd["jumps"]) == 1
+    ju, jd = cu["jumps"][0], cd["jumps"][0]
+    assert ju["peak_after"] < ju["peak_before"] and ju["from"] <= upper <= ju["to"]
+    assert jd["peak_after"] > jd["peak_before"] and jd["to"] <= lower <= jd["from"]
+    # away from the folds every sweep point lies on the branch
+    for r in cu["points"] + cd["points"]:
+        if abs(r["value"] - upper) > step and abs(r["value"] - lower) > step:
+            assert r["distance"] < 1e-4, r
