@@ -38,6 +38,38 @@ def _parser() -> argparse.ArgumentParser:
                    "`anm continue` unchanged)")
     r.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show tracebacks")
+    m = sub.add_parser("simulate", help="RK4 time integration: steady states, sweeps, ramps")
+    m.add_argument("system", help="system YAML file")
+    what = m.add_mutually_exclusive_group(required=True)
+    what.add_argument("--at", type=float, nargs="+", metavar="VALUE",
+                      help="steady state(s) at these values of the continuation parameter")
+    what.add_argument("--sweep", choices=["up", "down", "both"],
+                      help="quasi-static run-up/run-down over the continuation range")
+    what.add_argument("--ramp", type=float, nargs=3, metavar=("START", "END", "DURATION"),
+                      help="parameter ramped from START to END in DURATION (time units), with "
+                      "order tracking")
+    m.add_argument("--range", type=float, nargs=2, metavar=("FROM", "TO"),
+                   help="sweep range (default: the continuation start and end)")
+    m.add_argument("--points", type=int, default=41, help="sweep points (default 41)")
+    m.add_argument("--orders", type=int, nargs="+", default=[1, 2, 3],
+                   help="orders tracked in a ramp (default 1 2 3)")
+    m.add_argument("--steps-per-period", type=int, default=256, help="RK4 steps per period")
+    m.add_argument("--exact", action="store_true",
+                   help="exact non-smooth forms instead of the smoothed ones")
+    m.add_argument("--branch", help="an HDF5 branch to compare the sweep with")
+    m.add_argument("-o", "--output", help="HDF5 result (default <system>_<kind>.h5)")
+    m.add_argument("--plot", help="plot PNG (default beside the HDF5 file)")
+    m.add_argument("--no-plot", action="store_true")
+    m.add_argument("--var", help="unknown to plot (default: first)")
+    m.add_argument("--no-progress", action="store_true")
+    m.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
+    pl = sub.add_parser("plot", help="branch diagram of an HDF5 branch, with simulations overlaid")
+    pl.add_argument("branch", help="HDF5 branch file")
+    pl.add_argument("--overlay", nargs="+", default=[], help="simulation HDF5 files to overlay")
+    pl.add_argument("-o", "--output", help="PNG (default <branch>.png)")
+    pl.add_argument("--var", help="unknown (default: first)")
+    pl.add_argument("--harmonic", type=int, help="plot this harmonic's magnitude instead")
+    pl.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
     k = sub.add_parser("check", help="validate a system file and print its quadratic form")
     k.add_argument("system", help="system YAML file")
     k.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
@@ -52,6 +84,10 @@ def main(argv=None) -> int:
             return _continue(args)
         if args.command in ("check", "recast"):
             return _check(args)
+        if args.command == "simulate":
+            return _simulate(args)
+        if args.command == "plot":
+            return _plot(args)
     except KeyboardInterrupt:
         print("anm: interrupted", file=sys.stderr)
         return 130
@@ -71,6 +107,110 @@ def main(argv=None) -> int:
 
 def _one_line(exc) -> str:
     return " ".join(str(exc).split())
+
+
+def _simulate(args) -> int:
+    import time
+    from concurrent.futures import ThreadPoolExecutor
+
+    import numpy as np
+
+    from . import timeint
+    from .errors import InputError
+    from .io import load, save_simulation
+    from .system import load_system
+
+    system = load_system(args.system)
+    var = args.var or next(iter(system.equations))
+    kind = "steady" if args.at else ("ramp" if args.ramp else f"sweep-{args.sweep}")
+    stem = Path(args.system).stem
+    out = Path(args.output or f"{stem}_{kind.replace('-both', '')}.h5")
+    png = None if args.no_plot else (Path(args.plot) if args.plot else out.with_suffix(".png"))
+    _check_writable(out, "output")
+    if png is not None:
+        _check_writable(png, "plot")
+    t0 = time.perf_counter()
+    kw = dict(steps_per_period=args.steps_per_period, exact=args.exact)
+    settings = {"command": "anm simulate", "kind": kind, **kw}
+    lines = []
+    if args.ramp:
+        start, end, duration = args.ramp
+        r = timeint.ramp(system, start, end, duration, orders=args.orders, exact=args.exact,
+                         samples_per_period=32, steps_per_sample=max(1, args.steps_per_period // 32))
+        save_simulation(out, system, "ramp", r, settings | {"ramp": args.ramp})
+        results = {"ramp": out}
+        lines.append(f"{system.name}: ramp {r.parameter} {start:g} -> {end:g} in {duration:g}, "
+                     f"{len(r.t)} samples, orders {args.orders} tracked")
+    else:
+        if args.at:
+            values = {"steady": np.array(args.at)}
+        else:
+            if args.range:
+                lo, hi = args.range
+            elif system.continuation is not None:
+                lo, hi = system.continuation.start, system.continuation.end
+            else:
+                raise InputError("give --range FROM TO (the system has no continuation range)")
+            grid = np.linspace(min(lo, hi), max(lo, hi), args.points)
+            values = {}
+            if args.sweep in ("up", "both"):
+                values["sweep-up"] = grid
+            if args.sweep in ("down", "both"):
+                values["sweep-down"] = grid[::-1]
+
+        def run(item):
+            k, v = item
+            if k == "steady":
+                return k, [timeint.steady_state(system, x, **kw) for x in v]
+            return k, timeint.sweep(system, v, progress=not args.no_progress and len(values) == 1,
+                                    **kw)
+
+        with ThreadPoolExecutor(max_workers=len(values)) as pool:   # up and down side by side
+            done = dict(pool.map(run, values.items()))
+        results = {}
+        for k, states in done.items():
+            path = out if len(done) == 1 else out.with_name(f"{out.stem}_{k.split('-')[-1]}.h5")
+            save_simulation(path, system, k, states, settings)
+            results[k] = path
+            lines.append(f"{system.name}: {k}, {len(states)} points, "
+                         f"{sum(not s.periodic for s in states)} not periodic")
+            for s in states if k == "steady" else []:
+                lines.append(f"  {s.value:.8g}: peak {var} {s.peak[var]:.8g}, rms {s.rms[var]:.8g}"
+                             f"; {s.message}")
+            if args.branch and k != "steady":
+                c = timeint.compare(load(args.branch), states, var)
+                folds = ", ".join(f"{f:.6g}" for f in c["folds"]) or "none"
+                jumps = "; ".join(f"{j['from']:.6g} -> {j['to']:.6g}" for j in c["jumps"]) or "none"
+                worst = np.nanmax([r["distance"] for r in c["points"]]) if c["points"] else np.nan
+                lines.append(f"  jumps {jumps}; branch folds {folds}; largest RMS distance to the "
+                             f"branch {worst:.2g}")
+    lines.append(f"  wall time {time.perf_counter() - t0:.2f} s")
+    if png is not None:
+        from .io import load_simulation
+        from .plot import simulation_plot
+
+        ax = None
+        for k, path in results.items():
+            ax = simulation_plot(load_simulation(path), var=var, ax=ax)
+        ax.figure.tight_layout()
+        ax.figure.savefig(png)
+        lines.append(f"  wrote {png}")
+    lines += [f"  wrote {p}" for p in results.values()]
+    print("\n".join(lines))
+    return 0
+
+
+def _plot(args) -> int:
+    from .io import load, load_simulation
+    from .plot import branch_diagram
+
+    branch = load(args.branch)
+    sims = [load_simulation(p) for p in args.overlay]
+    png = Path(args.output) if args.output else Path(args.branch).with_suffix(".png")
+    _check_writable(png, "plot")
+    branch_diagram(branch, var=args.var, harmonic=args.harmonic, path=png, overlays=sims)
+    print(f"wrote {png}")
+    return 0
 
 
 def _check_writable(path: Path, what: str) -> None:

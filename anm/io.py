@@ -117,3 +117,84 @@ def _read(f, path):
                   parameter=str(f.attrs["parameter"]), steps=steps, points=U,
                   status=str(f.attrs["status"]), message=str(f.attrs["message"]),
                   stats=stats)
+
+
+SIM_FORMAT = "anm-simulation"
+
+
+def save_simulation(path, system, kind: str, result, settings: dict | None = None) -> None:
+    """Write steady states / sweeps (a list of SteadyState) or a Ramp to HDF5.
+
+    Layout: root attributes format="anm-simulation", kind ("steady", "sweep-up", "sweep-down",
+    "ramp"), anm_version, created, parameter, variables; datasets system_yaml, settings_json;
+    for steady states and sweeps ``points/value, rms/<var>, peak/<var>, periodic, periods,
+    coefficients/<var> (P, 2H+1), period_t (P, m), period_Y (P, m, n_state)``; for a ramp
+    ``t, Y, param, phase, orders/order_<k>/<var>, order_param``.
+    """
+    from . import __version__
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".part")
+    with h5py.File(tmp, "w") as f:
+        a = f.attrs
+        a["format"] = SIM_FORMAT
+        a["kind"] = kind
+        a["anm_version"] = __version__
+        a["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
+        a["machine"] = f"{platform.node()} {platform.machine()} {platform.python_version()}"
+        a["system_name"] = system.name
+        a["parameter"] = (system.continuation.parameter if system.continuation else "omega") \
+            if kind != "ramp" else result.parameter
+        f.create_dataset("system_yaml", data=system.text or "")
+        f.create_dataset("settings_json", data=json.dumps(settings or {}, indent=1))
+        if kind == "ramp":
+            a["variables"] = json.dumps(list(result.names))
+            for name in ("t", "Y", "param", "phase", "order_param"):
+                f.create_dataset(name, data=getattr(result, name), compression="gzip")
+            g = f.create_group("orders")
+            for k, d in result.orders.items():
+                h = g.create_group(f"order_{k}")
+                for n, v in d.items():
+                    h.create_dataset(n, data=v)
+        else:
+            states = result
+            names = sorted(states[0].coefficients)
+            a["variables"] = json.dumps(names)
+            g = f.create_group("points")
+            g.create_dataset("value", data=[s.value for s in states])
+            g.create_dataset("periodic", data=[s.periodic for s in states])
+            g.create_dataset("periods", data=[s.periods for s in states])
+            g.create_dataset("mismatch", data=[s.mismatch for s in states])
+            for key in ("rms", "peak"):
+                h = g.create_group(key)
+                for n in names:
+                    h.create_dataset(n, data=[getattr(s, key)[n] for s in states])
+            h = g.create_group("coefficients")
+            for n in names:
+                h.create_dataset(n, data=np.array([s.coefficients[n] for s in states]))
+            g.create_dataset("period_t", data=np.array([s.t for s in states]), compression="gzip")
+            g.create_dataset("period_Y", data=np.array([s.Y for s in states]), compression="gzip")
+            g.attrs["state_names"] = json.dumps(list(states[0].names))
+    tmp.replace(path)
+
+
+def load_simulation(path) -> dict:
+    """Read a file of :func:`save_simulation` as a dict of arrays (same names as the layout)."""
+    path = Path(path)
+    try:
+        f = h5py.File(path, "r")
+    except (OSError, ValueError) as exc:
+        raise InputError(f"cannot open as HDF5: {exc}", source=str(path)) from None
+    with f:
+        if f.attrs.get("format") != SIM_FORMAT:
+            raise InputError(f"not an anm simulation file (format is not {SIM_FORMAT!r})",
+                             source=str(path))
+        out = {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
+        out["variables"] = json.loads(f.attrs["variables"])
+
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset):
+                out[name] = obj[()]
+        f.visititems(visit)
+    return out

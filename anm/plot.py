@@ -6,7 +6,7 @@ import numpy as np
 
 
 def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, ax=None,
-                   path=None, per_step: int = 12):
+                   path=None, per_step: int = 12, overlays=()):
     """Continuation parameter against the amplitude of `var` (max |var(t)|, or the magnitude of
     `harmonic`).  The curve is drawn from the step series, the step end points are marked.
     Returns the matplotlib Axes; saves to `path` if given."""
@@ -30,6 +30,8 @@ def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, 
         fU = np.array([f["U"] for f in folds])
         ax.plot(fU[:, -1], branch.amplitude(var, harmonic, U=fU), "s", ms=6, mfc="none",
                 color="C3", label="folds")
+    for sim in overlays:
+        overlay_simulation(ax, sim, var)
     ax.set_xlabel(branch.parameter)
     ax.set_ylabel(f"max |{var}(t)|" if harmonic is None else f"|{var}| harmonic {harmonic}")
     ax.set_title(f"{branch.system.name}: H = {branch.H}, {len(branch.steps)} ANM steps")
@@ -41,3 +43,65 @@ def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, 
         if own:
             plt.close(ax.figure)
     return ax
+
+
+def _axes(ax, path):
+    import matplotlib
+
+    if ax is None and path is not None:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
+    return ax
+
+
+def _finish(ax, path, own):
+    import matplotlib.pyplot as plt
+
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    if path is not None:
+        ax.figure.tight_layout()
+        ax.figure.savefig(path)
+        if own:
+            plt.close(ax.figure)
+    return ax
+
+
+SWEEP_MARKERS = {"sweep-up": ("^", "C2", "run-up"), "sweep-down": ("v", "C1", "run-down"),
+                 "steady": ("o", "C4", "steady states")}
+
+
+def overlay_simulation(ax, sim: dict, var: str):
+    """Add the points of a simulation file (load_simulation) to a branch diagram."""
+    marker, color, label = SWEEP_MARKERS.get(sim["kind"], ("x", "k", sim["kind"]))
+    if sim["kind"] == "ramp":
+        for key in sorted(k for k in sim if k.startswith("orders/order_1/")):
+            if key.endswith("/" + var):
+                ax.plot(sim["order_param"], sim[key], "-", color="C5", lw=1,
+                        label=f"ramp, order 1 of {var}")
+        return ax
+    ax.plot(sim["points/value"], sim[f"points/peak/{var}"], marker, ms=5, mfc="none",
+            color=color, label=f"RK4 {label}")
+    return ax
+
+
+def simulation_plot(sim: dict, var: str | None = None, path=None, ax=None):
+    """Peak of `var` against the parameter for sweeps / steady states; order amplitudes for a
+    ramp."""
+    own = ax is None
+    ax = _axes(ax, path)
+    var = var or sim["variables"][0]
+    if sim["kind"] == "ramp":
+        for key in sorted(k for k in sim if k.startswith("orders/order_") and k.endswith("/" + var)):
+            k = key.split("/")[1].split("_")[1]
+            ax.plot(sim["order_param"], sim[key], "-", lw=1.2, label=f"order {k}")
+        ax.set_ylabel(f"|{var}| of order k")
+    else:
+        overlay_simulation(ax, sim, var)
+        ax.set_ylabel(f"max |{var}(t)|")
+    ax.set_xlabel(str(sim["parameter"]))
+    ax.set_title(f"{sim['system_name']}: {sim['kind']} (RK4)")
+    return _finish(ax, path, own)

@@ -43,6 +43,8 @@ class ODE:
     f: object                        # f(t, y, p) -> dy/dt, jnp arrays
     eliminated: Mapping[str, object]  # algebraic unknown -> g(t, y, p) giving its value
     exact: bool
+    f_phase: object = None           # f(t, y, p, phi): time functions of the phase phi
+                                     # (phi = omega t for constant omega; its integral in a ramp)
 
     def p(self, **values) -> jnp.ndarray:
         v = {**self.system.parameters, **values}
@@ -105,8 +107,8 @@ def _ode(key, system: System, exact: bool) -> ODE:
         raise InputError("the algebraic unknowns depend on each other in a cycle; give "
                          "explicit definitions", source=system.source)
     states = [n for n in names if n not in algebraic]
-    omega, t = sp.Symbol("omega"), sp.Symbol("t")
-    trig = {s: getattr(sp, kind)(m * omega / system.period * t)
+    omega, t, phi = sp.Symbol("omega"), sp.Symbol("t"), sp.Symbol("phi")
+    trig = {s: getattr(sp, kind)(m * phi / system.period)
             for s, (kind, m) in parser.trig_syms.items()}
     params = tuple(system.parameters)
     psyms = [parser.params[p] for p in params]
@@ -114,20 +116,28 @@ def _ode(key, system: System, exact: bool) -> ODE:
         params, psyms = (*params, "omega"), [*psyms, omega]
     y = [parser.sym[n] for n in states]
 
+    w_index = params.index("omega")
+
     def compile_(exprs):
         exprs = [sp.sympify(e).xreplace(explicit).xreplace(trig) for e in exprs]
-        fn = sp.lambdify([t, y, psyms], exprs, "jax")
-        return lambda t_, y_, p_: jnp.stack([jnp.asarray(v, dtype=jnp.float64) * jnp.ones(())
-                                             for v in fn(t_, [y_[i] for i in range(len(y))],
-                                                         [p_[i] for i in range(len(psyms))])])
+        fn = sp.lambdify([t, y, psyms, phi], exprs, "jax")
+
+        def f_phase(t_, y_, p_, phi_):
+            vals = fn(t_, [y_[i] for i in range(len(y))], [p_[i] for i in range(len(psyms))], phi_)
+            return jnp.stack([jnp.asarray(v, dtype=jnp.float64) * jnp.ones(()) for v in vals])
+
+        return f_phase
+
+    def constant_omega(fp):
+        return lambda t_, y_, p_: fp(t_, y_, p_, p_[w_index] * t_)
 
     missing = [n for n in states if n not in parser.rhs]
     if missing:
         raise InputError(f"no right side for {', '.join(missing)}", source=system.source)
-    f = compile_([parser.rhs[n] for n in states])
-    elim = {str(s_): compile_([e]) for s_, e in explicit.items()}
-    out = ODE(system=system, names=tuple(states), params=params, f=f, eliminated=elim,
-              exact=exact)
+    f_phase = compile_([parser.rhs[n] for n in states])
+    elim = {str(s_): constant_omega(compile_([e])) for s_, e in explicit.items()}
+    out = ODE(system=system, names=tuple(states), params=params, f=constant_omega(f_phase),
+              eliminated=elim, exact=exact, f_phase=f_phase)
     _ODE_CACHE[(key, exact)] = out
     return out
 
@@ -227,6 +237,12 @@ class SteadyState:
         return U
 
 
+@functools.lru_cache(maxsize=64)
+def _vmapped(g):
+    """g(t, y, p) over arrays of samples, compiled once per function."""
+    return jax.jit(jax.vmap(g, in_axes=(0, 0, None)))
+
+
 def _fourier(samples: np.ndarray, H: int) -> np.ndarray:
     m = samples.shape[-1]
     Y = np.fft.rfft(samples) / m
@@ -294,7 +310,7 @@ def steady_state(system: System, value: float | None = None, y0=None, *,
     p = o.p(**params)
     signals = {n: Y[:, i] for i, n in enumerate(o.names)}
     for name, g in o.eliminated.items():
-        signals[name] = np.array([np.asarray(g(ti, jnp.asarray(yi), p))[0] for ti, yi in zip(ts, Y)])
+        signals[name] = np.asarray(_vmapped(g)(jnp.asarray(ts), jnp.asarray(Y), p))[:, 0]
     coefficients = {n: _fourier(v, H) for n, v in signals.items()}
     rms = {n: float(np.sqrt(np.mean(v**2))) for n, v in signals.items()}
     peak = {n: float(np.max(np.abs(v))) for n, v in signals.items()}
@@ -323,6 +339,101 @@ def sweep(system: System, values: Sequence[float], y0=None, progress: bool = Fal
         out.append(s)
         y = s.y_end
     return out
+
+
+@functools.partial(jax.jit, static_argnums=(0, 4, 5, 7))
+def _rk4_ramp(f_phase, y0, t0, dt, n_out: int, every: int, p, k: int, a, b, duration, wk):
+    """RK4 with parameter k ramped linearly from a to b over `duration` (then held); the phase
+    of the time functions is the integral of omega (index wk of p)."""
+    def params(t):
+        v = a + (b - a) * jnp.clip(t / duration, 0.0, 1.0)
+        return p.at[k].set(v)
+
+    def phase(t):
+        if_ramped = a * t + (b - a) * jnp.where(t < duration, t * t / (2 * duration),
+                                                 t - duration / 2)
+        return jnp.where(k == wk, if_ramped, p[wk] * t)
+
+    def rhs(t, y):
+        return f_phase(t, y, params(t), phase(t))
+
+    def step(carry, _):
+        t, y = carry
+        k1 = rhs(t, y)
+        k2 = rhs(t + dt / 2, y + dt / 2 * k1)
+        k3 = rhs(t + dt / 2, y + dt / 2 * k2)
+        k4 = rhs(t + dt, y + dt * k3)
+        return (t + dt, y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)), None
+
+    def block(carry, _):
+        carry, _ = jax.lax.scan(step, carry, None, length=every)
+        return carry, (carry[1], phase(carry[0]))
+
+    _, (ys, phis) = jax.lax.scan(block, (t0, y0), None, length=n_out)
+    return ys, phis
+
+
+@dataclasses.dataclass
+class Ramp:
+    """A run-up or run-down with the parameter varying in time, and its order tracking.
+
+    t, Y: decimated signal; param: the parameter at each sample; phase: the reference phase
+    (integral of omega); orders: k -> amplitude of order k of each state (dict name -> array),
+    evaluated on `order_param` (the parameter at the centre of each tracking window).
+    """
+
+    parameter: str
+    names: tuple[str, ...]
+    t: np.ndarray
+    Y: np.ndarray
+    param: np.ndarray
+    phase: np.ndarray
+    order_param: np.ndarray
+    orders: dict
+
+
+def ramp(system: System, start: float, end: float, duration: float, *, parameter=None,
+         y0=None, samples_per_period: int = 32, steps_per_sample: int = 8,
+         orders: Sequence[int] = (1, 2, 3), window_periods: int = 8,
+         exact: bool = False) -> Ramp:
+    """Integrate while the continuation parameter (or `parameter`) goes linearly from `start`
+    to `end` in `duration` (the thesis' run-ups, e.g. 1000 -> 3000 rpm in 60 s), and track the
+    orders of the reference frequency omega: the amplitude of harmonic k of each state, by
+    demodulation ``2 |mean(x exp(-i k phi))|`` over windows of `window_periods` periods."""
+    o = ode(system, exact)
+    parameter = parameter or (system.continuation.parameter if system.continuation else "omega")
+    if parameter not in o.params:
+        raise InputError(f"cannot ramp {parameter!r}: not a parameter")
+    p = o.p()
+    omegas = [start, end] if parameter == "omega" else [float(p[o.params.index("omega")])]
+    w_max = max(abs(w) for w in omegas)
+    dt = 2 * np.pi / w_max / (samples_per_period * steps_per_sample)
+    n_out = int(np.ceil(duration / (dt * steps_per_sample)))
+    y0 = np.zeros(len(o.names)) if y0 is None else np.asarray(y0, dtype=float)
+    ys, phis = _rk4_ramp(o.f_phase, jnp.asarray(y0), jnp.float64(0.0), jnp.float64(dt), n_out,
+                         steps_per_sample, p, o.params.index(parameter), jnp.float64(start),
+                         jnp.float64(end), jnp.float64(duration), o.params.index("omega"))
+    Y, phase = np.asarray(ys), np.asarray(phis)
+    t = dt * steps_per_sample * np.arange(1, n_out + 1)
+    param = start + (end - start) * np.clip(t / duration, 0, 1)
+    # order tracking on windows of whole reference periods
+    cycles = phase / (2 * np.pi)
+    edges = np.arange(np.floor(cycles[0]), np.floor(cycles[-1]) - window_periods + 1,
+                      window_periods / 2)
+    op, tracked = [], {k: {n: [] for n in o.names} for k in orders}
+    for e in edges:
+        sel = (cycles >= e) & (cycles < e + window_periods)
+        if sel.sum() < 4:
+            continue
+        op.append(param[sel].mean())
+        for k in orders:
+            z = np.exp(-1j * k * phase[sel])
+            for i, n in enumerate(o.names):
+                m = np.mean(Y[sel, i] * z)
+                tracked[k][n].append(abs(m) if k == 0 else 2 * abs(m))
+    return Ramp(parameter=parameter, names=o.names, t=t, Y=Y, param=param, phase=phase,
+                order_param=np.array(op),
+                orders={k: {n: np.array(v) for n, v in d.items()} for k, d in tracked.items()})
 
 
 def compare(branch, states: Sequence[SteadyState], var: str | None = None) -> dict:

@@ -29,5 +29,8 @@ equations:
   v1: "0 = v1*v1 - (x - 1)**2 - 4*eta**2"
   v2: "0 = v2*v2 - (x + 1)**2 - 4*eta**2"
 harmonics: 30
-initial_guess: {x: 1.47, v: 1.0, v1: 0.48, v2: 2.47}
+initial_guess: {x: 1.47, v: 1.0}
+definitions:            # explicit definitions: start guesses, and the time integrator's elimination
+  v1: "sqrt((x - 1)**2 + 4*eta**2)"
+  v2: "sqrt((x + 1)**2 + 4*eta**2)"
 continuation: {parameter: omega, start: 0.3, end: 1.5}

@@ -85,3 +85,66 @@ def test_sweeps_jump_at_the_folds(duffing):
     for r in cu["points"] + cd["points"]:
         if abs(r["value"] - upper) > step and abs(r["value"] - lower) > step:
             assert r["distance"] < 1e-4, r
+
+
+def test_slow_ramp_tracks_the_branch_and_drops_after_the_upper_fold(duffing):
+    s, b = duffing
+    r = ti.ramp(s, 0.5, 1.6, 3000.0, orders=(1, 3))
+    a1 = r.orders[1]["x"]
+    # quasi-static away from the resonance: order 1 equals the HBM first harmonic
+    for w, a in zip(r.order_param, a1):
+        if 0.6 < w < 0.9 or 1.3 < w < 1.55:
+            ref = b.amplitude("x", 1, U=np.array(b.at(w)))[0]
+            assert a == pytest.approx(ref, rel=2e-2)
+    # the run-up falls off the upper branch after its fold, the later the faster the ramp
+    # (the delayed passage through a saddle-node)
+    upper = b.folds()[0]["param"]
+
+    def drop(rr):
+        a = rr.orders[1]["x"]
+        j = int(np.argmax(a))
+        return rr.order_param[j + int(np.argmax(a[j:] < 0.5 * a[j]))]
+
+    slow = ti.ramp(s, 0.5, 1.6, 12000.0, orders=(1,))
+    assert upper < drop(slow) < drop(r) < upper + 0.06
+    # order 3 (the cubic's harmonic) is small but present near the resonance
+    assert 0 < np.max(r.orders[3]["x"]) < 0.1 * np.max(a1)
+
+
+def test_cli_simulate_and_plot_overlay(tmp_path, capsys):
+    from anm.cli import main
+    from anm.io import load_simulation
+
+    br = tmp_path / "b.h5"
+    assert main(["continue", str(SYSTEMS / "duffing.yaml"), "-o", str(br), "--no-plot",
+                 "--no-progress"]) == 0
+    out = tmp_path / "sw.h5"
+    assert main(["simulate", str(SYSTEMS / "duffing.yaml"), "--sweep", "both", "--range", "0.9",
+                 "1.3", "--points", "9", "--branch", str(br), "-o", str(out),
+                 "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "sweep-up, 9 points" in text and "branch folds" in text
+    up = load_simulation(tmp_path / "sw_up.h5")
+    assert up["kind"] == "sweep-up" and up["points/value"].shape == (9,)
+    assert up["points/coefficients/x"].shape == (9, 15)
+    assert "system_yaml" in up
+    png = tmp_path / "o.png"
+    assert main(["plot", str(br), "--overlay", str(tmp_path / "sw_up.h5"),
+                 str(tmp_path / "sw_down.h5"), "-o", str(png)]) == 0
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    assert main(["simulate", str(SYSTEMS / "gear_pair_natural.yaml"), "--at", "0.6",
+                 "-o", str(tmp_path / "g.h5"), "--no-plot"]) == 0
+    assert "periodic after" in capsys.readouterr().out
+    assert main(["simulate", str(SYSTEMS / "duffing.yaml"), "--ramp", "0.8", "1.2", "200",
+                 "-o", str(tmp_path / "r.h5")]) == 0
+    r = load_simulation(tmp_path / "r.h5")
+    assert r["kind"] == "ramp" and "orders/order_1/x" in r
+
+
+def test_no_periodic_state_is_reported_honestly():
+    # an undamped oscillator driven off resonance never settles: beating
+    s = anm.System(name="beat", parameters={"F": 0.1, "omega": 0.9},
+                   equations={"x": "x'' = -x + F*cos(omega*t)"},
+                   continuation={"parameter": "omega", "start": 0.9, "end": 1.0})
+    st = ti.steady_state(s, max_periods=100)
+    assert not st.periodic and "no periodic state" in st.message and st.Y.shape[0] == 256 * 2
