@@ -248,22 +248,35 @@ class Branch:
     def at(self, value: float) -> list[np.ndarray]:
         """All points of the continuous branch where the continuation parameter equals `value`
         (root finding on the step series), in branch order."""
-        found: list[float] = []
+        return self.at_many([value])[0]
+
+    def at_many(self, values) -> list[list[np.ndarray]]:
+        """:meth:`at` for several values at once (one pass over the steps)."""
+        from numpy.polynomial import polynomial as P
+
+        values = np.asarray(values, dtype=float)
+        found = [[] for _ in values]
         for st in self.steps:
+            c = st.series[:, -1]
             grid = np.linspace(0.0, st.length, 65)
-            lam = st.evaluate(grid)[:, -1] - value
-            for j in range(len(grid)):
-                if lam[j] == 0.0:
-                    found.append(st.s0 + grid[j])
-                elif j + 1 < len(grid) and lam[j] * lam[j + 1] < 0:
-                    a = brentq(lambda x: st.evaluate(x)[-1] - value, grid[j], grid[j + 1],
+            lam = P.polyval(grid, c)
+            lo, hi = lam.min(), lam.max()
+            for i in np.flatnonzero((values >= lo) & (values <= hi)):
+                d = lam - values[i]
+                for j in np.flatnonzero(d == 0.0):
+                    found[i].append(st.s0 + grid[j])
+                for j in np.flatnonzero(d[:-1] * d[1:] < 0):
+                    a = brentq(lambda x: P.polyval(x, c) - values[i], grid[j], grid[j + 1],
                                xtol=1e-15, rtol=1e-15)
-                    found.append(st.s0 + a)
-        out, last = [], None
-        for s in sorted(found):
-            if last is None or s - last > 1e-12 * max(1.0, self.length):
-                out.append(self.evaluate(min(s, self.length)))
-            last = s
+                    found[i].append(st.s0 + a)
+        out = []
+        for f in found:
+            pts, last = [], None
+            for s in sorted(f):
+                if last is None or s - last > 1e-12 * max(1.0, self.length):
+                    pts.append(self.evaluate(min(s, self.length)))
+                last = s
+            out.append(pts)
         return out
 
     def peak(self, var: str, harmonic: int | None = None) -> dict:

@@ -120,7 +120,8 @@ GEAR_NATURAL = ("x'' = F - 2*zeta*x' - (1 + dk/pi*(sin(pi*d)*cos(omega*t)"
 
 def test_natural_gear_pair_with_deadzone_equals_eq29():
     hand = anm.load_system(SYSTEMS / "gear_pair.yaml")           # eq. 29, recast by hand
-    nat = hand.replace(equations={"x": GEAR_NATURAL}, initial_guess={"x": 1.47})   # eq. 26
+    nat = hand.replace(equations={"x": GEAR_NATURAL}, initial_guess={"x": 1.47},
+                       definitions=None)                                          # eq. 26
     b_nat, b_hand = anm.continuation(nat), anm.continuation(hand)
     assert b_nat.status == b_hand.status == "end"
     np.testing.assert_allclose([f["param"] for f in b_nat.folds()],
