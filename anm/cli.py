@@ -136,7 +136,8 @@ def _simulate(args) -> int:
     if args.ramp:
         start, end, duration = args.ramp
         r = timeint.ramp(system, start, end, duration, orders=args.orders, exact=args.exact,
-                         samples_per_period=32, steps_per_sample=max(1, args.steps_per_period // 32))
+                         samples_per_period=32, steps_per_sample=max(1, args.steps_per_period // 32),
+                         progress=not args.no_progress)
         save_simulation(out, system, "ramp", r, settings | {"ramp": args.ramp})
         results = {"ramp": out}
         lines.append(f"{system.name}: ramp {r.parameter} {start:g} -> {end:g} in {duration:g}, "
@@ -160,13 +161,19 @@ def _simulate(args) -> int:
 
         def run(item):
             k, v = item
-            if k == "steady":
-                return k, [timeint.steady_state(system, x, **kw) for x in v]
             return k, timeint.sweep(system, v, progress=not args.no_progress and len(values) == 1,
                                     **kw)
 
-        with ThreadPoolExecutor(max_workers=len(values)) as pool:   # up and down side by side
-            done = dict(pool.map(run, values.items()))
+        if "steady" in values:       # independent points: spread over the cores
+            import os
+
+            vals = values["steady"]
+            with ThreadPoolExecutor(max_workers=min(len(vals), os.cpu_count() or 1)) as pool:
+                done = {"steady": list(pool.map(lambda x: timeint.steady_state(system, x, **kw),
+                                                vals))}
+        else:
+            with ThreadPoolExecutor(max_workers=len(values)) as pool:   # up and down side by side
+                done = dict(pool.map(run, values.items()))
         results = {}
         for k, states in done.items():
             path = out if len(done) == 1 else out.with_name(f"{out.stem}_{k.split('-')[-1]}.h5")

@@ -313,7 +313,12 @@ def steady_state(system: System, value: float | None = None, y0=None, *,
         signals[name] = np.asarray(_vmapped(g)(jnp.asarray(ts), jnp.asarray(Y), p))[:, 0]
     coefficients = {n: _fourier(v, H) for n, v in signals.items()}
     rms = {n: float(np.sqrt(np.mean(v**2))) for n, v in signals.items()}
-    peak = {n: float(np.max(np.abs(v))) for n, v in signals.items()}
+    # peak between the samples: the trigonometric interpolant of the whole period
+    from .branch import max_abs
+
+    full = (Y.shape[0] - 1) // 2
+    peak = {n: float(max(np.max(np.abs(v)), max_abs(_fourier(v, full))[0]))
+            for n, v in signals.items()}
     msg = (f"periodic after {periods} periods (stroboscopic mismatch {mismatch:.2g})" if periodic
            else f"no periodic state within {periods} periods (mismatch {mismatch:.2g}): "
                 "quasi-periodic, chaotic or slowly converging; the last period is returned")
@@ -395,7 +400,7 @@ class Ramp:
 def ramp(system: System, start: float, end: float, duration: float, *, parameter=None,
          y0=None, samples_per_period: int = 32, steps_per_sample: int = 8,
          orders: Sequence[int] = (1, 2, 3), window_periods: int = 8,
-         exact: bool = False) -> Ramp:
+         exact: bool = False, progress: bool = False, chunks: int = 50) -> Ramp:
     """Integrate while the continuation parameter (or `parameter`) goes linearly from `start`
     to `end` in `duration` (the thesis' run-ups, e.g. 1000 -> 3000 rpm in 60 s), and track the
     orders of the reference frequency omega: the amplitude of harmonic k of each state, by
@@ -409,11 +414,29 @@ def ramp(system: System, start: float, end: float, duration: float, *, parameter
     w_max = max(abs(w) for w in omegas)
     dt = 2 * np.pi / w_max / (samples_per_period * steps_per_sample)
     n_out = int(np.ceil(duration / (dt * steps_per_sample)))
-    y0 = np.zeros(len(o.names)) if y0 is None else np.asarray(y0, dtype=float)
-    ys, phis = _rk4_ramp(o.f_phase, jnp.asarray(y0), jnp.float64(0.0), jnp.float64(dt), n_out,
-                         steps_per_sample, p, o.params.index(parameter), jnp.float64(start),
-                         jnp.float64(end), jnp.float64(duration), o.params.index("omega"))
-    Y, phase = np.asarray(ys), np.asarray(phis)
+    y = jnp.asarray(np.zeros(len(o.names)) if y0 is None else np.asarray(y0, dtype=float))
+    per_chunk = max(1, -(-n_out // chunks))
+    n_out = per_chunk * (-(-n_out // per_chunk))
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n_out // per_chunk, desc="anm ramp", unit="chunk", leave=False)
+    Ys, phases = [], []
+    for c in range(n_out // per_chunk):
+        t0 = c * per_chunk * steps_per_sample * dt
+        ys, phis = _rk4_ramp(o.f_phase, y, jnp.float64(t0), jnp.float64(dt), per_chunk,
+                             steps_per_sample, p, o.params.index(parameter), jnp.float64(start),
+                             jnp.float64(end), jnp.float64(duration), o.params.index("omega"))
+        Ys.append(np.asarray(ys))
+        phases.append(np.asarray(phis))
+        y = ys[-1]
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(f"{parameter}={start + (end - start) * min(1.0, t0 / duration):.5g}")
+    if bar is not None:
+        bar.close()
+    Y, phase = np.concatenate(Ys), np.concatenate(phases)
     t = dt * steps_per_sample * np.arange(1, n_out + 1)
     param = start + (end - start) * np.clip(t / duration, 0, 1)
     # order tracking on windows of whole reference periods

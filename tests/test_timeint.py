@@ -148,3 +148,15 @@ def test_no_periodic_state_is_reported_honestly():
                    continuation={"parameter": "omega", "start": 0.9, "end": 1.0})
     st = ti.steady_state(s, max_periods=100)
     assert not st.periodic and "no periodic state" in st.message and st.Y.shape[0] == 256 * 2
+
+
+def test_steady_state_peak_and_orbit_match_shooting():
+    from reference import shooting as S
+
+    s = anm.load_system(SYSTEMS / "duffing.yaml")
+    st = ti.steady_state(s, 0.7)
+    rhs = S.duffing_rhs(0.05, 0.1, 0.18, 0.7)
+    y0, _ = S.periodic_orbit(rhs, st.Y[0], 2 * np.pi / 0.7, t0=st.t[0])
+    assert st.peak["x"] == pytest.approx(S.orbit_max(rhs, y0, 2 * np.pi / 0.7, t0=st.t[0])[0],
+                                         rel=1e-8)
+    np.testing.assert_allclose(st.Y[0], y0, atol=1e-8)
