@@ -273,7 +273,8 @@ def _anchor_operators(qs: QuadraticSystem, H: int) -> dict:
 
 
 def anchor_function(ops: Operators, B):
-    """f(B) and f'(B) for every anchor (vectorised over the anchor kinds)."""
+    """f(B) and f'(B) for every anchor (vectorised over the anchor kinds; B may have extra
+    leading axes, the anchors being the last)."""
     k, p = ops.anc_kind, ops.anc_p
     safe = jnp.where((k == 1) | (k == 5), B, 1.0)    # log and pow need B > 0
     t = jnp.tanh(B)
@@ -411,21 +412,61 @@ def jacobian_matrix(ops: Operators, U):
     `_jacobian_operators`): O(H^2) per block instead of the O(M H^2) of differentiating
     through the samples.
     """
+    J = _assemble(ops, U, ((ops.Cv, ops.v_dest, 0), (ops.Cd, ops.d_dest, 2)))
+    return _anchor_jacobian_rows(ops, J, U)
+
+
+def _assemble(ops: Operators, U, groups):
+    """Sum of the multiplication-operator blocks of the given pair groups, as a matrix
+    (n(2H+1) x n(2H+1)+1).  A group is (C, dest, k): k = 0 gathers the operator of a value,
+    k = 2 that of a derivative (operator times D)."""
     n = ops.P.shape[0]
     size = ops.E.shape[1]
     S = signals(ops, U, 1.0)
     # contributions of each term through factor a (times s_b) and through factor b (times s_a)
     Wa, Wb = ops.W * S[ops.ib], ops.W * S[ops.ia]
     J4 = jnp.zeros((n, size, n + 1, size), dtype=U.dtype)
-    for C, dest, k in ((ops.Cv, ops.v_dest, 0), (ops.Cd, ops.d_dest, 2)):
+    for C, dest, k in groups:
         if C.shape[1] == 0:
             continue
         g = C[0] @ Wa + C[1] @ Wb                       # (P, M) multipliers
         gam = g @ ops.Ag.T                              # (P, 2(4H+1))
         blocks = (gam[:, ops.T_idx[k]] * ops.T_sgn[k] + gam[:, ops.T_idx[k + 1]] * ops.T_sgn[k + 1])
         J4 = J4.at[dest[0], :, dest[1], :].add(blocks)
-    J = J4.reshape(n * size, (n + 1) * size)[:, : n * size + 1]
-    return _anchor_jacobian_rows(ops, J, U)
+    return J4.reshape(n * size, (n + 1) * size)[:, : n * size + 1]
+
+
+@jax.jit
+def hill_matrices(ops: Operators, U):
+    """(J, B) of Hill's method at the periodic solution U.
+
+    A perturbation exp(mu t) p(tau) of the solution turns every tau-derivative signal x_tau
+    into x_tau + (period/omega) mu x, so the linearised harmonic-balance operator is
+    J + mu (period/omega) B, with J = dR/dX (the relations' own mean rows, not the anchors)
+    and B the derivative pairs' multiplication operators applied to values.  Algebraic
+    unknowns have zero rows in B: the eigenproblem J p = -mu (period/omega) B p is generalised.
+    """
+    n = ops.P.shape[0]
+    size = ops.E.shape[1]
+    J = _assemble(ops, U, ((ops.Cv, ops.v_dest, 0), (ops.Cd, ops.d_dest, 2)))[:, : n * size]
+    B = _assemble(ops, U, ((ops.Cd, ops.d_dest, 0),))[:, : n * size]
+    A = ops.anc_row.shape[0]
+    if A:
+        # a transcendental auxiliary z = f(B) is, for perturbations, the algebraic relation
+        # dz = f'(B(tau)) dB: its relation between rates (whose constant would be a spurious
+        # neutral exponent) is replaced by that linearised definition
+        X = U[:-1].reshape(n, -1)
+        Bt = X[ops.anc_B] @ ops.E.T                              # (A, M) samples of B
+        _, g = anchor_function(ops, Bt.T)                       # f'(B(tau)), (M, A)
+        blocks = jnp.einsum("km,ma,ml->akl", ops.A, g, ops.E)   # (A, 2H+1, 2H+1)
+        rows = ops.anc_z[:, None] * size + jnp.arange(size)[None, :]
+        J = J.at[rows.reshape(-1)].set(0.0)
+        B = B.at[rows.reshape(-1)].set(0.0)
+        eye = jnp.broadcast_to(jnp.eye(size), (A, size, size))
+        r3 = rows[:, :, None]
+        J = J.at[r3, ops.anc_z[:, None, None] * size + jnp.arange(size)[None, None, :]].add(eye)
+        J = J.at[r3, ops.anc_B[:, None, None] * size + jnp.arange(size)[None, None, :]].add(-blocks)
+    return J, B
 
 
 @jax.jit

@@ -1,0 +1,154 @@
+"""Stability of periodic solutions: Floquet exponents by Hill's method, checked by the monodromy
+matrix of the variational equations.
+
+Hill's method (see :func:`anm.hbm.hill_matrices`): the generalised eigenproblem
+``J p = -mu (period/omega) B p`` of size n(2H+1) has, for each of the n_d physical Floquet
+exponents mu, the 2H+1 copies ``mu + i k omega/period`` (k = -H..H), plus infinite eigenvalues
+for the algebraic unknowns (the recast's differential auxiliaries enter it through their
+linearised definitions, dz = f'(B) dB, so their constants add no spurious exponent).  **Selection rule:** discard infinite eigenvalues
+and eigenvectors with (almost) no weight on the natural state unknowns; keep those in the
+fundamental strip |Im mu| <= omega/(2 period) (each physical exponent has one copy there); among
+them keep the n_d whose eigenvectors are most concentrated on the central harmonics (smallest
+mean harmonic index of the natural state components, weights |p_k|^2).  The selection is reported as not clean
+(with a warning) when the n_d-th and the next candidate are nearly as central.
+
+Floquet multipliers are exp(mu T), T = period 2 pi / omega; a point is stable when every
+multiplier lies inside the unit circle (to `tol`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+
+import jax.numpy as jnp
+import numpy as np
+import scipy.linalg
+
+from .errors import InputError
+
+
+@dataclasses.dataclass
+class Floquet:
+    exponents: np.ndarray      # (n_d,) complex
+    multipliers: np.ndarray    # (n_d,) complex, exp(mu T)
+    stable: bool
+    n_unstable: int
+    clean: bool                # the selection had a clear gap
+    period: float
+
+
+def _hb(branch):
+    from .hbm import HarmonicBalance
+    from .quadratic import build
+
+    key = "_anm_hb"
+    hb = getattr(branch, key, None)
+    if hb is None:
+        hb = HarmonicBalance.build(build(branch.system, branch.parameter), branch.H)
+        setattr(branch, key, hb)
+    return hb
+
+
+def floquet(branch, U, tol: float = 1e-7) -> Floquet:
+    """Floquet exponents and multipliers of the periodic solution U of `branch`'s system."""
+    from .hbm import hill_matrices
+
+    hb = _hb(branch)
+    qs = hb.qs
+    U = np.asarray(U, dtype=float)
+    omega = U[-1] if branch.parameter == "omega" else branch.system.parameters.get("omega")
+    if not omega:
+        raise InputError("stability needs omega (the solution's angular frequency)")
+    n, size = hb.n, 2 * hb.H + 1
+    J, B = (np.asarray(m) for m in hill_matrices(hb.ops, jnp.asarray(U)))
+    scale = qs.period / omega
+    w, V = scipy.linalg.eig(J, -scale * B)
+    finite = np.isfinite(w) & (np.abs(w) < 1e12)
+    w, V = w[finite], V[:, finite]
+    state = [i for i, f in enumerate(qs.forms) if f == "differential"]   # the natural states
+    n_d = len(state)
+    Vs = np.concatenate([V[i * size:(i + 1) * size] for i in state], axis=0)
+    weight = np.sum(np.abs(Vs) ** 2, axis=0) / np.maximum(np.sum(np.abs(V) ** 2, axis=0), 1e-300)
+    harm = np.r_[0, np.repeat(np.arange(1, hb.H + 1), 2)]
+    k = np.tile(harm, n_d)
+    energy = np.abs(Vs) ** 2
+    mean_k = (k @ energy) / np.maximum(energy.sum(axis=0), 1e-300)
+    half = omega / (2 * qs.period)
+    keep = weight > 1e-6
+    # each physical exponent has one copy in the fundamental strip |Im mu| <= omega/(2 period)
+    in_strip = keep & (np.abs(w.imag) <= half * (1 + 1e-9))
+    if in_strip.sum() >= n_d:
+        keep = in_strip
+    order = np.flatnonzero(keep)[np.argsort(mean_k[keep])]
+    if len(order) < n_d:
+        raise InputError(f"Hill's method found only {len(order)} candidate exponents for "
+                         f"{n_d} states; raise the harmonics")
+    chosen = order[:n_d]
+    clean = True
+    if len(order) > n_d:
+        gap = mean_k[order[n_d]] - mean_k[order[n_d - 1]]
+        clean = bool(gap > 0.25)
+        if not clean:
+            warnings.warn("Hill's method: the selection of the Floquet exponents is not clean "
+                          f"(central-harmonic gap {gap:.2g}); check with check_stability()",
+                          stacklevel=2)
+    # fold each exponent into the fundamental strip |Im mu| <= omega/(2 period)
+    mu = w[chosen]
+    mu = mu.real + 1j * (np.mod(mu.imag + half, 2 * half) - half)
+    T = qs.period * 2 * np.pi / omega
+    mult = np.exp(mu * T)
+    n_unstable = int(np.sum(np.abs(mult) > 1 + tol))
+    return Floquet(exponents=mu, multipliers=mult, stable=n_unstable == 0,
+                   n_unstable=n_unstable, clean=clean, period=T)
+
+
+def branch_stability(branch) -> list[Floquet]:
+    """Floquet results at every point of the branch (cached on the branch)."""
+    cached = getattr(branch, "_anm_floquet", None)
+    if cached is None or len(cached) != len(branch):
+        cached = [floquet(branch, U) for U in branch.points]
+        branch._anm_floquet = cached
+    return cached
+
+
+def check_stability(branch, i: int, steps_per_period: int = 2048) -> dict:
+    """Monodromy cross-check at point i: integrate the variational equations of the natural
+    system over one period from the harmonic-balance orbit (RK4, JAX) and compare its
+    multipliers with Hill's.  Returns both sets and the largest distance between them."""
+    import jax
+
+    from .branch import synthesize
+    from . import timeint as ti
+
+    o = ti.ode(branch.system)
+    U = branch.points[i]
+    omega = U[-1] if branch.parameter == "omega" else branch.system.parameters["omega"]
+    params = {branch.parameter: float(U[-1])}
+    y0 = []
+    for name in o.names:
+        X = branch.coefficients(name, U)
+        y0.append(float(synthesize(X, 0.0)))
+    T = branch.system.period * 2 * np.pi / omega
+    dt = T / steps_per_period
+    p = o.p(**params)
+    nd = len(o.names)
+    jac = jax.jacfwd(o.f, argnums=1)
+
+    def var(t, z, pp):
+        y, Phi = z[:nd], z[nd:].reshape(nd, nd)
+        return jnp.concatenate([o.f(t, y, pp), (jac(t, y, pp) @ Phi).reshape(-1)])
+
+    ext = dataclasses.replace(o, f=var)
+    z0 = np.concatenate([y0, np.eye(nd).reshape(-1)])
+    _, Z = ti.rk4(ext, z0, 0.0, dt, steps_per_period, every=steps_per_period, **params)
+    M = Z[-1, nd:].reshape(nd, nd)
+    mono = np.linalg.eigvals(M)
+    hill = floquet(branch, U).multipliers
+    # match the two sets (small, brute force)
+    from itertools import permutations
+
+    best = min(permutations(range(nd)), key=lambda pm: np.max(np.abs(mono[list(pm)] - hill)))
+    mono = mono[list(best)]
+    return {"hill": hill, "monodromy": mono, "difference": float(np.max(np.abs(mono - hill))),
+            "orbit_closure": float(np.max(np.abs(Z[-1, :nd] - np.array(y0))))}

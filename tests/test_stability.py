@@ -1,0 +1,82 @@
+"""Floquet multipliers by Hill's method against shooting, Liouville's formula and the
+monodromy matrix."""
+
+import numpy as np
+import pytest
+
+import anm
+from anm.stability import branch_stability, check_stability, floquet
+
+from conftest import SYSTEMS
+
+
+@pytest.fixture(scope="module")
+def duffing():
+    s = anm.load_system(SYSTEMS / "duffing.yaml")
+    return s, anm.continuation(s, harmonics=15)
+
+
+def test_liouville_product_and_stability_pattern(duffing):
+    s, b = duffing
+    upper, lower = (f["s"] for f in b.folds())
+    for U, fl, sk in zip(b.points, branch_stability(b), b.s):
+        T = 2 * np.pi / U[-1]
+        # det(monodromy) = exp(trace integral) = exp(-2 zeta T) for the Duffing oscillator
+        assert np.prod(fl.multipliers).real == pytest.approx(np.exp(-0.1 * T), rel=1e-8)
+        assert fl.stable == (not (upper < sk < lower)), (U[-1], fl.multipliers)
+
+
+def test_multipliers_match_shooting_at_the_three_coexisting_solutions(duffing):
+    s, b = duffing
+    # independent shooting (tests/reference), omega = 1.102: low, middle (unstable), high
+    ref = [(0.8898542849, 0.6354229419), (1.033556247, 0.5470760100),
+           (0.9389926880, 0.6021706396)]
+    pts = b.at(1.102)
+    amps = b.amplitude("x", U=np.array(pts))
+    for (m1, m2), k in zip(ref, np.argsort(amps)):
+        mult = np.sort(floquet(b, pts[k]).multipliers.real)
+        np.testing.assert_allclose(mult, sorted((m1, m2)), rtol=1e-6)
+
+
+def test_published_fold_multipliers():
+    s = anm.System(name="peer", parameters={"zeta": 0.05, "gamma": 1.0, "F": 0.1, "omega": 0.5},
+                   equations={"x": "x'' = -2*zeta*x' - x - gamma*x**3 + F*cos(omega*t)"},
+                   harmonics=25, continuation={"parameter": "omega", "start": 0.5, "end": 3.0})
+    b = anm.continuation(s)
+    expected = [(1.2287, 0.5997), (1.1580, 0.5812)]       # PEERS.md
+    for f, (w, m) in zip(b.folds(), expected):
+        mult = np.sort(np.abs(floquet(b, f["U"]).multipliers))
+        assert f["param"] == pytest.approx(w, abs=1e-4)
+        np.testing.assert_allclose(mult, [m, 1.0], atol=1e-4)
+
+
+def test_hill_agrees_with_monodromy_duffing():
+    b = anm.continuation(anm.load_system(SYSTEMS / "duffing.yaml"), harmonics=15)
+    for i in (3, 12, 15, 19):
+        r = check_stability(b, i)
+        assert r["orbit_closure"] < 1e-6 and r["difference"] < 1e-6, r
+
+
+@pytest.mark.parametrize("name", ["gear_pair.yaml", "gear_pair_natural.yaml"])
+def test_hill_agrees_with_monodromy_gear_converging_in_H(name):
+    # contact loss makes the orbit rich in harmonics: Hill's error shrinks with H
+    s = anm.load_system(SYSTEMS / name)
+    diffs = []
+    for H in (30, 60):
+        b = anm.continuation(s, harmonics=H, end=0.47)
+        diffs.append(check_stability(b, len(b) - 1)["difference"])
+    assert diffs[1] < diffs[0] / 10 and diffs[1] < 1e-5, diffs
+
+
+def test_recast_constants_are_not_taken_for_exponents():
+    # the pendulum's sin/cos auxiliaries add neutral directions that are not Floquet exponents
+    s = anm.System(name="pend", parameters={"zeta": 0.05, "F": 0.1, "omega": 0.5},
+                   equations={"x": "x'' = -2*zeta*x' - sin(x) + F*cos(omega*t)"}, harmonics=15,
+                   continuation={"parameter": "omega", "start": 0.5, "end": 1.5})
+    b = anm.continuation(s, max_steps=8)
+    for U, fl in zip(b.points, branch_stability(b)):
+        assert len(fl.multipliers) == 2
+        assert np.prod(fl.multipliers).real == pytest.approx(np.exp(-0.1 * 2 * np.pi / U[-1]),
+                                                             rel=1e-8)
+    r = check_stability(b, 5)
+    assert r["difference"] < 1e-6
