@@ -325,6 +325,35 @@ class Branch:
         U = st.evaluate(a)
         return {"kind": "fold", "s": st.s0 + a, "step": k, "param": float(U[-1]), "U": U}
 
+    # -- stability ---------------------------------------------------------------------------
+
+    def stability(self):
+        """Floquet results (Hill's method) at every point: a list of anm.stability.Floquet,
+        computed once and cached (and stored in the HDF5 file)."""
+        from .stability import branch_stability
+
+        return branch_stability(self)
+
+    @property
+    def stable(self) -> np.ndarray:
+        """Whether each point is stable (all Floquet multipliers inside the unit circle)."""
+        stored = getattr(self, "_stored_stability", None)
+        if stored is not None:
+            return stored["stable"]
+        return np.array([f.stable for f in self.stability()])
+
+    @property
+    def multipliers(self) -> np.ndarray:
+        """Floquet multipliers at each point, (P, n_states) complex."""
+        stored = getattr(self, "_stored_stability", None)
+        if stored is not None:
+            return stored["multipliers"]
+        return np.array([f.multipliers for f in self.stability()])
+
+    def has_stability(self) -> bool:
+        return getattr(self, "_stored_stability", None) is not None or \
+            getattr(self, "_anm_floquet", None) is not None
+
     # -- files -------------------------------------------------------------------------------
 
     def save(self, path, settings: dict | None = None) -> None:

@@ -29,6 +29,8 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--order", type=int, help="override the series order")
     c.add_argument("--max-steps", type=int, help="override `max_steps`")
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
+    c.add_argument("--no-stability", action="store_true",
+                   help="skip the Floquet multipliers (Hill's method) at the points")
     c.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show tracebacks")
     r = sub.add_parser("recast", help="print the quadratic form of a system and optionally "
@@ -237,6 +239,19 @@ def _check_writable(path: Path, what: str) -> None:
                          "directory")
 
 
+def _unstable_ranges(param, stable) -> str:
+    out, start = [], None
+    for k, ok in enumerate(stable):
+        if not ok and start is None:
+            start = k
+        if ok and start is not None:
+            out.append(f"{param[start]:.6g}..{param[k - 1]:.6g}")
+            start = None
+    if start is not None:
+        out.append(f"{param[start]:.6g}..{param[-1]:.6g}")
+    return ", ".join(out)
+
+
 def _check(args) -> int:
     from .quadratic import build
     from .system import load_system
@@ -254,6 +269,8 @@ def _check(args) -> int:
 
 def _continue(args) -> int:
     import time
+
+    import numpy as np
 
     from .continuation import continuation
     from .system import load_system
@@ -288,6 +305,16 @@ def _continue(args) -> int:
                              f"{', '.join('.' + k for k in sorted(kinds))}")
     t0 = time.perf_counter()
     branch = continuation(system, progress=not args.no_progress, **overrides)
+    stability_note = None
+    if not args.no_stability and len(branch) and branch.parameter in branch.system.parameters:
+        try:
+            stable = branch.stable
+            n_u = int(np.sum(~stable))
+            ranges = _unstable_ranges(branch.param, stable)
+            stability_note = (f"  stability (Hill): {len(stable) - n_u} stable, {n_u} unstable "
+                              "points" + (f"; unstable between {ranges}" if ranges else ""))
+        except Exception as exc:  # noqa: BLE001 - the branch must still be written
+            stability_note = f"  stability not computed: {_one_line(exc)}"
     branch.save(out, settings={"command": "anm continue", "overrides": overrides})
     wall = time.perf_counter() - t0
     s = branch.stats
@@ -300,6 +327,7 @@ def _continue(args) -> int:
         f"  {branch.parameter} reached [{branch.param.min():.8g}, {branch.param.max():.8g}]",
         "  folds at " + (", ".join(f"{branch.parameter} = {f['param']:.10g}" for f in folds)
                          if folds else "none"),
+        *([stability_note] if stability_note else []),
         f"  wall time {wall:.2f} s (continuation {s['wall_time']:.3f} s)",
         f"  wrote {out}",
     ]

@@ -66,6 +66,12 @@ def save(branch, path, settings: dict | None = None) -> None:
         g.create_dataset("s0", data=np.array([s.s0 for s in branch.steps], dtype=float))
         g.create_dataset("corrected", data=np.array([s.corrected for s in branch.steps], dtype=bool))
         g.create_dataset("residual", data=np.array([s.residual for s in branch.steps], dtype=float))
+        if branch.has_stability():
+            g = f["points"]
+            g.create_dataset("stable", data=branch.stable)
+            g.create_dataset("multipliers", data=branch.multipliers)
+            g.create_dataset("n_unstable", data=np.sum(np.abs(branch.multipliers) > 1 + 1e-7,
+                                                       axis=1))
         g = f.create_group("special_points")
         folds = branch.folds() if branch.steps else []
         g.create_dataset("kind", data=[p["kind"] for p in folds], dtype=h5py.string_dtype())
@@ -113,10 +119,13 @@ def _read(f, path):
                               s0=float(s0[k]), corrected=bool(g["corrected"][k]),
                               residual=float(g["residual"][k]), U_end=U[k + 1]))
     stats = {k: (v.item() if hasattr(v, "item") else v) for k, v in f["stats"].attrs.items()}
-    return Branch(system=system, variables=json.loads(f.attrs["variables"]), H=H,
-                  parameter=str(f.attrs["parameter"]), steps=steps, points=U,
-                  status=str(f.attrs["status"]), message=str(f.attrs["message"]),
-                  stats=stats)
+    b = Branch(system=system, variables=json.loads(f.attrs["variables"]), H=H,
+               parameter=str(f.attrs["parameter"]), steps=steps, points=U,
+               status=str(f.attrs["status"]), message=str(f.attrs["message"]), stats=stats)
+    if "points/stable" in f:
+        b._stored_stability = {"stable": f["points/stable"][()],
+                               "multipliers": f["points/multipliers"][()]}
+    return b
 
 
 SIM_FORMAT = "anm-simulation"

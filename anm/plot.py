@@ -20,9 +20,30 @@ def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, 
     own = ax is None
     if own:
         fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
-    _, U = branch.dense(per_step)
+    s_dense, U = branch.dense(per_step)
     amp = branch.amplitude(var, harmonic, U=U)
-    ax.plot(U[:, -1], amp, "-", lw=1.4, color="C0", label="ANM branch (series)")
+    if branch.has_stability() and len(branch) > 1:
+        # each dense sample takes the stability of its step; a step whose ends differ is split
+        # at the fold it contains
+        stable_pts = branch.stable
+        fold_s = [f["s"] for f in branch.folds()]
+        seg = np.searchsorted(branch.s, s_dense, side="right") - 1
+        seg = np.clip(seg, 0, len(branch) - 2)
+        st = stable_pts[seg].copy()
+        change = stable_pts[seg] != stable_pts[seg + 1]
+        for k in np.flatnonzero(change):
+            inside = [f for f in fold_s if branch.s[seg[k]] <= f <= branch.s[seg[k] + 1]]
+            cut = inside[0] if inside else 0.5 * (branch.s[seg[k]] + branch.s[seg[k] + 1])
+            st[k] = stable_pts[seg[k]] if s_dense[k] < cut else stable_pts[seg[k] + 1]
+        for flag, style, label in ((True, "-", "stable"), (False, "--", "unstable")):
+            y = np.where(st == flag, amp, np.nan)
+            # keep the curve connected where stability changes
+            edge = np.flatnonzero(np.diff(st.astype(int)) != 0)
+            y[edge + (0 if flag else 1)] = amp[edge + (0 if flag else 1)]
+            y[edge + (1 if flag else 0)] = amp[edge + (1 if flag else 0)]
+            ax.plot(U[:, -1], y, style, lw=1.4, color="C0", label=f"ANM branch, {label}")
+    else:
+        ax.plot(U[:, -1], amp, "-", lw=1.4, color="C0", label="ANM branch (series)")
     ax.plot(branch.param, branch.amplitude(var, harmonic), "o", ms=3, color="C0", alpha=0.6,
             label="step end points")
     folds = branch.folds() if branch.steps else []

@@ -85,10 +85,14 @@ def floquet(branch, U, tol: float = 1e-7) -> Floquet:
         raise InputError(f"Hill's method found only {len(order)} candidate exponents for "
                          f"{n_d} states; raise the harmonics")
     chosen = order[:n_d]
+    T = qs.period * 2 * np.pi / omega
     clean = True
     if len(order) > n_d:
         gap = mean_k[order[n_d]] - mean_k[order[n_d - 1]]
-        clean = bool(gap > 0.25)
+        # an ambiguity between two copies of the same multiplier is harmless
+        nxt = abs(np.exp(w[order[n_d]] * T))
+        same = np.any(np.abs(np.abs(np.exp(w[chosen] * T)) - nxt) < 1e-6 * max(1.0, nxt))
+        clean = bool(gap > 0.25 or same)
         if not clean:
             warnings.warn("Hill's method: the selection of the Floquet exponents is not clean "
                           f"(central-harmonic gap {gap:.2g}); check with check_stability()",
@@ -96,7 +100,6 @@ def floquet(branch, U, tol: float = 1e-7) -> Floquet:
     # fold each exponent into the fundamental strip |Im mu| <= omega/(2 period)
     mu = w[chosen]
     mu = mu.real + 1j * (np.mod(mu.imag + half, 2 * half) - half)
-    T = qs.period * 2 * np.pi / omega
     mult = np.exp(mu * T)
     n_unstable = int(np.sum(np.abs(mult) > 1 + tol))
     return Floquet(exponents=mu, multipliers=mult, stable=n_unstable == 0,

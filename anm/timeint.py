@@ -461,13 +461,15 @@ def ramp(system: System, start: float, end: float, duration: float, *, parameter
 
 def compare(branch, states: Sequence[SteadyState], var: str | None = None) -> dict:
     """Sweep points against a branch: per point, the relative distance of the RMS of `var` to
-    that of the nearest branch point at the same parameter value (the RMS of a sampled period is
-    spectrally accurate, unlike a sampled peak); the jumps of the sweep (changes of the peak
-    between neighbours ten times the typical one) and the branch folds."""
+    that of the nearest *stable* branch point at the same parameter value (the RMS of a sampled
+    period is spectrally accurate, unlike a sampled peak); the jumps of the sweep (changes of
+    the peak between neighbours ten times the typical one) and the branch folds."""
+    from .stability import floquet
+
     var = var or branch.variables[0]
     rows = []
     for s in states:
-        pts = branch.at(s.value)
+        pts = [U for U in branch.at(s.value) if floquet(branch, U).stable]
         rms = branch.rms(var, U=np.array(pts)) if pts else np.array([])
         a = s.rms[var]
         d = float(np.min(np.abs(rms - a)) / max(a, 1e-300)) if rms.size else np.nan
