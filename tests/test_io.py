@@ -69,3 +69,13 @@ def test_load_rejects_other_files(tmp_path):
         f["x"] = 1
     with pytest.raises(anm.InputError, match="not an anm branch"):
         anm.load(p)
+
+
+def test_stability_is_stored(branch, tmp_path):
+    stable, mult = branch.stable, branch.multipliers
+    branch.save(tmp_path / "s.h5")
+    back = anm.load(tmp_path / "s.h5")
+    assert back.has_stability()
+    np.testing.assert_array_equal(back.stable, stable)
+    np.testing.assert_array_equal(back.multipliers, mult)
+    assert (~stable).sum() >= 1                    # the middle branch
