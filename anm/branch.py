@@ -350,6 +350,17 @@ class Branch:
             return stored["multipliers"]
         return np.array([f.multipliers for f in self.stability()])
 
+    def special_points(self, samples_per_step: int = 4) -> list[dict]:
+        """Folds, period doublings, Neimark-Sacker and simple branch points, located on the
+        series (see anm.stability.special_points); cached, and stored in the HDF5 file."""
+        cached = getattr(self, "_anm_special", None)
+        if cached is None:
+            from .stability import special_points
+
+            cached = special_points(self, samples_per_step)
+            self._anm_special = cached
+        return cached
+
     def has_stability(self) -> bool:
         return getattr(self, "_stored_stability", None) is not None or \
             getattr(self, "_anm_floquet", None) is not None

@@ -313,6 +313,11 @@ def _continue(args) -> int:
             ranges = _unstable_ranges(branch.param, stable)
             stability_note = (f"  stability (Hill): {len(stable) - n_u} stable, {n_u} unstable "
                               "points" + (f"; unstable between {ranges}" if ranges else ""))
+            for r in branch.special_points():
+                mult = ", ".join(f"{m:.6g}" if abs(m.imag) < 1e-12 else f"{m:.4g}"
+                                 for m in np.asarray(r["multipliers"]))
+                stability_note += (f"\n  {r['kind']} at {branch.parameter} = {r['param']:.10g} "
+                                   f"(multipliers {mult})")
         except Exception as exc:  # noqa: BLE001 - the branch must still be written
             stability_note = f"  stability not computed: {_one_line(exc)}"
     branch.save(out, settings={"command": "anm continue", "overrides": overrides})
@@ -325,17 +330,22 @@ def _continue(args) -> int:
         f" ({s['newton_iterations']} iterations), harmonics {branch.H}, order "
         f"{system.continuation.order if not args.order else args.order}",
         f"  {branch.parameter} reached [{branch.param.min():.8g}, {branch.param.max():.8g}]",
-        "  folds at " + (", ".join(f"{branch.parameter} = {f['param']:.10g}" for f in folds)
-                         if folds else "none"),
+        *([] if stability_note else [
+            "  folds at " + (", ".join(f"{branch.parameter} = {f['param']:.10g}" for f in folds)
+                             if folds else "none")]),
         *([stability_note] if stability_note else []),
         f"  wall time {wall:.2f} s (continuation {s['wall_time']:.3f} s)",
         f"  wrote {out}",
     ]
     if png is not None:
-        from .plot import branch_diagram
+        from .plot import branch_diagram, multipliers_plot
 
         branch_diagram(branch, var=args.var, path=png)
         lines.append(f"  wrote {png}")
+        if branch.has_stability():
+            mpng = png.with_name(png.stem + "_multipliers" + png.suffix)
+            multipliers_plot(branch, path=mpng)
+            lines.append(f"  wrote {mpng}")
     print("\n".join(lines))
     if branch.status == "interrupted":
         return 130

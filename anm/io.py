@@ -73,12 +73,18 @@ def save(branch, path, settings: dict | None = None) -> None:
             g.create_dataset("n_unstable", data=np.sum(np.abs(branch.multipliers) > 1 + 1e-7,
                                                        axis=1))
         g = f.create_group("special_points")
-        folds = branch.folds() if branch.steps else []
-        g.create_dataset("kind", data=[p["kind"] for p in folds], dtype=h5py.string_dtype())
-        g.create_dataset("param", data=np.array([p["param"] for p in folds], dtype=float))
-        g.create_dataset("s", data=np.array([p["s"] for p in folds], dtype=float))
-        g.create_dataset("U", data=np.array([p["U"] for p in folds], dtype=float).reshape(
-            len(folds), branch.points.shape[1]))
+        special = getattr(branch, "_anm_special", None)
+        if special is None:
+            special = branch.folds() if branch.steps else []
+        g.create_dataset("kind", data=[p["kind"] for p in special], dtype=h5py.string_dtype())
+        g.create_dataset("param", data=np.array([p["param"] for p in special], dtype=float))
+        g.create_dataset("s", data=np.array([p["s"] for p in special], dtype=float))
+        g.create_dataset("U", data=np.array([p["U"] for p in special], dtype=float).reshape(
+            len(special), branch.points.shape[1]))
+        if special and "multipliers" in special[0]:
+            g.create_dataset("multipliers", data=np.array([p["multipliers"] for p in special]))
+            g.create_dataset("test", data=[p["test"] for p in special],
+                             dtype=h5py.string_dtype())
     tmp.replace(path)
 
 

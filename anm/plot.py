@@ -46,11 +46,18 @@ def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, 
         ax.plot(U[:, -1], amp, "-", lw=1.4, color="C0", label="ANM branch (series)")
     ax.plot(branch.param, branch.amplitude(var, harmonic), "o", ms=3, color="C0", alpha=0.6,
             label="step end points")
-    folds = branch.folds() if branch.steps else []
-    if folds:
-        fU = np.array([f["U"] for f in folds])
-        ax.plot(fU[:, -1], branch.amplitude(var, harmonic, U=fU), "s", ms=6, mfc="none",
-                color="C3", label="folds")
+    special = getattr(branch, "_anm_special", None)
+    if special is None:
+        special = branch.folds() if branch.steps else []
+    styles = {"fold": ("s", "C3", "fold"), "period_doubling": ("D", "C1", "period doubling"),
+              "neimark_sacker": ("h", "C2", "Neimark-Sacker"),
+              "branch_point": ("*", "C4", "branch point")}
+    for kind, (marker, color, label) in styles.items():
+        pts = [p for p in special if p["kind"] == kind]
+        if pts:
+            fU = np.array([p["U"] for p in pts])
+            ax.plot(fU[:, -1], branch.amplitude(var, harmonic, U=fU), marker, ms=7, mfc="none",
+                    color=color, label=label)
     for sim in overlays:
         overlay_simulation(ax, sim, var)
     ax.set_xlabel(branch.parameter)
@@ -125,4 +132,26 @@ def simulation_plot(sim: dict, var: str | None = None, path=None, ax=None):
         ax.set_ylabel(f"max |{var}(t)|")
     ax.set_xlabel(str(sim["parameter"]))
     ax.set_title(f"{sim['system_name']}: {sim['kind']} (RK4)")
+    return _finish(ax, path, own)
+
+
+def multipliers_plot(branch, ax=None, path=None):
+    """Floquet multipliers of every point in the complex plane, coloured by the parameter,
+    against the unit circle (special points marked)."""
+    own = ax is None
+    ax = _axes(ax, path)
+    m = np.asarray(branch.multipliers)
+    th = np.linspace(0, 2 * np.pi, 400)
+    ax.plot(np.cos(th), np.sin(th), "k-", lw=0.8, label="unit circle")
+    pc = np.repeat(branch.param, m.shape[1])
+    sc = ax.scatter(m.real.ravel(), m.imag.ravel(), c=pc, s=10, cmap="viridis",
+                    label="multipliers")
+    ax.figure.colorbar(sc, ax=ax, label=branch.parameter)
+    for p in getattr(branch, "_anm_special", None) or []:
+        mm = np.asarray(p["multipliers"])
+        ax.plot(mm.real, mm.imag, "x", color="C3", ms=7)
+    ax.set_aspect("equal")
+    ax.set_xlabel("Re")
+    ax.set_ylabel("Im")
+    ax.set_title(f"{branch.system.name}: Floquet multipliers")
     return _finish(ax, path, own)

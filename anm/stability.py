@@ -84,8 +84,21 @@ def floquet(branch, U, tol: float = 1e-7) -> Floquet:
     if len(order) < n_d:
         raise InputError(f"Hill's method found only {len(order)} candidate exponents for "
                          f"{n_d} states; raise the harmonics")
-    chosen = order[:n_d]
     T = qs.period * 2 * np.pi / omega
+    # on the strip's edges mu and conj(mu) are the same (real negative) multiplier: keep one
+    chosen, seen = [], []
+    for c in order:
+        mc = np.exp(w[c] * T)
+        edge = abs(abs(w[c].imag) - half) < 1e-6 * half
+        if edge and any(abs(mc - m0) < 1e-8 * (1 + abs(mc)) for m0 in seen):
+            continue
+        chosen.append(c)
+        seen.append(mc)
+        if len(chosen) == n_d:
+            break
+    rest = [c for c in order if c not in chosen]
+    order = np.array(chosen + rest)
+    chosen = order[:n_d]
     clean = True
     if len(order) > n_d:
         gap = mean_k[order[n_d]] - mean_k[order[n_d - 1]]
@@ -155,3 +168,101 @@ def check_stability(branch, i: int, steps_per_period: int = 2048) -> dict:
     mono = mono[list(best)]
     return {"hill": hill, "monodromy": mono, "difference": float(np.max(np.abs(mono - hill))),
             "orbit_closure": float(np.max(np.abs(Z[-1, :nd] - np.array(y0))))}
+
+
+# -- special points ------------------------------------------------------------------------------
+
+def _tests(branch, U, tangent=None):
+    """Test functions at U: fold prod(mu - 1), period doubling prod(mu + 1), Neimark-Sacker
+    prod_{i<j}(mu_i mu_j - 1) (real: the multipliers are closed under conjugation), and the
+    sign of det [J; tangent] (a simple branch point changes it, a fold does not)."""
+    fl = floquet(branch, U)
+    m = fl.multipliers
+    fold = float(np.real(np.prod(m - 1)))
+    pd = float(np.real(np.prod(m + 1)))
+    pairs = [m[i] * m[j] - 1 for i in range(len(m)) for j in range(i + 1, len(m))]
+    ns = float(np.real(np.prod(pairs))) if pairs else 1.0
+    det = np.nan
+    if tangent is not None:
+        from .hbm import jacobian
+
+        hb = _hb(branch)
+        K = np.vstack([np.asarray(jacobian(hb.ops, jnp.asarray(U))), tangent[None]])
+        sign, _ = np.linalg.slogdet(K)
+        det = float(sign)
+    return {"fold": fold, "pd": pd, "ns": ns, "det": det}, fl
+
+
+def special_points(branch, samples_per_step: int = 4) -> list[dict]:
+    """Folds, period doublings, Neimark-Sacker points and simple branch points of a branch.
+
+    Folds are located on the series where d lambda/ds = 0 (:meth:`Branch.folds`). The other
+    kinds: the test functions of :func:`_tests` are sampled `samples_per_step` times per step
+    (so several changes inside one step are seen), and each sign change is located by root
+    finding on the series (brentq in the arclength). A period doubling (a real multiplier
+    through -1) changes the sign of prod(mu + 1); a Neimark-Sacker point (a complex pair through
+    the unit circle) that of prod(mu_i mu_j - 1) while no real multiplier is at +-1 ... (a
+    neutral saddle, mu_i mu_j = 1 with real mu, is reported as such and skipped); a simple branch
+    point that of det [J; tangent]. Each record: kind, param, omega, s, step, multipliers, test.
+    """
+    from scipy.optimize import brentq
+
+    out = []
+    for f in branch.folds():
+        fl = floquet(branch, f["U"])
+        out.append({"kind": "fold", "param": f["param"], "s": f["s"], "step": f["step"],
+                    "omega": _omega(branch, f["U"]), "multipliers": fl.multipliers,
+                    "test": "d(parameter)/ds = 0", "U": f["U"]})
+    samples = []
+    for k, st in enumerate(branch.steps):
+        for a in np.linspace(0.0, st.length, samples_per_step, endpoint=False):
+            samples.append((k, st.s0 + a))
+    if branch.steps:
+        samples.append((len(branch.steps) - 1, branch.length))
+    vals = []
+    for k, s in samples:
+        U = branch.evaluate(s)
+        t = branch.steps[k].derivative(s - branch.steps[k].s0)
+        vals.append(_tests(branch, U, t / np.linalg.norm(t))[0])
+
+    def locate(key, j):
+        k, s0 = samples[j]
+        _, s1 = samples[j + 1]
+
+        def g(s):
+            kk = min(np.searchsorted([st.s0 for st in branch.steps], s, side="right") - 1,
+                     len(branch.steps) - 1)
+            U = branch.evaluate(s)
+            t = branch.steps[kk].derivative(s - branch.steps[kk].s0)
+            return _tests(branch, U, t / np.linalg.norm(t))[0][key]
+
+        return brentq(g, s0, s1, xtol=1e-12 * max(1.0, branch.length))
+
+    labels = {"pd": ("period_doubling", "prod(mu + 1) = 0"),
+              "ns": ("neimark_sacker", "prod(mu_i mu_j - 1) = 0"),
+              "det": ("branch_point", "det [J; tangent] changes sign")}
+    for j in range(len(samples) - 1):
+        for key, (kind, test) in labels.items():
+            a, b = vals[j][key], vals[j + 1][key]
+            if not (np.isfinite(a) and np.isfinite(b)) or a * b >= 0:
+                continue
+            if key == "det" and any(samples[j][1] <= f["s"] <= samples[j + 1][1]
+                                    for f in out if f["kind"] == "fold"):
+                continue   # a fold inside: the tangent flips with the determinant's factor
+            s = locate(key, j)
+            U = branch.evaluate(s)
+            fl = floquet(branch, U)
+            if key == "ns":
+                m = fl.multipliers
+                if not np.any(np.abs(m.imag) > 1e-9 * np.abs(m)):
+                    continue   # a neutral saddle: real multipliers with product 1
+            out.append({"kind": kind, "param": float(U[-1]), "s": float(s), "step": samples[j][0],
+                        "omega": _omega(branch, U), "multipliers": fl.multipliers, "test": test,
+                        "U": U})
+    out.sort(key=lambda r: r["s"])
+    return out
+
+
+def _omega(branch, U):
+    return float(U[-1]) if branch.parameter == "omega" else float(
+        branch.system.parameters.get("omega", np.nan))

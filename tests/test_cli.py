@@ -25,12 +25,13 @@ def test_continue_duffing_writes_h5_png_and_summary(tmp_path):
     out, png = tmp_path / "d.h5", tmp_path / "d.png"
     r = run("continue", SYSTEMS / "duffing.yaml", "-o", out, "--plot", png)
     assert r.returncode == 0, r.stderr
-    for word in ("reached omega = 1.6", "steps", "points", "Newton corrections", "folds at",
-                 "wall time", str(out), str(png)):
+    for word in ("reached omega = 1.6", "steps", "points", "Newton corrections",
+                 "fold at omega = 1.1033778", "fold at omega = 1.1001550", "stability (Hill)",
+                 "2 unstable", "wall time", str(out), str(png), "d_multipliers.png"):
         assert word in r.stdout
     assert "Traceback" not in r.stderr
     b = anm.load(out)
-    assert b.status == "end" and len(b.folds()) == 2
+    assert b.status == "end" and len(b.folds()) == 2 and b.has_stability()
     assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
 
 

@@ -80,3 +80,47 @@ def test_recast_constants_are_not_taken_for_exponents():
                                                              rel=1e-8)
     r = check_stability(b, 5)
     assert r["difference"] < 1e-6
+
+
+def test_period_doubling_of_the_mathieu_tongue_against_monodromy():
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import brentq
+
+    from anm.stability import special_points
+
+    zeta, eps = 0.02, 0.3
+    m = anm.System(name="mathieu", parameters={"zeta": zeta, "eps": eps, "omega": 1.5},
+                   equations={"x": "x'' = -2*zeta*x' - (1 + eps*cos(omega*t))*x"},
+                   harmonics=10, continuation={"parameter": "omega", "start": 1.5, "end": 2.5})
+    b = anm.continuation(m)
+    sp = special_points(b)
+    pd = [r for r in sp if r["kind"] == "period_doubling"]
+    assert [r["kind"] for r in sp] == ["period_doubling"] * 2
+
+    def det_M_plus_I(w):       # independent: the monodromy matrix of the linear Mathieu ODE
+        def f(t, z):
+            x, v, a, b_, c, d = z
+            k = 1 + eps * np.cos(w * t)
+            return [v, -2 * zeta * v - k * x, b_, -2 * zeta * b_ - k * a, d, -2 * zeta * d - k * c]
+        z = solve_ivp(f, (0, 2 * np.pi / w), [0, 0, 1, 0, 0, 1], method="DOP853", rtol=1e-12,
+                      atol=1e-13).y[:, -1]
+        M = np.array([[z[2], z[4]], [z[3], z[5]]])
+        return np.linalg.det(M + np.eye(2))
+
+    refs = [brentq(det_M_plus_I, 1.6, 2.0, xtol=1e-13), brentq(det_M_plus_I, 2.0, 2.4, xtol=1e-13)]
+    np.testing.assert_allclose([r["param"] for r in pd], refs, rtol=1e-7)
+    for r in pd:
+        assert np.min(np.abs(r["multipliers"] + 1)) < 1e-7
+    # between them the trivial solution is unstable
+    inside = b.at(2.0)[0]
+    assert not floquet(b, inside).stable
+
+
+def test_duffing_special_points_are_its_two_folds(duffing):
+    from anm.stability import special_points
+
+    s, b = duffing
+    sp = special_points(b)
+    assert [r["kind"] for r in sp] == ["fold", "fold"]
+    for r in sp:
+        assert np.min(np.abs(r["multipliers"] - 1)) < 1e-6
