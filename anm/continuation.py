@@ -73,7 +73,7 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
         prod = jnp.einsum("k,ktm,ktm->tm", mask, sig[:, ops.ia], partner[:, ops.ib])
         rhs = -(ops.P @ (ops.W * prod) @ ops.A.T).reshape(-1)
         rem = anchor_remainder(ops, p, Bs, Fs, mask, ks, order)
-        rhs = rhs.at[ops.anc_row].set(rem)
+        rhs = rhs.at[ops.anc_row].set(rem).at[ops.ph_row].set(0.0)
         z = lu_solve(lu, jnp.concatenate([rhs, jnp.zeros(1)]))
         Up = z - (U1 @ z) / ut * t
         _, Bp = anchor_values(ops, Up)
@@ -177,6 +177,20 @@ def initial_vector(hb: HarmonicBalance, guess: Mapping | None, lam: float,
             if int(coeff[1:]) > hb.H:
                 continue
             U[hb.index(var, coeff)] = float(v)
+    values = {**hb.qs.parameters, **(parameters or {})}
+    if hb.qs.phase is not None and not (guess or {}).get("omega"):
+        U[hb.index("omega", "c0")] = float(values["omega"])
+    # the velocity of an x'' equation, when not guessed, follows from the guess of x
+    from .hbm import derivative_matrix
+
+    omega = lam if hb.qs.parameter == "omega" else float(values.get("omega", 1.0))
+    D = derivative_matrix(hb.H) * omega / hb.qs.period
+    w = 2 * hb.H + 1
+    for var in hb.qs.variables:
+        base = var[:-4]
+        if var.endswith("_dot") and base in hb.qs.variables and var not in (guess or {}):
+            i, j = hb.qs.variables.index(var), hb.qs.variables.index(base)
+            U[i * w:(i + 1) * w] = D @ U[j * w:(j + 1) * w]
     fill_auxiliaries(hb, U, parameters)
     return U
 
@@ -244,6 +258,9 @@ def periodic_solution(system: System, U_guess=None, **overrides) -> np.ndarray:
     """
     if U_guess is not None and "start" not in overrides:
         overrides["start"] = float(np.asarray(U_guess)[-1])
+    if system.continuation is not None and "start" in overrides and "end" not in overrides \
+            and overrides["start"] == system.continuation.end:
+        overrides["end"] = overrides["start"] + 1.0    # only the start value matters here
     system = _with_overrides(system, overrides)
     hb = HarmonicBalance.build(build(system), system.harmonics)
     if U_guess is not None:
@@ -316,13 +333,13 @@ def continuation(system: System, *, progress: bool = False,
     settings = system.continuation
     qs = build(system, settings.parameter)
     hb = HarmonicBalance.build(qs, system.harmonics)
-    if not any(t.trig for t in qs.terms):
+    if not any(t.trig for t in qs.terms) and qs.phase is None:
         import warnings
 
         warnings.warn(f"{system.name}: no equation depends on time (an autonomous system): its "
-                      "periodic solutions (limit cycles) need omega as an unknown with a phase "
-                      "condition, which is not available yet; this continuation follows the "
-                      "solution the start point converges to (typically an equilibrium)",
+                      "periodic solutions (limit cycles) need `autonomous: true` (omega an "
+                      "unknown with a phase condition); this continuation follows the solution "
+                      "the start point converges to (typically an equilibrium)",
                       stacklevel=2)
     wall0 = time.perf_counter()
     U0, start_iters = solve_start(hb, settings, system.initial_guess, U_start)

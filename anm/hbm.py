@@ -78,6 +78,10 @@ class Operators(NamedTuple):
     anc_p: jax.Array        # (A,) exponent of "pow"
     anc_partner: jax.Array  # (A,) the cos anchor of a sin anchor and vice versa (else itself)
     at_zero: jax.Array      # (2H+1,) value at tau = 0 of each coefficient (1 for c_k, 0 for s_k)
+    # autonomous systems: row ph_row (the mean of omega's relation) is the phase condition
+    # U[ph_col] = 0 (ph_col: the s1 coefficient of the first unknown)
+    ph_row: jax.Array       # (0,) or (1,)
+    ph_col: jax.Array       # (0,) or (1,)
 
 
 def fourier_matrices(H: int, M: int):
@@ -266,7 +270,10 @@ def _anchor_operators(qs: QuadraticSystem, H: int) -> dict:
     at_zero = np.zeros(size)
     at_zero[0] = 1.0
     at_zero[1::2] = 1.0
-    return dict(anc_row=jnp.asarray(z * size, dtype=jnp.int32), anc_z=jnp.asarray(z),
+    ph_row = np.array([qs.phase[0] * size] if qs.phase else [], dtype=np.int32)
+    ph_col = np.array([qs.phase[1] * size + 2] if qs.phase else [], dtype=np.int32)
+    return dict(ph_row=jnp.asarray(ph_row), ph_col=jnp.asarray(ph_col),
+                anc_row=jnp.asarray(z * size, dtype=jnp.int32), anc_z=jnp.asarray(z),
                 anc_B=jnp.asarray(B), anc_kind=jnp.asarray(kind),
                 anc_p=jnp.asarray([a[3] for a in anchors], dtype=float).reshape(-1),
                 anc_partner=jnp.asarray(partner), at_zero=jnp.asarray(at_zero))
@@ -293,6 +300,8 @@ def anchor_values(ops: Operators, U):
 
 
 def _with_anchor_rows(ops: Operators, R, U):
+    if ops.ph_row.shape[0]:
+        R = R.at[ops.ph_row].set(U[ops.ph_col])
     if ops.anc_row.shape[0] == 0:
         return R
     z0, B0 = anchor_values(ops, U)
@@ -301,6 +310,8 @@ def _with_anchor_rows(ops: Operators, R, U):
 
 
 def _anchor_jacobian_rows(ops: Operators, J, U):
+    if ops.ph_row.shape[0]:
+        J = J.at[ops.ph_row].set(0.0).at[ops.ph_row, ops.ph_col].set(1.0)
     A = ops.anc_row.shape[0]
     if A == 0:
         return J

@@ -135,6 +135,8 @@ class QuadraticSystem:
     #: per equation: "differential" (x' = f, balanced with omega), "rate" (a relation between
     #: rates, balanced in tau) or "algebraic"
     forms: tuple[str, ...] = ()
+    #: autonomous systems: (row unknown omega, unknown whose s1 coefficient vanishes)
+    phase: tuple[int, int] | None = None
 
     @property
     def anchors(self) -> list[tuple[int, str, int, float]]:
@@ -269,6 +271,8 @@ class QuadraticSystem:
         for i, var in enumerate(self.variables):
             R = self.residual_expression(i)
             form = self.forms[i]
+            if form == "phase":
+                continue
             if form == "algebraic":
                 eqs[var] = f"0 = {_printable(R, self.period)}"
                 continue
@@ -288,6 +292,8 @@ class QuadraticSystem:
             d["definitions"] = defs
         d["harmonics"] = system.harmonics
         d["period"] = system.period
+        if system.autonomous:
+            d["autonomous"] = True
         if system.continuation is not None:
             d["continuation"] = dataclasses.asdict(system.continuation)
         if system.initial_guess:
@@ -379,12 +385,25 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
                                  source=system.source, line=system.equation_line(var),
                                  where=None if system.equation_line(var) else f"equation {var!r}")
             variables.append(dot)
+    if system.autonomous:
+        if "omega" in variables:
+            raise InputError("in an autonomous system `omega` is the unknown frequency; do not "
+                             "give it an equation", source=system.source)
+        variables.append("omega")
     parser = _Parser(system, parameter, variables, orders)
     natural, residuals, differential = [], [], []
     for var in system.equations:
         for name, r, is_diff in parser.equation(var, system.equations[var]):
             natural.append((var, name, r))
             differential.append(is_diff)
+    if system.autonomous:
+        if parser.trig_syms:
+            raise InputError("an autonomous system cannot contain time functions cos/sin(omega*t):"
+                             " remove `autonomous: true` for a forced system", source=system.source)
+        # omega is constant (all its harmonics but the mean vanish); the mean row is replaced by
+        # the phase condition s1(first unknown) = 0
+        natural.append(("omega", "omega", sp.Symbol("omega'")))
+        differential.append(False)
     defined = []
     for name, text in (system.definitions or {}).items():
         if name not in variables:
@@ -413,7 +432,8 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
         residuals.append(aux.relation)
         differential.append(False)
     variables = tuple(variables)
-    forms = ["rate" if name in parser.rate_vars else ("differential" if d else "algebraic")
+    forms = ["phase" if system.autonomous and name == "omega" else
+             "rate" if name in parser.rate_vars else ("differential" if d else "algebraic")
              for (_, name, _), d in zip(natural, differential)]
     forms += ["rate" if a.anchor is not None else "algebraic" for a in recaster.aux]
     used = set().union(*(r.free_symbols for r in residuals))
@@ -441,7 +461,8 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
                          param_symbols=tuple(sp.Symbol(p) for p in fixed),
                          auxiliaries=tuple(recaster.aux), derivatives=derivatives,
                          definitions=tuple(defined), forms=tuple(forms),
-                         natural=tuple(v for v in variables if not v.startswith("aux_")))
+                         natural=tuple(v for v in variables if not v.startswith("aux_")),
+                         phase=(variables.index("omega"), 0) if system.autonomous else None)
     try:
         qs.coefficients()  # fail now, naming the term, if a coefficient is not finite
     except InputError as exc:

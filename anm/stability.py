@@ -58,16 +58,23 @@ def floquet(branch, U, tol: float = 1e-7) -> Floquet:
     qs = hb.qs
     U = np.asarray(U, dtype=float)
     omega = U[-1] if branch.parameter == "omega" else branch.system.parameters.get("omega")
+    if qs.phase is not None:
+        omega = float(branch.coefficients("omega", U)[0])
     if not omega:
         raise InputError("stability needs omega (the solution's angular frequency)")
     n, size = hb.n, 2 * hb.H + 1
     J, B = (np.asarray(m) for m in hill_matrices(hb.ops, jnp.asarray(U)))
+    if qs.phase is not None:   # linearise at fixed frequency: drop omega's row and column
+        keep_idx = np.r_[0:qs.phase[0] * size, (qs.phase[0] + 1) * size:n * size]
+        J, B = J[np.ix_(keep_idx, keep_idx)], B[np.ix_(keep_idx, keep_idx)]
     scale = qs.period / omega
     w, V = scipy.linalg.eig(J, -scale * B)
     finite = np.isfinite(w) & (np.abs(w) < 1e12)
     w, V = w[finite], V[:, finite]
     state = [i for i, f in enumerate(qs.forms) if f == "differential"]   # the natural states
     n_d = len(state)
+    if qs.phase is not None:   # block indices after removing omega's block
+        state = [i - (i > qs.phase[0]) for i in state]
     Vs = np.concatenate([V[i * size:(i + 1) * size] for i in state], axis=0)
     weight = np.sum(np.abs(Vs) ** 2, axis=0) / np.maximum(np.sum(np.abs(V) ** 2, axis=0), 1e-300)
     harm = np.r_[0, np.repeat(np.arange(1, hb.H + 1), 2)]

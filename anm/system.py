@@ -108,7 +108,7 @@ class ContinuationSettings:
 
 CONTINUATION_KEYS = {f.name for f in dataclasses.fields(ContinuationSettings)}
 TOP_KEYS = ("name", "description", "parameters", "equations", "harmonics", "period",
-            "continuation", "initial_guess", "output", "recast", "definitions")
+            "continuation", "initial_guess", "output", "recast", "definitions", "autonomous")
 
 
 def _finite(v) -> bool:
@@ -141,6 +141,8 @@ class System:
     description, output: free text; default output path of ``anm continue``.
     recast: recast natural equations to quadratic form automatically (default True); with
         False every equation must already be quadratic, as MANLAB requires.
+    autonomous: the equations do not depend on time: omega becomes an unknown (its value in
+        `parameters` is the first guess) fixed by the phase condition s1(first unknown) = 0.
     definitions: explicit definitions of unknowns (e.g. {"v1": "sqrt((x - 1)**2 + 4*eta**2)"}):
         their initial guesses are computed from them, and an unknown with a relation between
         rates (``z' = z*x'``) is anchored by its definition at t = 0 (``exp(x)``).
@@ -159,6 +161,7 @@ class System:
     output: str | None = None
     recast: bool = True
     definitions: Mapping[str, str] | None = None
+    autonomous: bool = False
     source: str | None = None
     text: str | None = None
     lines: Mapping[str, int] = dataclasses.field(default_factory=dict, repr=False)
@@ -222,6 +225,15 @@ class System:
                     isinstance(k, str) and isinstance(v, str) for k, v in self.definitions.items()):
                 raise err("`definitions` must map unknowns to expressions (strings)", "definitions")
             object.__setattr__(self, "definitions", dict(self.definitions))
+        if not isinstance(self.autonomous, bool):
+            raise err(f"`autonomous` must be true or false, got {self.autonomous!r}", "autonomous")
+        if self.autonomous and "omega" not in params:
+            raise err("an autonomous system needs a first guess of its frequency: "
+                      "parameters: {omega: ...}", "parameters")
+        if self.autonomous and self.continuation is not None and \
+                self.continuation.parameter == "omega":
+            raise err("in an autonomous system omega is an unknown: continue another parameter",
+                      "continuation.parameter")
         if not isinstance(self.recast, bool):
             raise err(f"`recast` must be true or false, got {self.recast!r}", "recast")
         if self.initial_guess is not None:
@@ -285,6 +297,7 @@ class System:
                    period=data.get("period", 1), continuation=data.get("continuation"),
                    initial_guess=data.get("initial_guess"), description=desc, output=out,
                    recast=data.get("recast", True), definitions=data.get("definitions"),
+                   autonomous=data.get("autonomous", False),
                    source=source, text=text, lines=lines)
 
     @staticmethod
@@ -334,6 +347,8 @@ class System:
             d["recast"] = False
         if self.definitions:
             d["definitions"] = dict(self.definitions)
+        if self.autonomous:
+            d["autonomous"] = True
         return d
 
     @property

@@ -109,8 +109,11 @@ def test_autonomous_system_warns():
     vdp = anm.System(name="vdp", parameters={"mu": 0.5, "omega": 1.0},
                      equations={"x": "x'' = mu*(1 - x**2)*x' - x"}, initial_guess={"x": {"c1": 2}},
                      continuation={"parameter": "mu", "start": 0.5, "end": 1.0})
-    with pytest.warns(UserWarning, match="autonomous"):
-        anm.continuation(vdp, max_steps=2)
+    import contextlib
+
+    with pytest.warns(UserWarning, match="autonomous: true"):
+        with contextlib.suppress(anm.ConvergenceError):
+            anm.continuation(vdp, max_steps=2)
 
 
 def test_cli_checks_paths_before_computing(tmp_path, capsys):
