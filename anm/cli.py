@@ -19,7 +19,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = p.add_subparsers(dest="command", required=True)
     c = sub.add_parser("continue", help="continue a branch of periodic solutions")
-    c.add_argument("system", help="system YAML file")
+    c.add_argument("system", nargs="?", help="system YAML file (not needed with --from)")
+    c.add_argument("--from", dest="from_", metavar="BRANCH.h5",
+                   help="switch branches: start from a special point of this branch")
+    c.add_argument("--point", type=int, metavar="K",
+                   help="with --from: the special point [K] listed by `anm continue`")
     c.add_argument("-o", "--output", help="HDF5 result (default: `output` in the file, else "
                    "<system>.h5)")
     c.add_argument("--plot", help="branch diagram PNG (default: beside the HDF5 file)")
@@ -275,7 +279,20 @@ def _continue(args) -> int:
     from .continuation import continuation
     from .system import load_system
 
-    system = load_system(args.system)
+    from .errors import InputError
+
+    source = None
+    if args.from_:
+        from .io import load
+
+        if args.point is None:
+            raise InputError("--from needs --point K (a special point of that branch)")
+        source = load(args.from_)
+        system = source.system
+    elif args.system is None:
+        raise InputError("give a system file (or --from BRANCH.h5 --point K)")
+    else:
+        system = load_system(args.system)
     overrides = {}
     if args.harmonics is not None:
         overrides["harmonics"] = args.harmonics
@@ -287,7 +304,8 @@ def _continue(args) -> int:
         from .errors import InputError
 
         raise InputError(f"--var {args.var!r} is not an unknown ({', '.join(system.equations)})")
-    out = Path(args.output or system.output or Path(args.system).with_suffix(".h5").name)
+    stem = Path(args.system).stem if args.system else Path(args.from_).stem + f"_point{args.point}"
+    out = Path(args.output or (None if source else system.output) or f"{stem}.h5")
     png = None if args.no_plot else (Path(args.plot) if args.plot else out.with_suffix(".png"))
     _check_writable(out, "output")
     if png is not None:
@@ -304,7 +322,19 @@ def _continue(args) -> int:
             raise InputError(f"--plot {png}: unknown image type {png.suffix!r}; use one of "
                              f"{', '.join('.' + k for k in sorted(kinds))}")
     t0 = time.perf_counter()
-    branch = continuation(system, progress=not args.no_progress, **overrides)
+    if source is not None:
+        from .switching import switch
+
+        special = source.special_points()
+        if not 1 <= args.point <= len(special):
+            raise InputError(f"--point {args.point}: the branch has {len(special)} special "
+                             "points (numbered from 1 in the summary of `anm continue`)")
+        overrides.pop("harmonics", None)
+        branch = switch(source, special[args.point - 1], progress=not args.no_progress,
+                        **overrides)
+        system = branch.system
+    else:
+        branch = continuation(system, progress=not args.no_progress, **overrides)
     stability_note = None
     if not args.no_stability and len(branch) and branch.parameter in branch.system.parameters:
         try:
@@ -313,11 +343,11 @@ def _continue(args) -> int:
             ranges = _unstable_ranges(branch.param, stable)
             stability_note = (f"  stability (Hill): {len(stable) - n_u} stable, {n_u} unstable "
                               "points" + (f"; unstable between {ranges}" if ranges else ""))
-            for r in branch.special_points():
+            for k, r in enumerate(branch.special_points(), 1):
                 mult = ", ".join(f"{m:.6g}" if abs(m.imag) < 1e-12 else f"{m:.4g}"
                                  for m in np.asarray(r["multipliers"]))
-                stability_note += (f"\n  {r['kind']} at {branch.parameter} = {r['param']:.10g} "
-                                   f"(multipliers {mult})")
+                stability_note += (f"\n  [{k}] {r['kind']} at {branch.parameter} = "
+                                   f"{r['param']:.10g} (multipliers {mult})")
         except Exception as exc:  # noqa: BLE001 - the branch must still be written
             stability_note = f"  stability not computed: {_one_line(exc)}"
     branch.save(out, settings={"command": "anm continue", "overrides": overrides})

@@ -26,7 +26,7 @@ def test_continue_duffing_writes_h5_png_and_summary(tmp_path):
     r = run("continue", SYSTEMS / "duffing.yaml", "-o", out, "--plot", png)
     assert r.returncode == 0, r.stderr
     for word in ("reached omega = 1.6", "steps", "points", "Newton corrections",
-                 "fold at omega = 1.1033778", "fold at omega = 1.1001550", "stability (Hill)",
+                 "[1] fold at omega = 1.1033778", "[2] fold at omega = 1.1001550", "stability (Hill)",
                  "2 unstable", "wall time", str(out), str(png), "d_multipliers.png"):
         assert word in r.stdout
     assert "Traceback" not in r.stderr
@@ -109,3 +109,19 @@ def test_ctrl_c_writes_what_was_computed(tmp_path):
     b = anm.load(out)
     assert b.status == "interrupted" and len(b.steps) >= 1
     assert b.param[-1] < 1.6
+
+
+def test_branch_switching_from_the_cli(tmp_path):
+    sysfile = tmp_path / "md.yaml"
+    sysfile.write_text("name: md\nparameters: {zeta: 0.02, eps: 0.3, gamma: 0.5, omega: 1.5}\n"
+                       "equations:\n  x: \"x'' = -2*zeta*x' - (1 + eps*cos(omega*t))*x - gamma*x**3\"\n"
+                       "harmonics: 8\ncontinuation: {parameter: omega, start: 1.5, end: 2.5}\n")
+    r = run("continue", sysfile, "-o", tmp_path / "p1.h5", "--no-plot", "--no-progress")
+    assert r.returncode == 0 and "[1] period_doubling at omega = 1.85257" in r.stdout, r.stdout
+    r = run("continue", "--from", tmp_path / "p1.h5", "--point", "1", "-o", tmp_path / "p2.h5",
+            "--no-plot", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    b2 = anm.load(tmp_path / "p2.h5")
+    assert b2.period == 2 and b2.param[-1] == pytest.approx(2.5)
+    r = run("continue", "--from", tmp_path / "p1.h5", "--point", "7", "--no-plot")
+    assert r.returncode == 2 and "has 2 special points" in r.stderr

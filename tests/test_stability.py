@@ -124,3 +124,39 @@ def test_duffing_special_points_are_its_two_folds(duffing):
     assert [r["kind"] for r in sp] == ["fold", "fold"]
     for r in sp:
         assert np.min(np.abs(r["multipliers"] - 1)) < 1e-6
+
+
+def test_switch_onto_the_period_two_branch_of_mathieu_duffing():
+    from reference import shooting as S
+
+    from anm.switching import switch
+
+    s = anm.System(name="md", parameters={"zeta": 0.02, "eps": 0.3, "gamma": 0.5, "omega": 1.5},
+                   equations={"x": "x'' = -2*zeta*x' - (1 + eps*cos(omega*t))*x - gamma*x**3"},
+                   harmonics=8, continuation={"parameter": "omega", "start": 1.5, "end": 2.5})
+    b = anm.continuation(s)
+    pd = [r for r in b.special_points() if r["kind"] == "period_doubling"]
+    b2 = switch(b, pd[0])
+    assert b2.period == 2 and b2.H == 16 and b2.status == "end"
+    for w in (1.9, 2.1, 2.3):
+        U = b2.at(w)[0]
+        X, V = b2.coefficients("x", U), b2.coefficients("x_dot", U)
+        assert np.max(np.abs(X[1::4])) > 1e-2          # odd harmonics of omega/2: period 2T
+
+        def rhs(t, y, w=w):
+            return [y[1], -0.04 * y[1] - (1 + 0.3 * np.cos(w * t)) * y[0] - 0.5 * y[0] ** 3]
+
+        y0 = np.array([X[0] + X[1::2].sum(), V[0] + V[1::2].sum()])
+        yy, info = S.periodic_orbit(rhs, y0, 2 * 2 * np.pi / w)
+        np.testing.assert_allclose(y0, yy, atol=1e-6)
+        # its stability agrees with the period-2T monodromy
+        np.testing.assert_allclose(np.sort(np.abs(floquet(b2, U).multipliers)),
+                                   np.sort(np.abs(info["multipliers"])), atol=1e-5)
+
+
+def test_cannot_switch_at_a_fold(duffing):
+    from anm.switching import switch
+
+    s, b = duffing
+    with pytest.raises(anm.InputError, match="cannot switch"):
+        switch(b, b.special_points()[0])
