@@ -160,3 +160,25 @@ def test_cannot_switch_at_a_fold(duffing):
     s, b = duffing
     with pytest.raises(anm.InputError, match="cannot switch"):
         switch(b, b.special_points()[0])
+
+
+def test_branch_points_of_the_period_two_representation():
+    # the same Mathieu-Duffing written with period 2: its period doublings are pitchfork branch
+    # points of this harmonic balance, detected by det [J; tangent] and switched onto
+    from anm.switching import switch
+
+    s = anm.System(name="md2", parameters={"zeta": 0.02, "eps": 0.3, "gamma": 0.5, "omega": 1.5},
+                   equations={"x": "x'' = -2*zeta*x' - (1 + eps*cos(omega*t))*x - gamma*x**3"},
+                   harmonics=16, period=2,
+                   continuation={"parameter": "omega", "start": 1.5, "end": 2.5})
+    b = anm.continuation(s)
+    sp = b.special_points()
+    assert [r["kind"] for r in sp] == ["branch_point", "branch_point"]
+    p1 = anm.continuation(s.replace(period=1), harmonics=8)
+    pd = [r["param"] for r in p1.special_points() if r["kind"] == "period_doubling"]
+    np.testing.assert_allclose([r["param"] for r in sp], pd, rtol=1e-8)
+    new = switch(b, sp[0])
+    old = switch(p1, [r for r in p1.special_points() if r["kind"] == "period_doubling"][0])
+    for w in (1.95, 2.2):
+        np.testing.assert_allclose(new.amplitude("x", U=np.array(new.at(w))),
+                                   old.amplitude("x", U=np.array(old.at(w))), rtol=1e-7)
