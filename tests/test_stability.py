@@ -182,3 +182,31 @@ def test_branch_points_of_the_period_two_representation():
     for w in (1.95, 2.2):
         np.testing.assert_allclose(new.amplitude("x", U=np.array(new.at(w))),
                                    old.amplitude("x", U=np.array(old.at(w))), rtol=1e-7)
+
+
+def test_neimark_sacker_of_the_forced_van_der_pol_against_shooting():
+    from scipy.optimize import brentq
+
+    from reference import shooting as S
+
+    s = anm.System(name="fvdp", parameters={"mu": 0.2, "F": 0.3, "omega": 0.7},
+                   equations={"x": "x'' = mu*(1 - x**2)*x' - x + F*cos(omega*t)"}, harmonics=15,
+                   initial_guess={"x": {"c1": 2.0}},
+                   continuation={"parameter": "omega", "start": 0.7, "end": 1.3})
+    b = anm.continuation(s)
+    ns = [p for p in b.special_points() if p["kind"] == "neimark_sacker"]
+    assert len(ns) == 2
+    for p in ns:
+        m = p["multipliers"]
+        assert np.all(np.abs(m.imag) > 0.1) and np.allclose(np.abs(m), 1, atol=1e-7)
+
+        def modulus_minus_one(w):      # independent: shooting on the natural equation
+            U = b.at(w)[0]
+            X, V = b.coefficients("x", U), b.coefficients("x_dot", U)
+            rhs = lambda t, y: [y[1], 0.2 * (1 - y[0] ** 2) * y[1] - y[0] + 0.3 * np.cos(w * t)]  # noqa: E731
+            _, info = S.periodic_orbit(rhs, np.array([X[0] + X[1::2].sum(), V[0] + V[1::2].sum()]),
+                                       2 * np.pi / w)
+            return np.max(np.abs(info["multipliers"])) - 1
+
+        ref = brentq(modulus_minus_one, p["param"] - 0.01, p["param"] + 0.01, xtol=1e-10)
+        assert p["param"] == pytest.approx(ref, abs=1e-6)
