@@ -178,8 +178,10 @@ def initial_vector(hb: HarmonicBalance, guess: Mapping | None, lam: float,
                 continue
             U[hb.index(var, coeff)] = float(v)
     values = {**hb.qs.parameters, **(parameters or {})}
-    if hb.qs.phase is not None and not (guess or {}).get("omega"):
-        U[hb.index("omega", "c0")] = float(values["omega"])
+    if hb.qs.phase is not None:
+        free = hb.qs.variables[hb.qs.phase[0]]
+        if not (guess or {}).get(free):
+            U[hb.index(free, "c0")] = float(values[free])
     # the velocity of an x'' equation, when not guessed, follows from the guess of x
     from .hbm import derivative_matrix
 

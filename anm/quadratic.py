@@ -294,6 +294,8 @@ class QuadraticSystem:
         d["period"] = system.period
         if system.autonomous:
             d["autonomous"] = True
+        if system.free:
+            d["free"] = system.free
         if system.continuation is not None:
             d["continuation"] = dataclasses.asdict(system.continuation)
         if system.initial_guess:
@@ -385,24 +387,26 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
                                  source=system.source, line=system.equation_line(var),
                                  where=None if system.equation_line(var) else f"equation {var!r}")
             variables.append(dot)
-    if system.autonomous:
-        if "omega" in variables:
-            raise InputError("in an autonomous system `omega` is the unknown frequency; do not "
-                             "give it an equation", source=system.source)
-        variables.append("omega")
+    free = "omega" if system.autonomous else system.free
+    if free:
+        if free in variables:
+            raise InputError(f"`{free}` is solved for (autonomous/free); do not give it an "
+                             "equation", source=system.source)
+        variables.append(free)
     parser = _Parser(system, parameter, variables, orders)
     natural, residuals, differential = [], [], []
     for var in system.equations:
         for name, r, is_diff in parser.equation(var, system.equations[var]):
             natural.append((var, name, r))
             differential.append(is_diff)
-    if system.autonomous:
+    if free:
         if parser.trig_syms:
-            raise InputError("an autonomous system cannot contain time functions cos/sin(omega*t):"
-                             " remove `autonomous: true` for a forced system", source=system.source)
-        # omega is constant (all its harmonics but the mean vanish); the mean row is replaced by
-        # the phase condition s1(first unknown) = 0
-        natural.append(("omega", "omega", sp.Symbol("omega'")))
+            raise InputError("an autonomous system (or one with a `free` unfolding parameter) "
+                             "cannot contain time functions cos/sin(omega*t): the phase "
+                             "condition needs time-shift invariance", source=system.source)
+        # the free unknown is constant (all its harmonics but the mean vanish); the mean row is
+        # replaced by the phase condition s1(first unknown) = 0
+        natural.append((free, free, sp.Symbol(free + "'")))
         differential.append(False)
     defined = []
     for name, text in (system.definitions or {}).items():
@@ -432,7 +436,7 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
         residuals.append(aux.relation)
         differential.append(False)
     variables = tuple(variables)
-    forms = ["phase" if system.autonomous and name == "omega" else
+    forms = ["phase" if free and name == free else
              "rate" if name in parser.rate_vars else ("differential" if d else "algebraic")
              for (_, name, _), d in zip(natural, differential)]
     forms += ["rate" if a.anchor is not None else "algebraic" for a in recaster.aux]
@@ -454,7 +458,7 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
                 j = variables.index(derivs[f - len(variables) - 1][:-1])
                 incidence[t.equation, j] = True
     _check_structure(system, variables, incidence)
-    fixed = sorted(s for s in parser.used_params if s != parameter)
+    fixed = sorted(s for s in parser.used_params if s not in (parameter, free))
     qs = QuadraticSystem(variables=variables, differential=tuple(differential),
                          parameter=parameter, period=system.period, signals=signals,
                          terms=tuple(terms), parameters=dict(system.parameters),
@@ -462,7 +466,7 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
                          auxiliaries=tuple(recaster.aux), derivatives=derivatives,
                          definitions=tuple(defined), forms=tuple(forms),
                          natural=tuple(v for v in variables if not v.startswith("aux_")),
-                         phase=(variables.index("omega"), 0) if system.autonomous else None)
+                         phase=(variables.index(free), 0) if free else None)
     try:
         qs.coefficients()  # fail now, naming the term, if a coefficient is not finite
     except InputError as exc:

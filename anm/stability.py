@@ -58,7 +58,7 @@ def floquet(branch, U, tol: float = 1e-7) -> Floquet:
     qs = hb.qs
     U = np.asarray(U, dtype=float)
     omega = U[-1] if branch.parameter == "omega" else branch.system.parameters.get("omega")
-    if qs.phase is not None:
+    if qs.phase is not None and qs.variables[qs.phase[0]] == "omega":
         omega = float(branch.coefficients("omega", U)[0])
     if not omega:
         raise InputError("stability needs omega (the solution's angular frequency)")

@@ -108,7 +108,8 @@ class ContinuationSettings:
 
 CONTINUATION_KEYS = {f.name for f in dataclasses.fields(ContinuationSettings)}
 TOP_KEYS = ("name", "description", "parameters", "equations", "harmonics", "period",
-            "continuation", "initial_guess", "output", "recast", "definitions", "autonomous")
+            "continuation", "initial_guess", "output", "recast", "definitions", "autonomous",
+            "free")
 
 
 def _finite(v) -> bool:
@@ -143,6 +144,9 @@ class System:
         False every equation must already be quadratic, as MANLAB requires.
     autonomous: the equations do not depend on time: omega becomes an unknown (its value in
         `parameters` is the first guess) fixed by the phase condition s1(first unknown) = 0.
+    free: a parameter made a constant unknown fixed by the same phase condition (the unfolding
+        parameter of a conservative system: with ``- eps*x'`` in its equations and
+        ``free: eps``, continuing omega gives its backbone curve, eps staying 0).
     definitions: explicit definitions of unknowns (e.g. {"v1": "sqrt((x - 1)**2 + 4*eta**2)"}):
         their initial guesses are computed from them, and an unknown with a relation between
         rates (``z' = z*x'``) is anchored by its definition at t = 0 (``exp(x)``).
@@ -162,6 +166,7 @@ class System:
     recast: bool = True
     definitions: Mapping[str, str] | None = None
     autonomous: bool = False
+    free: str | None = None
     source: str | None = None
     text: str | None = None
     lines: Mapping[str, int] = dataclasses.field(default_factory=dict, repr=False)
@@ -234,6 +239,15 @@ class System:
                 self.continuation.parameter == "omega":
             raise err("in an autonomous system omega is an unknown: continue another parameter",
                       "continuation.parameter")
+        if self.free is not None:
+            if self.autonomous:
+                raise err("`free` and `autonomous` exclude each other (autonomous: true is "
+                          "free: omega)", "free")
+            if not isinstance(self.free, str) or self.free not in params:
+                raise err(f"`free` must name a parameter (the unfolding parameter solved for), "
+                          f"got {self.free!r}", "free")
+            if self.continuation is not None and self.continuation.parameter == self.free:
+                raise err("the `free` parameter is an unknown: continue another parameter", "free")
         if not isinstance(self.recast, bool):
             raise err(f"`recast` must be true or false, got {self.recast!r}", "recast")
         if self.initial_guess is not None:
@@ -297,7 +311,7 @@ class System:
                    period=data.get("period", 1), continuation=data.get("continuation"),
                    initial_guess=data.get("initial_guess"), description=desc, output=out,
                    recast=data.get("recast", True), definitions=data.get("definitions"),
-                   autonomous=data.get("autonomous", False),
+                   autonomous=data.get("autonomous", False), free=data.get("free"),
                    source=source, text=text, lines=lines)
 
     @staticmethod
@@ -349,6 +363,8 @@ class System:
             d["definitions"] = dict(self.definitions)
         if self.autonomous:
             d["autonomous"] = True
+        if self.free:
+            d["free"] = self.free
         return d
 
     @property

@@ -70,3 +70,22 @@ def test_autonomous_errors():
                    continuation={"parameter": "mu", "start": 1, "end": 2})
     with pytest.raises(InputError, match="cannot contain time functions"):
         anm.build(s)
+
+
+def test_backbone_of_the_conservative_duffing_matches_the_elliptic_integral():
+    from scipy.special import ellipk
+
+    g, w0 = 0.5, 1.05
+    s = anm.System(name="bb", parameters={"gamma": g, "eps": 0.0, "omega": w0}, free="eps",
+                   equations={"x": "x'' = -x - gamma*x**3 - eps*x'"}, harmonics=15,
+                   initial_guess={"x": {"c1": np.sqrt(4 / 3 * (w0**2 - 1) / g)}},
+                   continuation={"parameter": "omega", "start": w0, "end": 2.0})
+    b = anm.continuation(s)
+    assert b.status == "end"
+    A, w = b.amplitude("x"), b.param
+    m = g * A**2 / (2 * (1 + g * A**2))
+    exact = np.pi * np.sqrt(1 + g * A**2) / (2 * ellipk(m))      # x'' + x + g x^3 = 0, max x = A
+    np.testing.assert_allclose(w, exact, rtol=1e-8)
+    assert np.max(np.abs(b.coefficients("eps")[:, 0])) < 1e-12   # the unfolding stays zero
+    with pytest.raises(InputError, match="free"):
+        s.replace(continuation={"parameter": "eps", "start": 0.0, "end": 1.0})
