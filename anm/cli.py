@@ -243,6 +243,10 @@ def _check_writable(path: Path, what: str) -> None:
                          "directory")
 
 
+class _Neutral(Exception):
+    """Carries the stability line of a conservative branch."""
+
+
 def _unstable_ranges(param, stable) -> str:
     out, start = [], None
     for k, ok in enumerate(stable):
@@ -339,6 +343,10 @@ def _continue(args) -> int:
     if not args.no_stability and len(branch) and branch.parameter in branch.system.parameters:
         try:
             stable = branch.stable
+            if system.free:
+                dev = float(np.max(np.abs(np.abs(branch.multipliers) - 1)))
+                raise _Neutral(f"  Floquet multipliers (conservative system with the unfolding "
+                               f"{system.free!r}): on the unit circle to {dev:.1e}, neutral")
             n_u = int(np.sum(~stable))
             ranges = _unstable_ranges(branch.param, stable)
             stability_note = (f"  stability (Hill): {len(stable) - n_u} stable, {n_u} unstable "
@@ -348,6 +356,8 @@ def _continue(args) -> int:
                                  for m in np.asarray(r["multipliers"]))
                 stability_note += (f"\n  [{k}] {r['kind']} at {branch.parameter} = "
                                    f"{r['param']:.10g} (multipliers {mult})")
+        except _Neutral as note:
+            stability_note = str(note)
         except Exception as exc:  # noqa: BLE001 - the branch must still be written
             stability_note = f"  stability not computed: {_one_line(exc)}"
     branch.save(out, settings={"command": "anm continue", "overrides": overrides})

@@ -125,3 +125,9 @@ def test_branch_switching_from_the_cli(tmp_path):
     assert b2.period == 2 and b2.param[-1] == pytest.approx(2.5)
     r = run("continue", "--from", tmp_path / "p1.h5", "--point", "7", "--no-plot")
     assert r.returncode == 2 and "has 2 special points" in r.stderr
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in SYSTEMS.glob("*.yaml")))
+def test_every_bundled_system_checks(name, capsys):
+    assert main(["check", str(SYSTEMS / name)]) == 0
+    assert "unknowns" in capsys.readouterr().out
