@@ -89,3 +89,12 @@ def test_backbone_of_the_conservative_duffing_matches_the_elliptic_integral():
     assert np.max(np.abs(b.coefficients("eps")[:, 0])) < 1e-12   # the unfolding stays zero
     with pytest.raises(InputError, match="free"):
         s.replace(continuation={"parameter": "eps", "start": 0.0, "end": 1.0})
+
+
+def test_van_der_pol_period_converges_in_H():
+    T_ref, _ = limit_cycle(1.0)
+    errs = []
+    for H in (5, 10, 20, 30):
+        b = anm.continuation(vdp(), harmonics=H, end=1.0)
+        errs.append(abs(2 * np.pi / b.coefficients("omega")[-1, 0] - T_ref) / T_ref)
+    assert errs[0] > errs[1] > errs[2] and errs[3] < 1e-7, errs

@@ -210,3 +210,22 @@ def test_neimark_sacker_of_the_forced_van_der_pol_against_shooting():
 
         ref = brentq(modulus_minus_one, p["param"] - 0.01, p["param"] + 0.01, xtol=1e-10)
         assert p["param"] == pytest.approx(ref, abs=1e-6)
+
+
+def test_algebraic_auxiliaries_give_the_same_exponents_as_the_ode_form(duffing):
+    s, b = duffing                                   # duffing.yaml: r = x*x is algebraic
+    ode = s.replace(equations={"x": "x'' = -2*zeta*x' - x - gamma*x**3 + F*cos(omega*t)"})
+    b2 = anm.continuation(ode, harmonics=15)
+    for w in (0.8, 1.102, 1.4):
+        for U1, U2 in zip(b.at(w), b2.at(w)):
+            m1 = np.sort_complex(floquet(b, U1).multipliers)
+            m2 = np.sort_complex(floquet(b2, U2).multipliers)
+            np.testing.assert_allclose(m1, m2, atol=1e-10)
+
+
+def test_duffing_folds_are_reported_at_the_shooting_frequencies(duffing):
+    from reference import shooting as S
+
+    s, b = duffing
+    ref = sorted(S.duffing_folds(0.05, 0.1, 0.18)[0], reverse=True)
+    np.testing.assert_allclose([p["param"] for p in b.special_points()], ref, rtol=1e-6)
