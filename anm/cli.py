@@ -203,7 +203,7 @@ def _simulate(args) -> int:
         from .plot import simulation_plot
 
         ax = None
-        for k, path in results.items():
+        for path in results.values():
             ax = simulation_plot(load_simulation(path), var=var, ax=ax)
         ax.figure.tight_layout()
         ax.figure.savefig(png)

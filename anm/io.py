@@ -20,26 +20,38 @@ LAYOUT = ("U = [coefficients of each unknown in the order of `variables`, then t
           "x(t) = c0 + sum_k ck cos(k tau) + sk sin(k tau), tau = omega t / period")
 
 
+def _paths(path):
+    """The target path and the temporary one written first (renamed when complete)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path, path.with_name(path.name + ".part")
+
+
+def _header(f, fmt: str, system):
+    """Attributes every anm file carries: format, versions, time, machine, system name."""
+    from . import __version__
+
+    a = f.attrs
+    a["format"] = fmt
+    a["anm_version"] = __version__
+    a["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
+    a["machine"] = f"{platform.node()} {platform.machine()} {platform.python_version()}"
+    a["system_name"] = system.name
+    return a
+
+
 def save(branch, path, settings: dict | None = None) -> None:
     """Write `branch` to `path` (overwritten).  `settings`: extra run options to record."""
-    from . import __version__
 
     system = branch.system
     run = {"harmonics": branch.H, "period": system.period}
     if system.continuation is not None:
         run["continuation"] = dataclasses.asdict(system.continuation)
     run.update(settings or {})
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".part")
+    path, tmp = _paths(path)
     with h5py.File(tmp, "w") as f:
-        a = f.attrs
-        a["format"] = FORMAT
+        a = _header(f, FORMAT, system)
         a["format_version"] = FORMAT_VERSION
-        a["anm_version"] = __version__
-        a["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
-        a["machine"] = f"{platform.node()} {platform.machine()} {platform.python_version()}"
-        a["system_name"] = system.name
         a["description"] = system.description or ""
         a["parameter"] = branch.parameter
         a["harmonics"] = branch.H
@@ -146,19 +158,11 @@ def save_simulation(path, system, kind: str, result, settings: dict | None = Non
     coefficients/<var> (P, 2H+1), period_t (P, m), period_Y (P, m, n_state)``; for a ramp
     ``t, Y, param, phase, orders/order_<k>/<var>, order_param``.
     """
-    from . import __version__
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".part")
+    path, tmp = _paths(path)
     with h5py.File(tmp, "w") as f:
-        a = f.attrs
-        a["format"] = SIM_FORMAT
+        a = _header(f, SIM_FORMAT, system)
         a["kind"] = kind
-        a["anm_version"] = __version__
-        a["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
-        a["machine"] = f"{platform.node()} {platform.machine()} {platform.python_version()}"
-        a["system_name"] = system.name
         a["parameter"] = (system.continuation.parameter if system.continuation else "omega") \
             if kind != "ramp" else result.parameter
         f.create_dataset("system_yaml", data=system.text or "")

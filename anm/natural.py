@@ -25,18 +25,10 @@ def natural_rhs(system: System, exact: bool = False,
     Only systems made of differential equations have one; an algebraic equation (``0 = ...``)
     makes a DAE and is rejected with a message.
     """
-    from .quadratic import _equation_order, _Parser
+    from .quadratic import natural_parser
 
     values = {**system.parameters, **(parameters or {})}
-    orders = {v: _equation_order(system, v) for v in system.equations}
-    names = []
-    for v in system.equations:
-        names.append(v)
-        if orders[v] == 2:
-            names.append(v + "_dot")
-    parameter = system.continuation.parameter if system.continuation else next(
-        iter(system.parameters))
-    parser = _Parser(system, parameter, names, orders, exact=exact)
+    parser, names = natural_parser(system, exact)
     for v in system.equations:
         residuals = parser.equation(v, system.equations[v])
         if not all(diff for _, _, diff in residuals) or v in parser.rate_vars:

@@ -10,16 +10,9 @@ def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, 
     """Continuation parameter against the amplitude of `var` (max |var(t)|, or the magnitude of
     `harmonic`).  The curve is drawn from the step series, the step end points are marked.
     Returns the matplotlib Axes; saves to `path` if given."""
-    import matplotlib
-
-    if ax is None and path is not None:
-        matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
     var = var or branch.variables[0]
     own = ax is None
-    if own:
-        fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
+    ax = _axes(ax, path)
     s_dense, U = branch.dense(per_step)
     amp = branch.amplitude(var, harmonic, U=U)
     if branch.has_stability() and len(branch) > 1:
@@ -63,14 +56,7 @@ def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, 
     ax.set_xlabel(branch.parameter)
     ax.set_ylabel(f"max |{var}(t)|" if harmonic is None else f"|{var}| harmonic {harmonic}")
     ax.set_title(f"{branch.system.name}: H = {branch.H}, {len(branch.steps)} ANM steps")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    if path is not None:
-        ax.figure.tight_layout()
-        ax.figure.savefig(path)
-        if own:
-            plt.close(ax.figure)
-    return ax
+    return _finish(ax, path, own)
 
 
 def _axes(ax, path):

@@ -484,6 +484,22 @@ def _equation_order(system: System, var: str) -> int:
     return len(m.group(2)) if m and m.group(1) == var and len(m.group(2)) <= 2 else 0
 
 
+def natural_parser(system: System, exact: bool = False):
+    """(parser, names) for the natural equations, without recast: names are the unknowns with
+    the velocity ``x_dot`` after each second-order unknown.  Used by the time integrator and
+    :func:`anm.natural.natural_rhs`."""
+    orders = {v: _equation_order(system, v) for v in system.equations}
+    names = []
+    for v in system.equations:
+        names.append(v)
+        if orders[v] == 2:
+            names.append(v + "_dot")
+    parameter = system.continuation.parameter if system.continuation else "omega"
+    if parameter not in system.parameters:
+        parameter = next(iter(system.parameters))
+    return _Parser(system, parameter, names, orders, exact=exact), names
+
+
 def _check_structure(system: System, variables, incidence):
     """Each unknown must be determined by an equation it appears in (a perfect matching)."""
     for j, var in enumerate(variables):

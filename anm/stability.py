@@ -146,15 +146,16 @@ def check_stability(branch, i: int, steps_per_period: int = 2048) -> dict:
 
     o = ti.ode(branch.system)
     U = branch.points[i]
-    omega = U[-1] if branch.parameter == "omega" else branch.system.parameters["omega"]
+    omega = float(branch.omega[i])
     params = {branch.parameter: float(U[-1])}
+    if branch.system.free:
+        params[branch.system.free] = float(branch.coefficients(branch.system.free, U)[0])
     y0 = []
     for name in o.names:
         X = branch.coefficients(name, U)
         y0.append(float(synthesize(X, 0.0)))
     T = branch.system.period * 2 * np.pi / omega
     dt = T / steps_per_period
-    p = o.p(**params)
     nd = len(o.names)
     jac = jax.jacfwd(o.f, argnums=1)
 

@@ -60,20 +60,11 @@ _ODE_CACHE: dict = {}
 
 
 def _ode(key, system: System, exact: bool) -> ODE:
-    from .quadratic import _equation_order, _Parser
+    from .quadratic import natural_parser
 
     if (key, exact) in _ODE_CACHE:
         return _ODE_CACHE[(key, exact)]
-    orders = {v: _equation_order(system, v) for v in system.equations}
-    names = []
-    for v in system.equations:
-        names.append(v)
-        if orders[v] == 2:
-            names.append(v + "_dot")
-    parameter = system.continuation.parameter if system.continuation else "omega"
-    if parameter not in system.parameters:
-        parameter = next(iter(system.parameters))
-    parser = _Parser(system, parameter, names, orders, exact=exact)
+    parser, names = natural_parser(system, exact)
     algebraic = {}
     for v in system.equations:
         for name, r, diff in parser.equation(v, system.equations[v]):
