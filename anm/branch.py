@@ -112,7 +112,7 @@ class Branch:
     points: array (P, size): the start point and every step end point.
     s: arclength of each point.
     status, message: why the continuation stopped ("end", "start", "max_steps", "singular",
-        "step_collapsed", "correction_failed", "interrupted").
+        "step_collapsed", "correction_failed", "closed", "interrupted", "error").
     stats: counters (steps, newton_corrections, newton_iterations, wall_time, ...).
     """
 

@@ -389,7 +389,7 @@ def _continue(args) -> int:
     print("\n".join(lines))
     if branch.status == "interrupted":
         return 130
-    return 0 if branch.status in ("end", "start", "max_steps") else 1
+    return 0 if branch.status in ("end", "start", "max_steps", "closed") else 1
 
 
 if __name__ == "__main__":

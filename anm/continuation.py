@@ -395,6 +395,12 @@ def continuation(system: System, *, progress: bool = False,
                 message = (f"reached {settings.parameter} = {U_end[-1]:.10g} "
                            f"({'the end' if reached == 'end' else 'back at the start'} of the range)")
                 break
+            if _returned(steps, U_end):
+                status = "closed"
+                message = (f"the branch returned to a point it had already passed near "
+                           f"{settings.parameter} = {U_end[-1]:.10g} (a closed loop: an isola, or "
+                           "a loop entered at a branch point); stopped after one turn")
+                break
             if step.length < settings.min_step:
                 status = "step_collapsed"
                 message = (f"the step length collapsed to {step.length:.3g} near "
@@ -420,6 +426,24 @@ def continuation(system: System, *, progress: bool = False,
                              parameter=settings.parameter, steps=steps,
                              start=np.asarray(U0 if not steps else steps[0].U0),
                              status=status, message=message, stats=stats)
+
+
+def _returned(steps, U_end) -> bool:
+    """Whether the branch runs again along a part it has already traced: the end point lies
+    within half a step of an earlier step start (not among the last few) and the two tangents
+    point the same way."""
+    if len(steps) < 8:
+        return False
+    earlier = steps[:-4]
+    starts = np.array([st.U0 for st in earlier])
+    d = np.linalg.norm(starts - U_end, axis=1)
+    k = int(np.argmin(d))
+    if d[k] > 0.5 * min(earlier[k].length, steps[-1].length):
+        return False
+    t_now = steps[-1].derivative(steps[-1].length)
+    t_then = earlier[k].derivative(0.0)
+    cos = t_now @ t_then / (np.linalg.norm(t_now) * np.linalg.norm(t_then))
+    return bool(cos > 0.99)
 
 
 def _finish_step(hb, series, a_max, s0, settings, res=None, fixed_lambda=False):

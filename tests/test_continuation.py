@@ -156,3 +156,19 @@ def test_error_mid_branch_keeps_the_steps(duffing):
 
     b = anm.continuation(duffing, callback=fail_on_third)
     assert b.status == "error" and len(b.steps) == 3 and "disk full" in b.message
+
+
+def test_a_branch_that_closes_on_itself_stops_after_one_turn():
+    # a 2-DOF oscillator with a cubic coupling: past a branch point near omega = 0.9594 the
+    # continuation runs around a closed loop between two folds
+    s = anm.System(name="loop", parameters={"m2": 0.05, "k1": 1.0, "k2": 0.0453, "d1": 0.002,
+                                            "d2": 0.013, "knl": 0.0042, "F": 0.11, "omega": 0.7},
+                   equations={"x1": "x1'' = F*cos(omega*t) - d1*x1' - d2*(x1' - x2') - k1*x1"
+                                    " - k2*(x1 - x2) - knl*(x1 - x2)**3",
+                              "x2": "x2'' = (-d2*(x2' - x1') - k2*(x2 - x1) + knl*(x1 - x2)**3)/m2"},
+                   harmonics=7,
+                   continuation={"parameter": "omega", "start": 0.7, "end": 1.3, "max_steps": 3000})
+    b = anm.continuation(s)
+    assert b.status == "closed" and len(b.steps) < 200 and "closed loop" in b.message
+    folds = sorted({round(f["param"], 4) for f in b.folds()})
+    assert folds == [0.9594, 0.9658]
