@@ -229,3 +229,39 @@ def test_duffing_folds_are_reported_at_the_shooting_frequencies(duffing):
     s, b = duffing
     ref = sorted(S.duffing_folds(0.05, 0.1, 0.18)[0], reverse=True)
     np.testing.assert_allclose([p["param"] for p in b.special_points()], ref, rtol=1e-6)
+
+
+def test_nlvib_two_dof_folds_neimark_sacker_and_hill_vs_monodromy():
+    from scipy.optimize import brentq
+
+    from reference import shooting as S
+
+    b = anm.continuation(anm.load_system(SYSTEMS / "nlvib_2dof.yaml"))
+    sp = b.special_points()
+    kinds = [p["kind"] for p in sp]
+    assert sorted(kinds) == ["fold", "fold", "neimark_sacker", "neimark_sacker"]
+    # Hill and monodromy agree on the stable points
+    for i in np.flatnonzero(b.stable)[::3]:
+        assert check_stability(b, int(i))["difference"] < 1e-6
+    # the Neimark-Sacker points where shooting's multipliers cross the unit circle
+    p = b.system.parameters
+
+    def modulus_minus_one(w):
+        U = b.at(w)[0]
+        y0 = np.array([float(anm.branch.synthesize(b.coefficients(n, U), 0.0))
+                       for n in ("x1", "x2", "x1_dot", "x2_dot")])
+
+        def rhs(t, y):
+            x1, x2, v1, v2 = y
+            c = p["knl2"] * (x1 - x2) ** 3
+            a1 = (p["F"] * np.cos(w * t) - p["d1"] * v1 - p["d2"] * (v1 - v2) - p["k1"] * x1
+                  - p["k2"] * (x1 - x2) - p["knl1"] * x1**3 - c)
+            a2 = (-p["d2"] * (v2 - v1) - p["k2"] * (x2 - x1) + c) / p["m2"]
+            return [v1, v2, a1, a2]
+
+        _, info = S.periodic_orbit(rhs, y0, 2 * np.pi / w)
+        return np.max(np.abs(info["multipliers"])) - 1
+
+    for r in (r for r in sp if r["kind"] == "neimark_sacker"):
+        ref = brentq(modulus_minus_one, r["param"] - 0.005, r["param"] + 0.005, xtol=1e-10)
+        assert r["param"] == pytest.approx(ref, abs=1e-6)
