@@ -100,13 +100,18 @@ def save(branch, path, settings: dict | None = None) -> None:
     tmp.replace(path)
 
 
-def load(path):
-    """Read a branch written by :func:`save` (or ``anm continue``)."""
+def _open(path):
+    """(path, the HDF5 file opened for reading), or InputError naming the file."""
     path = Path(path)
     try:
-        f = h5py.File(path, "r")
+        return path, h5py.File(path, "r")
     except (OSError, ValueError) as exc:
         raise InputError(f"cannot open as HDF5: {exc}", source=str(path)) from None
+
+
+def load(path):
+    """Read a branch written by :func:`save` (or ``anm continue``)."""
+    path, f = _open(path)
     with f:
         try:
             return _read(f, path)
@@ -200,11 +205,7 @@ def save_simulation(path, system, kind: str, result, settings: dict | None = Non
 
 def load_simulation(path) -> dict:
     """Read a file of :func:`save_simulation` as a dict of arrays (same names as the layout)."""
-    path = Path(path)
-    try:
-        f = h5py.File(path, "r")
-    except (OSError, ValueError) as exc:
-        raise InputError(f"cannot open as HDF5: {exc}", source=str(path)) from None
+    path, f = _open(path)
     with f:
         if f.attrs.get("format") != SIM_FORMAT:
             raise InputError(f"not an anm simulation file (format is not {SIM_FORMAT!r})",
