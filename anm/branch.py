@@ -13,6 +13,21 @@ import numpy as np
 from scipy.optimize import brentq
 
 
+def horner(series: np.ndarray, a):
+    """Evaluate ``sum_p series[p] a**p`` (a scalar or an array of path parameters)."""
+    a = np.asarray(a, dtype=float)
+    out = np.zeros(a.shape + series.shape[1:])
+    for c in series[::-1]:
+        out = out * a[..., None] + c
+    return out
+
+
+def series_derivative(series: np.ndarray) -> np.ndarray:
+    """Coefficients of d/da of a Taylor series."""
+    p = np.arange(1, series.shape[0])
+    return series[1:] * p[:, None]
+
+
 @dataclasses.dataclass
 class Step:
     """One ANM step: ``U(a) = sum_p series[p] a**p`` for ``0 <= a <= length``.
@@ -38,16 +53,10 @@ class Step:
         return self.series.shape[0] - 1
 
     def evaluate(self, a):
-        a = np.asarray(a, dtype=float)
-        out = np.zeros(a.shape + self.series.shape[1:])
-        for c in self.series[::-1]:
-            out = out * a[..., None] + c
-        return out
+        return horner(self.series, a)
 
     def derivative(self, a):
-        p = np.arange(1, self.series.shape[0])
-        d = Step(self.series[1:] * p[:, None], self.length, self.s0, False, 0.0, self.U_end)
-        return d.evaluate(a)
+        return horner(series_derivative(self.series), a)
 
 
 def synthesize(X: np.ndarray, tau: np.ndarray, deriv: int = 0) -> np.ndarray:

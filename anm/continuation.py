@@ -30,7 +30,7 @@ import numpy as np
 from jax.scipy.linalg import lu_factor, lu_solve
 from scipy.optimize import brentq
 
-from .branch import Branch, Step
+from .branch import Branch, Step, horner, series_derivative
 from .errors import ConvergenceError, InputError
 from .hbm import (HarmonicBalance, Operators, anchor_function, anchor_values,
                   jacobian_matrix, relative_residual, residual, signals)
@@ -146,20 +146,6 @@ def newton(ops: Operators, U_guess, direction, tol, max_iter):
     res0 = relative_residual(ops, U_guess)
     it, U, res, _ = jax.lax.while_loop(cond, body, (0, U_guess, res0, jnp.inf))
     return U, it, res
-
-
-def horner(series: np.ndarray, a):
-    """Evaluate sum_p series[p] a**p (a scalar or 1-D array)."""
-    a = np.asarray(a, dtype=float)
-    out = np.zeros(a.shape + series.shape[1:])
-    for c in series[::-1]:
-        out = out * a[..., None] + c
-    return out
-
-
-def series_derivative(series: np.ndarray) -> np.ndarray:
-    p = np.arange(1, series.shape[0])
-    return series[1:] * p[:, None]
 
 
 # --------------------------------------------------------------------------------------------
