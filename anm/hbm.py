@@ -82,6 +82,11 @@ class Operators(NamedTuple):
     # U[ph_col] = 0 (ph_col: the s1 coefficient of the first unknown)
     ph_row: jax.Array       # (0,) or (1,)
     ph_col: jax.Array       # (0,) or (1,)
+    # cyclic sums y = cyclic_sum(x, N) (anm.quadratic): the constant linear operator
+    # -N [k multiple of N] from coefficient cy_col of x to row cy_row of y's residual
+    cy_row: jax.Array       # (C,)
+    cy_col: jax.Array       # (C,)
+    cy_val: jax.Array       # (C,)
 
 
 def fourier_matrices(H: int, M: int):
@@ -160,6 +165,7 @@ class HarmonicBalance:
         diff = np.asarray(qs.derivatives, dtype=np.int64)
         jac = _jacobian_operators(qs, keys, H, tau)
         jac.update(_anchor_operators(qs, H))
+        jac.update(_cyclic_operators(qs, H))
         ops = Operators(E=jnp.asarray(E), Ed=jnp.asarray(Ed), A=jnp.asarray(A),
                         diff=jnp.asarray(diff, dtype=jnp.int32),
                         ia=jnp.asarray([k[1] for k in keys], dtype=jnp.int32),
@@ -279,6 +285,21 @@ def _anchor_operators(qs: QuadraticSystem, H: int) -> dict:
                 anc_partner=jnp.asarray(partner), at_zero=jnp.asarray(at_zero))
 
 
+def _cyclic_operators(qs: QuadraticSystem, H: int) -> dict:
+    """Index arrays of the cyclic sums' linear operator (see `Operators`)."""
+    size = 2 * H + 1
+    harm = np.r_[0, np.repeat(np.arange(1, H + 1), 2)]
+    rows, cols, vals = [], [], []
+    for y, x, N in qs.cyclic:
+        j = np.flatnonzero(harm % N == 0)
+        rows.append(y * size + j)
+        cols.append(x * size + j)
+        vals.append(np.full(j.size, -float(N)))
+    cat = (lambda a, dt: jnp.asarray(np.concatenate(a) if a else np.zeros(0), dtype=dt))
+    return dict(cy_row=cat(rows, jnp.int32), cy_col=cat(cols, jnp.int32),
+                cy_val=cat(vals, jnp.float64))
+
+
 def anchor_function(ops: Operators, B):
     """f(B) and f'(B) for every anchor (vectorised over the anchor kinds; B may have extra
     leading axes, the anchors being the last)."""
@@ -389,7 +410,8 @@ def bilinear(ops: Operators, Sa, Sb):
 @jax.jit
 def residual(ops: Operators, U):
     S = signals(ops, U, 1.0)
-    return _with_anchor_rows(ops, bilinear(ops, S, S), U)
+    R = bilinear(ops, S, S).at[ops.cy_row].add(ops.cy_val * U[ops.cy_col])
+    return _with_anchor_rows(ops, R, U)
 
 
 def term_scale(ops: Operators, U):
@@ -424,6 +446,7 @@ def jacobian_matrix(ops: Operators, U):
     through the samples.
     """
     J = _assemble(ops, U, ((ops.Cv, ops.v_dest, 0), (ops.Cd, ops.d_dest, 2)))
+    J = J.at[ops.cy_row, ops.cy_col].add(ops.cy_val)
     return _anchor_jacobian_rows(ops, J, U)
 
 

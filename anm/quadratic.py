@@ -137,6 +137,9 @@ class QuadraticSystem:
     forms: tuple[str, ...] = ()
     #: autonomous systems: (row unknown omega, unknown whose s1 coefficient vanishes)
     phase: tuple[int, int] | None = None
+    #: cyclic sums ``y = cyclic_sum(x, N)``: (row unknown y, unknown x, N); y's residual is
+    #: ``y - sum_k x(t - k T/N)``, whose second part harmonic balance adds as a linear operator
+    cyclic: tuple[tuple[int, int, int], ...] = ()
 
     @property
     def anchors(self) -> list[tuple[int, str, int, float]]:
@@ -236,6 +239,8 @@ class QuadraticSystem:
                 fac = [self.signals[f] for f in t.factors if f != ONE]
                 fac += [f"{k}({m}*tau)" + (f"**{p}" if p > 1 else "") for k, m, p in t.trig]
                 parts.append(f"({t.coefficient})" + "".join("*" + f for f in fac))
+            parts += [f"(-1)*cyclic_sum({self.variables[c]}, {N})"
+                      for r, c, N in self.cyclic if r == i]
             kind = self.forms[i] if self.forms else "?"
             lines.append(f"  R[{var}] ({kind}) = " + (" + ".join(parts) or "0"))
         defs = [*self.definitions, *self.auxiliaries]
@@ -268,10 +273,13 @@ class QuadraticSystem:
 
         omega = sp.Symbol("omega")
         eqs = {}
+        # a cyclic sum's unknown is written back as cyclic_sum(x, N) where it is used
+        cyc = {sp.Symbol(self.variables[r]): sp.Function("cyclic_sum")(
+            sp.Symbol(self.variables[c]), sp.Integer(N)) for r, c, N in self.cyclic}
         for i, var in enumerate(self.variables):
-            R = self.residual_expression(i)
+            R = self.residual_expression(i).xreplace(cyc)
             form = self.forms[i]
-            if form == "phase":
+            if form == "phase" or sp.Symbol(var) in cyc:
                 continue
             if form == "algebraic":
                 eqs[var] = f"0 = {_printable(R, self.period)}"
@@ -366,7 +374,7 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
                          source=system.source)
     for name in (*system.parameters, *system.equations):
         if keyword.iskeyword(name) or name in _FUNCS or name in _CONSTANTS or name in _SMOOTH \
-                or name in _NONSMOOTH:
+                or name in _NONSMOOTH or name == "cyclic_sum" or "__cyclic" in name:
             raise InputError(f"{name!r} is a reserved word (Python keyword, function or "
                              "constant): rename it", source=system.source)
     orders = {var: _equation_order(system, var) for var in system.equations}
@@ -407,6 +415,10 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
         # the free unknown is constant (all its harmonics but the mean vanish); the mean row is
         # replaced by the phase condition s1(first unknown) = 0
         natural.append((free, free, sp.Symbol(free + "'")))
+        differential.append(False)
+    for name in parser.cyclic:       # y = cyclic_sum(x, N): residual y (the sum: see hbm)
+        variables.append(name)
+        natural.append((name, name, parser.sym[name]))
         differential.append(False)
     defined = []
     for name, text in (system.definitions or {}).items():
@@ -450,6 +462,10 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
     owners = [v for v, _, _ in natural] + [a.name for a in recaster.aux]
     for i, (var, r) in enumerate(zip(owners, residuals)):
         terms.extend(parser.terms(i, var, r, sig_sym, signals))
+    cyclic = tuple((variables.index(y), variables.index(x), N)
+                   for y, (x, N) in parser.cyclic.items())
+    for row, col, _ in cyclic:
+        incidence[row, col] = True
     for t in terms:
         for f in t.factors:
             if 1 <= f <= len(variables):
@@ -466,7 +482,8 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
                          auxiliaries=tuple(recaster.aux), derivatives=derivatives,
                          definitions=tuple(defined), forms=tuple(forms),
                          natural=tuple(v for v in variables if not v.startswith("aux_")),
-                         phase=(variables.index(free), 0) if free else None)
+                         phase=(variables.index(free), 0) if free else None,
+                         cyclic=cyclic)
     try:
         qs.coefficients()  # fail now, naming the term, if a coefficient is not finite
     except InputError as exc:
@@ -497,7 +514,9 @@ def natural_parser(system: System, exact: bool = False):
     parameter = system.continuation.parameter if system.continuation else "omega"
     if parameter not in system.parameters:
         parameter = next(iter(system.parameters))
-    return _Parser(system, parameter, names, orders, exact=exact), names
+    parser = _Parser(system, parameter, names, orders, exact=exact)
+    parser.time_domain = True
+    return parser, names
 
 
 def _check_structure(system: System, variables, incidence):
@@ -530,6 +549,7 @@ class _Parser:
                  exact=False):
         self.system = system
         self.exact = exact
+        self.time_domain = False     # set by natural_parser: no harmonic-only operators
         self.rhs: dict[str, sp.Expr] = {}   # natural right side of each differential unknown
         self.parameter = parameter
         self.variables = list(variables if variables is not None else system.equations)
@@ -543,6 +563,8 @@ class _Parser:
         self.unknown_syms = {self.sym[v] for v in self.variables} | {self.params[parameter]}
         self.trig_syms: dict[sp.Symbol, tuple[str, int]] = {}
         self.rate_vars: set[str] = set()
+        #: cyclic sums met: internal unknown name -> (summed unknown, N)
+        self.cyclic: dict[str, tuple[str, int]] = {}
 
     # -- errors --------------------------------------------------------------------------
 
@@ -814,11 +836,13 @@ class _Parser:
             raise self.error(var, f"{src!r}: keyword arguments are not allowed")
         if fname in _SMOOTH:
             return self.smooth(var, fname, n, src)
+        if fname == "cyclic_sum":
+            return self.cyclic_sum(var, n, src)
         if fname not in _FUNCS and fname not in _NONSMOOTH:
-            known = difflib.get_close_matches(fname, [*_FUNCS, *_SMOOTH], n=1)
+            known = difflib.get_close_matches(fname, [*_FUNCS, *_SMOOTH, "cyclic_sum"], n=1)
             hint = f" (did you mean {known[0]!r}?)" if known else ""
             raise self.error(var, f"unknown function {fname!r}{hint}; allowed: "
-                             f"{', '.join([*_FUNCS, *_SMOOTH])}")
+                             f"{', '.join([*_FUNCS, *_SMOOTH, 'cyclic_sum'])}")
         args = [self.node(var, a) for a in n.args]
         dependent = any(self._depends(a) or self._timed(a) for a in args)
         if fname in _NONSMOOTH and (dependent or fname != "abs"):
@@ -847,6 +871,34 @@ class _Parser:
         if fname == "abs":
             raise self.error(var, f"{src!r}: abs() is not smooth; use smooth_abs(x, eta)")
         return _FUNCS[fname](arg)
+
+    def cyclic_sum(self, var, n, src):
+        """cyclic_sum(x, N) = sum_{k=0}^{N-1} x(t - k T/N), T the solution's period: the sum of
+        N identical subsystems running 1/N of a period apart (the pistons of a pump, the blades
+        of a rotor), of which only one is modelled.  Linear: harmonic k of the sum is N times
+        harmonic k of x where k is a multiple of N, else 0.  It has no time-domain form (the
+        shifted copies are not states), so time integration needs the full model."""
+        if self.time_domain:
+            raise self.error(var, f"{src!r}: a cyclic sum couples shifted copies of the periodic "
+                             "solution and has no time-domain form; integrate the full model "
+                             "(all N copies written out) instead")
+        if len(n.args) != 2 or not isinstance(n.args[0], ast.Name) or \
+                n.args[0].id not in self.variables:
+            raise self.error(var, f"{src!r}: write cyclic_sum(x, N) with x an unknown and N a "
+                             "positive integer (for an expression, give it an unknown first)")
+        x = n.args[0].id
+        N = self.node(var, n.args[1]).subs(
+            {self.params[p]: v for p, v in self.system.parameters.items()})
+        if not (N.is_number and N == int(N) and int(N) >= 1):
+            raise self.error(var, f"{src!r}: the number of copies N must be a positive integer")
+        N = int(N)
+        name = f"{x}__cyclic{N}"
+        if name not in self.sym:
+            self.sym[name] = sp.Symbol(name)
+            self.sym[name + "'"] = sp.Symbol(name + "'")
+            self.unknown_syms.add(self.sym[name])
+        self.cyclic[name] = (x, N)
+        return self.sym[name]
 
     def smooth(self, var, fname, n, src):
         """Smoothed non-smooth functions, with an explicit regularisation parameter."""

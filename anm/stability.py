@@ -56,6 +56,11 @@ def floquet(branch, U, tol: float = 1e-7) -> Floquet:
 
     hb = _hb(branch)
     qs = hb.qs
+    if qs.cyclic:
+        raise InputError("stability is not computed for a system with cyclic_sum: the shifted "
+                         "copies make Hill's eigenproblem depend on the exponent itself; "
+                         "check stability on the full model (all copies written out), e.g. "
+                         "by time integration")
     U = np.asarray(U, dtype=float)
     omega = U[-1] if branch.parameter == "omega" else branch.system.parameters.get("omega")
     if qs.phase is not None and qs.variables[qs.phase[0]] == "omega":
