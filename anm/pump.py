@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from pathlib import Path
 from typing import Mapping
 
@@ -564,7 +565,9 @@ class PumpModel:
         from .timeint import _fourier
 
         system = self.system
-        hb = HarmonicBalance.build(build(system), self.harmonics)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="a known time function reaches")
+            hb = HarmonicBalance.build(build(system), self.harmonics)
         names = state.names
         Y = state.Y
         n = self.pump.hose_segments
@@ -590,6 +593,17 @@ class PumpModel:
         U[i * w:(i + 1) * w] = np.where(harm % self.N == 0, self.N * U[j * w:(j + 1) * w], 0.0)
         return U
 
+    def full_state(self, branch, U) -> np.ndarray:
+        """The full model's state at t = 0 on branch point U: chamber k is chamber 0 delayed
+        by k T/N, so p_k(0) = p(-2 pi k/N); the line at tau = 0."""
+        from .branch import synthesize
+
+        tau = -2 * np.pi * np.arange(self.N) / self.N
+        n = self.pump.hose_segments
+        line = [float(synthesize(branch.coefficients(v, U), np.zeros(1))[0]) for v in
+                ("pg", *[f"q{i}" for i in range(1, n + 1)], *[f"e{i}" for i in range(1, n + 1)])]
+        return np.r_[synthesize(branch.coefficients("p", U), tau), line]
+
     def initial_state(self) -> np.ndarray:
         """A state near the operating point: the line at the set pressure, chambers at it."""
         n = self.pump.hose_segments
@@ -605,7 +619,7 @@ class PumpModel:
         return 2.5 / lam
 
     def steady_state(self, rpm: float, exact: bool = False, y0=None, dt: float | None = None,
-                     tol: float = 1e-9, **kw):
+                     tol: float = 1e-9, chunk: int = 4, **kw):
         """RK4 steady state of the full model at `rpm`, step `dt` [ms] (default
         :meth:`time_step`), from `y0` (default :meth:`initial_state`)."""
         from .timeint import steady_state
@@ -614,7 +628,8 @@ class PumpModel:
         dt = dt or self.time_step()
         spp = int(math.ceil(2 * np.pi / w / dt / self.N)) * self.N
         return steady_state(self.ode(exact), w, self.initial_state() if y0 is None else y0,
-                            steps_per_period=spp, tol=tol, harmonics=self.harmonics, **kw)
+                            steps_per_period=spp, tol=tol, harmonics=self.harmonics,
+                            chunk=chunk, **kw)
 
     def branch(self, **kw):
         """ANM branch of the smoothed pump over :attr:`speeds`, started from the RK4 steady
@@ -622,7 +637,9 @@ class PumpModel:
         from .continuation import continuation
 
         state = self.steady_state(self.speeds[0])
-        return continuation(self.system, U_start=self.start_vector(state), **kw)
+        with warnings.catch_warnings():     # the squared areas reach 2K > H harmonics: intended
+            warnings.filterwarnings("ignore", message="a known time function reaches")
+            return continuation(self.system, U_start=self.start_vector(state), **kw)
 
     def run_up(self, start_rpm: float, end_rpm: float, duration: float, exact: bool = True,
                orders=(1, 2, 3), samples_per_period: int = 512, y0=None, progress=False):

@@ -145,20 +145,24 @@ def _ode(key, system: System, exact: bool) -> ODE:
 
 @functools.partial(jax.jit, static_argnums=(0, 4, 5))
 def _rk4(f, y0, t0, dt, n_out: int, every: int, p):
+    # time is t0 + i dt from an integer step count, not a running sum: summing dt over
+    # 1e5-1e6 steps per period drifts by ~1e-8 of a step, enough to break the stroboscopic
+    # periodicity test of phase-sensitive (stiff) models
     def step(carry, _):
-        t, y = carry
+        i, y = carry
+        t = t0 + i * dt
         k1 = f(t, y, p)
         k2 = f(t + dt / 2, y + dt / 2 * k1, p)
         k3 = f(t + dt / 2, y + dt / 2 * k2, p)
         k4 = f(t + dt, y + dt * k3, p)
-        return (t + dt, y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)), None
+        return (i + 1, y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)), None
 
     def block(carry, _):
         carry, _ = jax.lax.scan(step, carry, None, length=every)
         return carry, carry[1]
 
-    (t, y), ys = jax.lax.scan(block, (t0, y0), None, length=n_out)
-    return ys, t, y
+    (i, y), ys = jax.lax.scan(block, (jnp.int64(0), y0), None, length=n_out)
+    return ys, t0 + i * dt, y
 
 
 def rk4(o: ODE, y0, t0: float, dt: float, n_steps: int, every: int = 1, **params):
@@ -361,18 +365,19 @@ def _rk4_ramp(f_phase, y0, t0, dt, n_out: int, every: int, p, k: int, a, b, dura
         return f_phase(t, y, params(t), phase(t))
 
     def step(carry, _):
-        t, y = carry
+        i, y = carry
+        t = t0 + i * dt                      # not a running sum (see _rk4)
         k1 = rhs(t, y)
         k2 = rhs(t + dt / 2, y + dt / 2 * k1)
         k3 = rhs(t + dt / 2, y + dt / 2 * k2)
         k4 = rhs(t + dt, y + dt * k3)
-        return (t + dt, y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)), None
+        return (i + 1, y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)), None
 
     def block(carry, _):
         carry, _ = jax.lax.scan(step, carry, None, length=every)
-        return carry, (carry[1], phase(carry[0]))
+        return carry, (carry[1], phase(t0 + carry[0] * dt))
 
-    _, (ys, phis) = jax.lax.scan(block, (t0, y0), None, length=n_out)
+    _, (ys, phis) = jax.lax.scan(block, (jnp.int64(0), y0), None, length=n_out)
     return ys, phis
 
 
