@@ -619,7 +619,7 @@ class PumpModel:
         return 2.5 / lam
 
     def steady_state(self, rpm: float, exact: bool = False, y0=None, dt: float | None = None,
-                     tol: float = 1e-9, chunk: int = 4, **kw):
+                     tol: float = 1e-12, chunk: int = 4, **kw):
         """RK4 steady state of the full model at `rpm`, step `dt` [ms] (default
         :meth:`time_step`), from `y0` (default :meth:`initial_state`)."""
         from .timeint import steady_state
