@@ -34,6 +34,7 @@ Units inside the models: pressure bar, time ms, volume cm^3, flow cm^3/ms (= L/s
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import warnings
 from pathlib import Path
@@ -418,7 +419,7 @@ class PumpModel:
         k = np.arange(1, K + 1)
         return 1 / s, 2 / s * (-r) ** k, np.zeros(K)
 
-    @property
+    @functools.cached_property
     def system(self) -> System:
         """The smoothed pump, one chamber and the line, as an :class:`anm.System` continued in
         omega (rad/ms)."""

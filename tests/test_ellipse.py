@@ -1,7 +1,6 @@
 """The idler bearing-force ellipse against an independent computation: the singular values and
 vectors of the 2x2 map from (cos, sin) to the force components."""
 
-import sys
 
 import numpy as np
 import pytest

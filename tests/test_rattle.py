@@ -6,10 +6,8 @@ contact law, eq. 2) must equal the sum of the two parts the index is made of, fo
 the three-branch train; the transmission error itself shows when contact is lost.
 """
 
-import copy
 
 import numpy as np
-import pytest
 
 import anm
 from anm import gears

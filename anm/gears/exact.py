@@ -17,7 +17,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .spec import GROUND
 
 jax.config.update("jax_enable_x64", True)
 
@@ -126,7 +125,6 @@ def exact_ode(gm):
     params = tuple(system.parameters)
     if "omega" not in params:
         params = (*params, "omega")
-    n_p = len(gm.reduced)
     pos = jnp.asarray([names.index(c) for c in gm.reduced])
     vel = jnp.asarray([names.index("v_" + c) for c in gm.reduced])
     SB = gm.S[:, None] * gm.B
