@@ -157,24 +157,17 @@ class Pump:
 
 def load(path) -> Pump:
     """Read a pump file (``systems/pump/*.yaml``); errors name the file, line and key."""
-    from .system import read_text
+    from .system import read_yaml
 
-    path = Path(path)
-    text = read_text(path)
-    return from_text(text, source=str(path))
+    data, lines, text = read_yaml(path, "pump")
+    return from_dict(data, source=str(path), text=text, lines=lines)
 
 
 def from_text(text: str, source: str = "<string>") -> Pump:
-    import yaml
+    from .system import _load_yaml
 
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise InputError(f"not valid YAML: {exc}", source=source) from None
-    if not isinstance(data, dict):
-        raise InputError("a pump file is a mapping of keys (pistons, fluid, valve_plate, ...)",
-                         source=source)
-    return from_dict(data, source=source, text=text)
+    data, lines = _load_yaml(text, source)
+    return from_dict(data, source=source, text=text, lines=lines)
 
 
 _KEYS = {
@@ -191,24 +184,19 @@ _KEYS = {
 }
 
 
-def from_dict(data: Mapping, source: str | None = None, text: str = "") -> Pump:
-    """A :class:`Pump` from a mapping laid out as ``systems/pump/axial_piston_9.yaml``."""
+def from_dict(data: Mapping, source: str | None = None, text: str = "",
+              lines: Mapping[str, int] | None = None) -> Pump:
+    """A :class:`Pump` from a mapping laid out as ``systems/pump/axial_piston_9.yaml``
+    (`lines`: the line of each key path, for messages)."""
     import difflib
-    import re
 
-    lines = {}
-    if text:   # key path -> line, for messages
-        stack = []
-        for no, line in enumerate(text.splitlines(), 1):
-            m = re.match(r"^(\s*)([A-Za-z_]\w*)\s*:", line)
-            if m:
-                depth = len(m.group(1)) // 2
-                stack = stack[:depth] + [m.group(2)]
-                lines.setdefault(".".join(stack), no)
+    lines = dict(lines or {})
+    if not isinstance(data, Mapping):
+        raise InputError("a pump file is a mapping of keys (pistons, fluid, valve_plate, ...)",
+                         source=source)
 
     def err(msg, key=None):
-        return InputError(msg, source=source, line=lines.get(key) if key else None,
-                          where=None if key is None or key in lines else f"key {key!r}")
+        return System._error_static(msg, key, source, lines)
 
     def section(key):
         d = data if not key else _get(data, key)
