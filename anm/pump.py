@@ -8,8 +8,8 @@ centre), volume V(phi) = V_tdc + A_p s/2 (1 + cos phi), eq. 86::
 
 with the suction and delivery flows of eq. 88 through the valve-plate areas A_s(phi), A_d(phi)
 and the laminar leakages of eq. 87, Q_L = (G_SK + G_SB + G_SG)(p - p_case).  The delivery line
-is a gallery volume, a hose in lumped segments (inertance, linear resistance, compliance with an
-effective bulk modulus) and a valve block, closed by an outlet orifice whose area follows the
+is a gallery volume, a hose in lumped segments (inertance, laminar resistance, compliance with
+an effective bulk modulus, Kelvin-Voigt wall damping) and a valve block, closed by an outlet orifice whose area follows the
 speed (the servo valve that holds the mean pressure).
 
 The orifice law (eq. 88 with its laminar transition) is written implicitly,
@@ -20,7 +20,7 @@ explicit form dp/(dp^2 + dpt^2)^(1/4) needs the root of the pressure difference,
 between 0 and the full delivery pressure and is not).  Two valve plates:
 
 * exact: the piecewise-linear areas of the file;
-* smoothed: the squared areas A^2 convolved with a narrow Gaussian (non-negative, a finite
+* smoothed: the areas convolved with a narrow Gaussian and squared (non-negative, a finite
   Fourier series), which harmonic balance needs.
 
 Harmonic balance solves one chamber: the others are the same signal delayed by T/N, and the
@@ -505,7 +505,7 @@ class PumpModel:
     def ode(self, exact: bool = False):
         """The full pump (all chambers) as an :class:`anm.timeint.ODE` for RK4:
         ``exact=False`` is the smoothed model that :attr:`system` reduces, ``exact=True`` the
-        piecewise-linear valve plate with the flow-number orifice law."""
+        piecewise-linear valve plate (the same orifice law)."""
         from .timeint import ODE
 
         N, n = self.N, self.pump.hose_segments
