@@ -35,6 +35,10 @@ class Step:
     `s0` is the arclength of the step start along the branch, `corrected` whether its end point
     needed a Newton correction, `residual` the residual norm of the series at its end (before any
     correction), `U_end` the (corrected) end point from which the next step starts.
+
+    On a harmonic lattice (:func:`anm.hbm.lattice`) `series` holds only the solved entries and
+    `slots` their positions in the full vector of `full_size` (the others are exactly zero);
+    :meth:`evaluate`, :meth:`derivative`, :attr:`U0` and `U_end` are full vectors either way.
     """
 
     series: np.ndarray
@@ -43,20 +47,35 @@ class Step:
     corrected: bool
     residual: float
     U_end: np.ndarray
+    slots: np.ndarray | None = None
+    full_size: int = 0
+
+    def expand(self, x) -> np.ndarray:
+        """Entries of the solved vector(s) as full vectors (identity without `slots`)."""
+        if self.slots is None:
+            return x
+        x = np.asarray(x)
+        out = np.zeros(x.shape[:-1] + (self.full_size,))
+        out[..., self.slots] = x
+        return out
+
+    @property
+    def full_series(self) -> np.ndarray:
+        return self.expand(self.series)
 
     @property
     def U0(self) -> np.ndarray:
-        return self.series[0]
+        return self.expand(self.series[0])
 
     @property
     def order(self) -> int:
         return self.series.shape[0] - 1
 
     def evaluate(self, a):
-        return horner(self.series, a)
+        return self.expand(horner(self.series, a))
 
     def derivative(self, a):
-        return horner(series_derivative(self.series), a)
+        return self.expand(horner(series_derivative(self.series), a))
 
 
 def synthesize(X: np.ndarray, tau: np.ndarray, deriv: int = 0) -> np.ndarray:
@@ -131,10 +150,13 @@ class Branch:
 
     def __init__(self, *, system, variables: Sequence[str], H: int, parameter: str,
                  steps: list[Step], points: np.ndarray, status: str, message: str,
-                 stats: dict[str, Any]):
+                 stats: dict[str, Any], stride: int = 1):
         self.system = system
         self.variables = tuple(variables)
         self.H = int(H)
+        #: the harmonic lattice solved: only harmonics that are multiples of `stride` are
+        #: nonzero (1: all); stability is then computed on that lattice (anm.stability)
+        self.stride = int(stride)
         self.parameter = parameter
         self.steps = steps
         self.points = np.asarray(points, dtype=float).reshape(-1, len(self.variables) *
@@ -147,10 +169,11 @@ class Branch:
 
     @classmethod
     def from_steps(cls, *, system, variables, H, parameter, steps, start, status, message,
-                   stats):
+                   stats, stride: int = 1):
         points = [start] + [st.U_end for st in steps]
         return cls(system=system, variables=variables, H=H, parameter=parameter, steps=steps,
-                   points=np.array(points), status=status, message=message, stats=stats)
+                   points=np.array(points), status=status, message=message, stats=stats,
+                   stride=stride)
 
     # -- basic columns -----------------------------------------------------------------------
 

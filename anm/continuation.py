@@ -21,6 +21,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import functools
+import math
 import time
 from typing import Callable, Mapping
 
@@ -33,12 +34,13 @@ from scipy.optimize import brentq
 from .branch import Branch, Step, horner, series_derivative
 from .errors import ConvergenceError, InputError
 from .hbm import (HarmonicBalance, Operators, anchor_function, anchor_values,
-                  jacobian_matrix, relative_residual, residual, signals)
+                  jacobian_matrix, lattice, relative_residual, residual, signals)
 from .quadratic import build
 from .system import ContinuationSettings, System
 
 #: How many times each kernel has been traced (compiled); tests use it to prove no retracing.
 TRACES: collections.Counter = collections.Counter()
+UNROLL = 1
 
 
 @functools.partial(jax.jit, static_argnames=("order",))
@@ -56,8 +58,14 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
     U1 = t / jnp.linalg.norm(t)
     ut = U1 @ t
     series = jnp.zeros((order + 1, size)).at[0].set(U0).at[1].set(U1)
+    # the orders' products involve only the terms with two unknown factors; their factor
+    # signals are kept per order: Sa[p] (first factors) and Sb[order + 1 - p] (second
+    # factors, reversed), so that sum_k Sa[k] * Sb[order + 1 - p + k] is the Cauchy product
+    # sum_{k=1}^{p-1} a_k b_{p-k} (orders 0 and >= p are zero in the buffers)
+    ia, ib, Wq, Pq = ops.ia[ops.quad], ops.ib[ops.quad], ops.W[ops.quad], ops.P[:, ops.quad]
     S1 = signals(ops, U1, 0.0)
-    sig = jnp.zeros((order + 1, *S1.shape)).at[1].set(S1)
+    Sa = jnp.zeros((order + 1, *Wq.shape)).at[1].set(S1[ia])
+    Sb = jnp.zeros((2 * order + 2, *Wq.shape)).at[order].set(S1[ib])
     ks = jnp.arange(order + 1)
     # anchors: Taylor series of B(a) = B(tau=0) and F(a) = f(B(a)) (see anm.recast.Auxiliary)
     _, B0 = anchor_values(ops, U0)
@@ -67,20 +75,22 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
     Fs = jnp.zeros_like(Bs).at[:, 0].set(F0).at[:, 1].set(dF0 * B1)
 
     def body(p, carry):
-        series, sig, Bs, Fs = carry
+        series, Sa, Sb, Bs, Fs = carry
         mask = ((ks >= 1) & (ks <= p - 1)).astype(U0.dtype)
-        partner = sig[jnp.clip(p - ks, 0, order)]
-        prod = jnp.einsum("k,ktm,ktm->tm", mask, sig[:, ops.ia], partner[:, ops.ib])
-        rhs = -(ops.P @ (ops.W * prod) @ ops.A.T).reshape(-1)
+        partner = jax.lax.dynamic_slice_in_dim(Sb, order + 1 - p, order + 1, 0)
+        prod = jnp.sum(Sa * partner, axis=0)
+        rhs = -(Pq @ (Wq * prod) @ ops.A.T).reshape(-1)
         rem = anchor_remainder(ops, p, Bs, Fs, mask, ks, order)
         rhs = rhs.at[ops.anc_row].set(rem).at[ops.ph_row].set(0.0)
         z = lu_solve(lu, jnp.concatenate([rhs, jnp.zeros(1)]))
         Up = z - (U1 @ z) / ut * t
         _, Bp = anchor_values(ops, Up)
         Bs, Fs = Bs.at[:, p].set(Bp), Fs.at[:, p].set(dF0 * Bp + rem)
-        return series.at[p].set(Up), sig.at[p].set(signals(ops, Up, 0.0)), Bs, Fs
+        S = signals(ops, Up, 0.0)
+        return (series.at[p].set(Up), Sa.at[p].set(S[ia]), Sb.at[order + 1 - p].set(S[ib]),
+                Bs, Fs)
 
-    series, _, _, _ = jax.lax.fori_loop(2, order + 1, body, (series, sig, Bs, Fs))
+    series, *_ = jax.lax.fori_loop(2, order + 1, body, (series, Sa, Sb, Bs, Fs), unroll=UNROLL)
     a_max = (tolerance / jnp.linalg.norm(series[order])) ** (1.0 / (order - 1))
     a_max = jnp.minimum(a_max, max_step)
     ok = jnp.all(jnp.isfinite(series)) & jnp.isfinite(ut)
@@ -160,7 +170,8 @@ def initial_vector(hb: HarmonicBalance, guess: Mapping | None, lam: float,
     for var, val in (guess or {}).items():
         items = {"c0": val} if not isinstance(val, Mapping) else val
         for coeff, v in items.items():
-            if int(coeff[1:]) > hb.H:
+            k = int(coeff[1:])
+            if k > hb.H_full or k % hb.stride:   # off a lattice only when zero (choose_stride)
                 continue
             U[hb.index(var, coeff)] = float(v)
     values = {**hb.qs.parameters, **(parameters or {})}
@@ -172,7 +183,7 @@ def initial_vector(hb: HarmonicBalance, guess: Mapping | None, lam: float,
     from .hbm import derivative_matrix
 
     omega = lam if hb.qs.parameter == "omega" else float(values.get("omega", 1.0))
-    D = derivative_matrix(hb.H) * omega / hb.qs.period
+    D = derivative_matrix(hb.H) * hb.stride * omega / hb.qs.period
     w = 2 * hb.H + 1
     for var in hb.qs.variables:
         base = var[:-4]
@@ -188,16 +199,15 @@ def fill_auxiliaries(hb: HarmonicBalance, U: np.ndarray, parameters=None) -> Non
     qs = hb.qs
     if not qs.auxiliaries and not qs.definitions:
         return
-    from .hbm import fourier_matrices
     from .recast import evaluate_auxiliaries
 
-    E, _, A, tau = fourier_matrices(hb.H, hb.M)
+    E, _, A, tau = hb.fourier()
     X = U[:-1].reshape(hb.n, -1)
     values = {**qs.parameters, **(parameters or {})}
     values[qs.parameter] = U[-1]
     for i, var in enumerate(qs.variables[:qs.n_natural]):
         values[var] = E @ X[i]
-    m = np.arange(1, 4 * hb.H + qs.max_forcing_harmonic + 2)
+    m = np.arange(1, 4 * hb.H_full + qs.max_forcing_harmonic + 2)
     for k in m:
         values[f"cos#{k}"] = np.cos(k * tau)
         values[f"sin#{k}"] = np.sin(k * tau)
@@ -206,6 +216,48 @@ def fill_auxiliaries(hb: HarmonicBalance, U: np.ndarray, parameters=None) -> Non
         i = qs.variables.index(name)
         X[i] = A @ np.broadcast_to(v, tau.shape)
     U[:-1] = X.reshape(-1)
+
+
+def choose_stride(qs, H: int, solver: str = "auto", guess: Mapping | None = None,
+                  U_start=None) -> int:
+    """The harmonic lattice a continuation solves (see :func:`anm.hbm.lattice`): the system's
+    lattice g, reduced to the harmonics the start guess or `U_start` (full layout) holds, when
+    `solver` is "auto" and at least harmonic g is kept; else 1 (all harmonics)."""
+    g = lattice(qs) if solver == "auto" else 1
+    if g <= 1 or H < g:
+        return 1
+    present = []
+    for val in (guess or {}).values():
+        if isinstance(val, Mapping):
+            present += [int(c[1:]) for c, v in val.items() if float(v) != 0.0]
+    if U_start is not None:
+        X = np.asarray(U_start, dtype=float)[:-1].reshape(qs.n, 2 * H + 1)
+        mag = np.max(np.abs(X), axis=0)
+        harm = np.r_[0, np.repeat(np.arange(1, H + 1), 2)]
+        present += list(harm[mag > 1e-13 * max(float(mag.max()), 1e-300)])
+    for k in present:
+        if k <= H:
+            g = math.gcd(g, int(k))
+    return g if g > 1 and H >= g else 1
+
+
+def harmonic_balance(qs, H: int, solver: str = "auto", guess=None, U_start=None,
+                     stride: int | None = None) -> HarmonicBalance:
+    """The harmonic balance a continuation solves: strided on the system's harmonic lattice
+    where it applies (:func:`choose_stride`), or a given `stride`."""
+    if stride is None:
+        stride = choose_stride(qs, H, solver, guess, U_start)
+    return HarmonicBalance.build(qs, H, stride=stride)
+
+
+def solver_summary(hb: HarmonicBalance) -> str:
+    """One line saying how the steps are solved (for summaries and the HDF5 file)."""
+    full = hb.n * (2 * hb.H_full + 1) + 1
+    if hb.stride == 1:
+        return f"dense LU of the full Jacobian ({full} unknowns)"
+    return (f"harmonic lattice of {hb.stride}: harmonics 0, {hb.stride}, ..., "
+            f"{hb.stride * hb.H} solved, the others exactly zero; dense LU of "
+            f"{hb.size} unknowns instead of {full}")
 
 
 def solve_start(hb: HarmonicBalance, settings: ContinuationSettings, guess=None,
@@ -250,14 +302,19 @@ def periodic_solution(system: System, U_guess=None, **overrides) -> np.ndarray:
             and overrides["start"] == system.continuation.end:
         overrides["end"] = overrides["start"] + 1.0    # only the start value matters here
     system = _with_overrides(system, overrides)
-    hb = HarmonicBalance.build(build(system), system.harmonics)
+    qs = build(system)
     if U_guess is not None:
         U_guess = np.asarray(U_guess, dtype=float).copy()
-        if U_guess.shape != (hb.size,):
-            raise InputError(f"U_guess has shape {U_guess.shape}, expected ({hb.size},) for "
-                             f"{hb.n} unknowns and H = {hb.H}")
+        full = qs.n * (2 * system.harmonics + 1) + 1
+        if U_guess.shape != (full,):
+            raise InputError(f"U_guess has shape {U_guess.shape}, expected ({full},) for "
+                             f"{qs.n} unknowns and H = {system.harmonics}")
         U_guess[-1] = system.continuation.start
-    return solve_start(hb, system.continuation, system.initial_guess, U_guess)[0]
+    hb = harmonic_balance(qs, system.harmonics, system.continuation.solver,
+                          system.initial_guess, U_guess)
+    if U_guess is not None:
+        U_guess = hb.compress(U_guess)
+    return hb.expand(solve_start(hb, system.continuation, system.initial_guess, U_guess)[0])
 
 
 def _with_overrides(system: System, overrides: dict) -> System:
@@ -297,7 +354,7 @@ def _boundary_cut(lam_coeffs, a_max, lo, hi, span):
 
 def continuation(system: System, *, progress: bool = False,
                  callback: Callable[[Step], None] | None = None, U_start=None,
-                 **overrides) -> Branch:
+                 stride: int | None = None, **overrides) -> Branch:
     """Continue the periodic solutions of `system` over its continuation range.
 
     Parameters
@@ -307,6 +364,8 @@ def continuation(system: System, *, progress: bool = False,
     callback: called with each finished :class:`Step` (e.g. to write results incrementally).
     U_start: a full start vector (same layout as the HBM unknowns) instead of Newton from
         ``system.initial_guess``.
+    stride: the harmonic lattice to solve (default: chosen by the ``solver`` setting, see
+        :func:`choose_stride`); the branch is in the full layout of H harmonics either way.
     overrides: ``harmonics=`` and any field of :class:`ContinuationSettings`
         (``parameter, start, end, order, tolerance, max_steps, ...``).
 
@@ -320,7 +379,17 @@ def continuation(system: System, *, progress: bool = False,
     system = _with_overrides(system, overrides)
     settings = system.continuation
     qs = build(system, settings.parameter)
-    hb = HarmonicBalance.build(qs, system.harmonics)
+    if U_start is not None:
+        U_start = np.asarray(U_start, dtype=float).reshape(-1)
+        full = qs.n * (2 * system.harmonics + 1) + 1
+        if U_start.shape != (full,):
+            raise InputError(f"the start vector has {U_start.size} entries, expected {full} "
+                             f"({qs.n} unknowns x {2 * system.harmonics + 1} coefficients + "
+                             "the parameter)")
+    hb = harmonic_balance(qs, system.harmonics, settings.solver, system.initial_guess,
+                          U_start, stride)
+    if U_start is not None:
+        U_start = hb.compress(U_start)
     if not any(t.trig for t in qs.terms) and qs.phase is None:
         import warnings
 
@@ -339,7 +408,7 @@ def continuation(system: System, *, progress: bool = False,
     t_prev[-1] = direction
     steps: list[Step] = []
     stats = {"newton_corrections": 0, "newton_iterations": 0, "start_newton_iterations":
-             start_iters}
+             start_iters, "solver": solver_summary(hb), "stride": hb.stride}
     status, message = "max_steps", f"stopped after max_steps = {settings.max_steps} steps"
     bar = _progress_bar(progress, settings)
     s0 = 0.0
@@ -368,6 +437,9 @@ def continuation(system: System, *, progress: bool = False,
                 break
             stats["newton_iterations"] += iters
             stats["newton_corrections"] += step.corrected
+            if hb.stride > 1:
+                step = dataclasses.replace(step, U_end=hb.expand(step.U_end), slots=hb.slots,
+                                           full_size=hb.full_size)
             steps.append(step)
             if callback is not None:
                 callback(step)
@@ -408,10 +480,10 @@ def continuation(system: System, *, progress: bool = False,
             bar.close()
     stats["steps"] = len(steps)
     stats["wall_time"] = time.perf_counter() - wall0
-    return Branch.from_steps(system=system, variables=qs.variables, H=hb.H,
+    return Branch.from_steps(system=system, variables=qs.variables, H=hb.H_full,
                              parameter=settings.parameter, steps=steps,
-                             start=np.asarray(U0 if not steps else steps[0].U0),
-                             status=status, message=message, stats=stats)
+                             start=hb.expand(U0) if not steps else steps[0].U0,
+                             status=status, message=message, stats=stats, stride=hb.stride)
 
 
 def _returned(steps, U_end) -> bool:
@@ -421,7 +493,7 @@ def _returned(steps, U_end) -> bool:
     if len(steps) < 8:
         return False
     earlier = steps[:-4]
-    starts = np.array([st.U0 for st in earlier])
+    starts = np.array([st.series[0] for st in earlier])    # in the solved layout, like U_end
     d = np.linalg.norm(starts - U_end, axis=1)
     k = int(np.argmin(d))
     if d[k] > 0.5 * min(earlier[k].length, steps[-1].length):

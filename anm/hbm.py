@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from typing import Mapping, NamedTuple
 
 import jax
@@ -87,6 +88,9 @@ class Operators(NamedTuple):
     cy_row: jax.Array       # (C,)
     cy_col: jax.Array       # (C,)
     cy_val: jax.Array       # (C,)
+    # the terms with two unknown factors (the only ones in the ANM orders' right-hand sides:
+    # a factor "1" is zero in every order above 0)
+    quad: jax.Array         # (Tq,) indices into the terms
 
 
 def fourier_matrices(H: int, M: int):
@@ -114,6 +118,28 @@ def derivative_matrix(H: int) -> np.ndarray:
     return D
 
 
+def lattice(qs: QuadraticSystem) -> int:
+    """The harmonic lattice of the system: g such that every known time function is a sum of
+    harmonics (of omega/period) that are multiples of g, G / gcd(G, period) with G the largest
+    such (so the subharmonic `period` a system asks for is kept: a period-2 system forced at
+    omega has G = 2 and g = 1).  0 when nothing depends on time; 1 for an autonomous system,
+    whose limit cycles have every harmonic.
+
+    With g > 1 the harmonics that are multiples of g form an invariant subspace: the residual
+    of a solution whose harmonics all lie on the lattice lies on it too, and the Jacobian there
+    is block diagonal by residue classes {r, g - r} of the harmonics (mod g).  A branch that
+    starts on the lattice stays on it; its ANM steps need only the class-0 block
+    (``HarmonicBalance.build(..., stride=g)``).
+    """
+    if qs.phase is not None:
+        return 1
+    g = 0
+    for t in qs.terms:
+        for _, m, _ in t.trig:
+            g = math.gcd(g, int(m))
+    return g // math.gcd(g, int(qs.period)) if g else 0
+
+
 @dataclasses.dataclass(frozen=True)
 class HarmonicBalance:
     """The HBM system of a quadratic system for H harmonics and given parameter values.
@@ -123,22 +149,38 @@ class HarmonicBalance:
     qs: the quadratic system.
     H: number of harmonics.
     parameters: fixed parameter values (default: those the system was built with).
+    stride: keep only the harmonics 0, g, 2g, ... <= H (g = `stride`, a divisor of
+        :func:`lattice`): the class-0 block of a lattice system.  Then ``hb.H = H // g`` is the
+        number of harmonics solved (the layout of ``hb``'s vectors) and ``hb.H_full = H`` the
+        layout of the full vectors (:meth:`expand`, :meth:`compress`).
+
+    The strided balance is the balance of the same equations written for the base frequency
+    g omega/period with H // g harmonics: its samples cover one g-th of the period
+    (``tau = tau'/g``) and every tau-derivative carries the factor g.
     """
 
     qs: QuadraticSystem
     H: int
     ops: Operators
     M: int
+    stride: int = 1
+    H_full: int | None = None
 
     @classmethod
     def build(cls, qs: QuadraticSystem, H: int,
-              parameters: Mapping[str, float] | None = None) -> "HarmonicBalance":
+              parameters: Mapping[str, float] | None = None,
+              stride: int = 1) -> "HarmonicBalance":
         import warnings
 
         if qs.max_forcing_harmonic > H:
             warnings.warn(f"a known time function reaches harmonic {qs.max_forcing_harmonic} "
                           f"but only H = {H} harmonics are kept: the part above H is dropped "
                           "from the balance; raise `harmonics`", stacklevel=2)
+        g = int(stride)
+        if g < 1 or (g > 1 and (lattice(qs) % g or H < g)):
+            raise InputError(f"stride {stride} is not a divisor of the system's harmonic "
+                             f"lattice {lattice(qs)} with at least one harmonic below H = {H}")
+        H_full, H = H, H // g
         size = qs.n * (2 * H + 1) + 1
         if size > MAX_DENSE_SIZE:
             raise InputError(f"{qs.n} unknowns with H = {H} harmonics make {size} HBM unknowns, "
@@ -146,9 +188,11 @@ class HarmonicBalance:
                              "`harmonics`")
         # products of two unknowns (times a known function of harmonic K) need M > 3H + K; a
         # pure forcing of harmonic m needs M > m + H so that it does not alias below H
-        M = max(3 * H + qs.max_known_harmonic + 1, H + qs.max_forcing_harmonic + 1)
+        K, F = -(-qs.max_known_harmonic // g), -(-qs.max_forcing_harmonic // g)
+        M = max(3 * H + K + 1, H + F + 1)
         M += M % 2
         E, Ed, A, tau = fourier_matrices(H, M)
+        Ed = Ed * g
         coef = qs.coefficients(parameters)
         terms = qs.terms
         # merge terms with the same equation and factors: one weight row each
@@ -156,22 +200,64 @@ class HarmonicBalance:
         row = {k: r for r, k in enumerate(keys)}
         W = np.zeros((max(len(keys), 1), M))
         for t, c in zip(terms, coef):
-            W[row[(t.equation, *t.factors)]] += c * trig_samples(t.trig, tau)
+            W[row[(t.equation, *t.factors)]] += c * trig_samples(t.trig, tau / g)
         if not keys:
             keys = [(0, ONE, ONE)]
         eq = np.array([k[0] for k in keys])
         P = np.zeros((qs.n, len(keys)))
         P[eq, np.arange(len(keys))] = 1.0
         diff = np.asarray(qs.derivatives, dtype=np.int64)
-        jac = _jacobian_operators(qs, keys, H, tau)
+        jac = _jacobian_operators(qs, keys, H, tau, g)
         jac.update(_anchor_operators(qs, H))
-        jac.update(_cyclic_operators(qs, H))
+        jac.update(_cyclic_operators(qs, H, g))
+        quad = [r for r, k in enumerate(keys) if k[1] != ONE and k[2] != ONE]
         ops = Operators(E=jnp.asarray(E), Ed=jnp.asarray(Ed), A=jnp.asarray(A),
                         diff=jnp.asarray(diff, dtype=jnp.int32),
                         ia=jnp.asarray([k[1] for k in keys], dtype=jnp.int32),
                         ib=jnp.asarray([k[2] for k in keys], dtype=jnp.int32),
-                        P=jnp.asarray(P), W=jnp.asarray(W), **jac)
-        return cls(qs=qs, H=H, ops=ops, M=M)
+                        P=jnp.asarray(P), W=jnp.asarray(W),
+                        quad=jnp.asarray(quad, dtype=jnp.int32), **jac)
+        return cls(qs=qs, H=H, ops=ops, M=M, stride=g, H_full=H_full)
+
+    # -- the lattice ---------------------------------------------------------------------
+
+    @property
+    def harmonic(self) -> np.ndarray:
+        """Harmonic (of the base frequency omega/period) of each coefficient of an unknown."""
+        return np.r_[0, np.repeat(np.arange(1, self.H + 1), 2)] * self.stride
+
+    @functools.cached_property
+    def slots(self) -> np.ndarray:
+        """Positions of this balance's unknowns in the full vector of H_full harmonics."""
+        w = 2 * self.H_full + 1
+        pos = np.r_[0, (2 * self.harmonic[1:] - 1) + (np.arange(2 * self.H) % 2)]
+        return np.r_[(np.arange(self.n)[:, None] * w + pos[None, :]).reshape(-1),
+                     self.n * w]
+
+    @property
+    def full_size(self) -> int:
+        return self.n * (2 * self.H_full + 1) + 1
+
+    def expand(self, U) -> np.ndarray:
+        """A vector (or array of vectors, last axis) of this balance as a full vector of
+        H_full harmonics (zeros off the lattice)."""
+        U = np.asarray(U)
+        if self.stride == 1:
+            return U
+        out = np.zeros(U.shape[:-1] + (self.full_size,))
+        out[..., self.slots] = U
+        return out
+
+    def compress(self, U) -> np.ndarray:
+        """The lattice entries of a full vector (the inverse of :meth:`expand` on the lattice)."""
+        U = np.asarray(U)
+        return U if self.stride == 1 else U[..., self.slots]
+
+    def fourier(self):
+        """(E, Ed, A, tau) of this balance: synthesis, tau-derivative synthesis, analysis and
+        the sample phases tau (of the base frequency omega/period)."""
+        E, Ed, A, tau = fourier_matrices(self.H, self.M)
+        return E, Ed * self.stride, A, tau / self.stride
 
     # -- layout --------------------------------------------------------------------------
 
@@ -187,7 +273,9 @@ class HarmonicBalance:
     def index(self, var: str, coeff: str = "c0") -> int:
         """Position in U of coefficient `coeff` ("c0", "c1", "s1", ...) of unknown `var`."""
         i = self.qs.variables.index(var)
-        k = int(coeff[1:])
+        k, r = divmod(int(coeff[1:]), self.stride)
+        if r:
+            raise ValueError(f"harmonic {coeff[1:]} is not on the lattice of {self.stride}")
         pos = 0 if k == 0 else 2 * k - 1 + (coeff[0] == "s")
         return i * (2 * self.H + 1) + pos
 
@@ -219,7 +307,8 @@ class HarmonicBalance:
         return self.residual(U) - self.constant() - self.quadratic(U, U)
 
 
-def _jacobian_operators(qs: QuadraticSystem, keys, H: int, tau: np.ndarray) -> dict:
+def _jacobian_operators(qs: QuadraticSystem, keys, H: int, tau: np.ndarray,
+                        stride: int = 1) -> dict:
     """Constant arrays of the analytic Jacobian (multiplication operators of known signals).
 
     For a signal g(tau) = a0 + sum_m a_m cos m tau + b_m sin m tau (m <= 2H), let
@@ -232,6 +321,8 @@ def _jacobian_operators(qs: QuadraticSystem, keys, H: int, tau: np.ndarray) -> d
     n, nsig = qs.n, len(qs.signals)
     diff_vars = list(qs.derivatives)
     Ag, T_idx, T_sgn = _multiplication_gathers(H, len(tau))
+    if stride != 1:   # d/dtau of harmonic k' of the lattice is stride * k'
+        T_sgn = T_sgn.at[2:].multiply(float(stride))
     # structurally nonzero (equation, signal) pairs and the terms feeding them
     pairs_v, pairs_d = {}, {}
     for t, (e, a, b) in enumerate(keys):
@@ -285,10 +376,10 @@ def _anchor_operators(qs: QuadraticSystem, H: int) -> dict:
                 anc_partner=jnp.asarray(partner), at_zero=jnp.asarray(at_zero))
 
 
-def _cyclic_operators(qs: QuadraticSystem, H: int) -> dict:
+def _cyclic_operators(qs: QuadraticSystem, H: int, stride: int = 1) -> dict:
     """Index arrays of the cyclic sums' linear operator (see `Operators`)."""
     size = 2 * H + 1
-    harm = np.r_[0, np.repeat(np.arange(1, H + 1), 2)]
+    harm = np.r_[0, np.repeat(np.arange(1, H + 1), 2)] * stride
     rows, cols, vals = [], [], []
     for y, x, N in qs.cyclic:
         j = np.flatnonzero(harm % N == 0)

@@ -62,6 +62,7 @@ def write_branch(f, branch, run: dict) -> None:
     a["description"] = system.description or ""
     a["parameter"] = branch.parameter
     a["harmonics"] = branch.H
+    a["stride"] = branch.stride
     a["period"] = system.period
     a["variables"] = json.dumps(list(branch.variables))
     a["layout"] = LAYOUT
@@ -79,8 +80,11 @@ def write_branch(f, branch, run: dict) -> None:
     g.create_dataset("s", data=branch.s)
     g = f.create_group("steps")
     if branch.steps:
+        # on a harmonic lattice only the solved entries (positions: `slots`; the rest is zero)
         g.create_dataset("series", data=np.stack([s.series for s in branch.steps]),
                          compression="gzip")
+        if branch.steps[0].slots is not None:
+            g.create_dataset("slots", data=branch.steps[0].slots)
     g.create_dataset("length", data=np.array([s.length for s in branch.steps], dtype=float))
     g.create_dataset("s0", data=np.array([s.s0 for s in branch.steps], dtype=float))
     g.create_dataset("corrected", data=np.array([s.corrected for s in branch.steps], dtype=bool))
@@ -143,14 +147,17 @@ def _read(f, path):
     s0 = g["s0"][()]
     if "series" in g:
         series = g["series"][()]
+        slots = g["slots"][()] if "slots" in g else None
         for k in range(series.shape[0]):
             steps.append(Step(series=series[k], length=float(g["length"][k]),
                               s0=float(s0[k]), corrected=bool(g["corrected"][k]),
-                              residual=float(g["residual"][k]), U_end=U[k + 1]))
+                              residual=float(g["residual"][k]), U_end=U[k + 1],
+                              slots=slots, full_size=U.shape[1]))
     stats = {k: (v.item() if hasattr(v, "item") else v) for k, v in f["stats"].attrs.items()}
     b = Branch(system=system, variables=json.loads(f.attrs["variables"]), H=H,
                parameter=str(f.attrs["parameter"]), steps=steps, points=U,
-               status=str(f.attrs["status"]), message=str(f.attrs["message"]), stats=stats)
+               status=str(f.attrs["status"]), message=str(f.attrs["message"]), stats=stats,
+               stride=int(f.attrs.get("stride", 1)))
     if "points/stable" in f:
         b._stored_stability = {"stable": f["points/stable"][()],
                                "multipliers": f["points/multipliers"][()]}

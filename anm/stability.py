@@ -14,6 +14,13 @@ mean harmonic index of the natural state components, weights |p_k|^2).  The sele
 
 Floquet multipliers are exp(mu T), T = period 2 pi / omega; a point is stable when every
 multiplier lies inside the unit circle (to `tol`).
+
+A branch solved on a harmonic lattice of g (``branch.stride``, :func:`anm.hbm.lattice`) has the
+period T/g: Hill's method runs on the lattice (base frequency g omega/period), and the exponents
+and multipliers are those of that period (``Floquet.period = T/g``).  A bifurcation that breaks
+the T/g periodicity (the full Jacobian's residue class r singular) then shows as a multiplier
+exp(2 pi i r/g) on the unit circle: -1 (period doubling) for r = g/2, a Neimark-Sacker pair
+otherwise.
 """
 
 from __future__ import annotations
@@ -45,7 +52,8 @@ def _hb(branch):
     key = "_anm_hb"
     hb = getattr(branch, key, None)
     if hb is None:
-        hb = HarmonicBalance.build(build(branch.system, branch.parameter), branch.H)
+        hb = HarmonicBalance.build(build(branch.system, branch.parameter), branch.H,
+                                   stride=getattr(branch, "stride", 1))
         setattr(branch, key, hb)
     return hb
 
@@ -63,8 +71,9 @@ def floquet(branch, U, tol: float = 1e-7) -> Floquet:
                          "by time integration")
     U = np.asarray(U, dtype=float)
     omega = U[-1] if branch.parameter == "omega" else branch.system.parameters.get("omega")
+    U = hb.compress(U)
     if qs.phase is not None and qs.variables[qs.phase[0]] == "omega":
-        omega = float(branch.coefficients("omega", U)[0])
+        omega = float(U[qs.phase[0] * (2 * hb.H + 1)])
     if not omega:
         raise InputError("stability needs omega (the solution's angular frequency)")
     n, size = hb.n, 2 * hb.H + 1
@@ -73,6 +82,9 @@ def floquet(branch, U, tol: float = 1e-7) -> Floquet:
         keep_idx = np.r_[0:qs.phase[0] * size, (qs.phase[0] + 1) * size:n * size]
         J, B = J[np.ix_(keep_idx, keep_idx)], B[np.ix_(keep_idx, keep_idx)]
     scale = qs.period / omega
+    # on a harmonic lattice of g the solution's own period is T/g, its base frequency
+    # g omega/period: the exponents are defined modulo i g omega/period, the multipliers over T/g
+    base = hb.stride * omega / qs.period
     w, V = scipy.linalg.eig(J, -scale * B)
     finite = np.isfinite(w) & (np.abs(w) < 1e12)
     w, V = w[finite], V[:, finite]
@@ -86,9 +98,9 @@ def floquet(branch, U, tol: float = 1e-7) -> Floquet:
     k = np.tile(harm, n_d)
     energy = np.abs(Vs) ** 2
     mean_k = (k @ energy) / np.maximum(energy.sum(axis=0), 1e-300)
-    half = omega / (2 * qs.period)
+    half = base / 2
     keep = weight > 1e-6
-    # each physical exponent has one copy in the fundamental strip |Im mu| <= omega/(2 period)
+    # each physical exponent has one copy in the fundamental strip |Im mu| <= base/2
     in_strip = keep & (np.abs(w.imag) <= half * (1 + 1e-9))
     if in_strip.sum() >= n_d:
         keep = in_strip
@@ -96,7 +108,7 @@ def floquet(branch, U, tol: float = 1e-7) -> Floquet:
     if len(order) < n_d:
         raise InputError(f"Hill's method found only {len(order)} candidate exponents for "
                          f"{n_d} states; raise the harmonics")
-    T = qs.period * 2 * np.pi / omega
+    T = 2 * np.pi / base
     # on the strip's edges mu and conj(mu) are the same (real negative) multiplier: keep one
     chosen, seen = [], []
     for c in order:
@@ -122,7 +134,7 @@ def floquet(branch, U, tol: float = 1e-7) -> Floquet:
             warnings.warn("Hill's method: the selection of the Floquet exponents is not clean "
                           f"(central-harmonic gap {gap:.2g}); check with check_stability()",
                           stacklevel=2)
-    # fold each exponent into the fundamental strip |Im mu| <= omega/(2 period)
+    # fold each exponent into the fundamental strip |Im mu| <= base/2
     mu = w[chosen]
     mu = mu.real + 1j * (np.mod(mu.imag + half, 2 * half) - half)
     mult = np.exp(mu * T)
@@ -159,7 +171,7 @@ def check_stability(branch, i: int, steps_per_period: int = 2048) -> dict:
     for name in o.names:
         X = branch.coefficients(name, U)
         y0.append(float(synthesize(X, 0.0)))
-    T = branch.system.period * 2 * np.pi / omega
+    T = branch.system.period * 2 * np.pi / omega / getattr(branch, "stride", 1)
     dt = T / steps_per_period
     nd = len(o.names)
     jac = jax.jacfwd(o.f, argnums=1)
@@ -200,7 +212,8 @@ def _tests(branch, U, tangent=None):
         from .hbm import jacobian
 
         hb = _hb(branch)
-        K = np.vstack([np.asarray(jacobian(hb.ops, jnp.asarray(U))), tangent[None]])
+        K = np.vstack([np.asarray(jacobian(hb.ops, jnp.asarray(hb.compress(U)))),
+                       hb.compress(tangent)[None]])
         sign, _ = np.linalg.slogdet(K)
         det = float(sign)
     return {"fold": fold, "pd": pd, "ns": ns, "det": det}, fl

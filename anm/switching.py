@@ -60,7 +60,11 @@ def switch(branch, point: dict, delta: float | None = None, end: float | None = 
         t_old = embed_period(branch, t_old)
         U = embed_period(branch, U)
         H = 2 * H
-    hb = HarmonicBalance.build(build(system), H)
+    # on the branch's harmonic lattice (a doubled period maps lattice g of period n onto the
+    # odd and even multiples of g of period 2n: the stride stays g)
+    stride = getattr(branch, "stride", 1)
+    hb = HarmonicBalance.build(build(system), H, stride=stride)
+    U, t_old = hb.compress(U), hb.compress(t_old)
     J = np.asarray(jacobian(hb.ops, jnp.asarray(U)))
     _, sv, Vt = np.linalg.svd(J)
     null = Vt[-2:].T if J.shape[0] + 1 == J.shape[1] else Vt[-1:].T
@@ -86,4 +90,5 @@ def switch(branch, point: dict, delta: float | None = None, end: float | None = 
     if end is None:
         lo, hi = sorted((settings.start, settings.end))
         end = hi if lam >= lam0 else lo
-    return continuation(system, harmonics=H, U_start=Uc, start=lam, end=end, **options)
+    return continuation(system, harmonics=H, U_start=hb.expand(Uc), start=lam, end=end,
+                        stride=stride, **options)

@@ -34,6 +34,9 @@ from .errors import InputError
 # Continuation settings
 
 
+SOLVERS = ("auto", "full")
+
+
 @dataclasses.dataclass(frozen=True)
 class ContinuationSettings:
     """What to continue and how.
@@ -52,6 +55,11 @@ class ContinuationSettings:
     max_newton: Newton iterations allowed per correction.
     min_step: a step shorter than this (in arclength) stops the continuation.
     max_step: cap on the step length (for nearly linear problems whose series end early).
+    solver: "auto" (default): when every time function of the system is a harmonic of
+        g omega/period (g > 1, e.g. a gear mesh: g = number of teeth when omega is the shaft
+        speed) and the start lies on that lattice, solve only the harmonics 0, g, 2g, ...
+        (the others stay exactly zero on the branch; see :func:`anm.hbm.lattice`);
+        "full": always solve all harmonics 0..H (one dense LU of the whole Jacobian per step).
     """
 
     parameter: str
@@ -65,6 +73,7 @@ class ContinuationSettings:
     max_newton: int = 15
     min_step: float = 1e-9
     max_step: float = 1e3
+    solver: str = "auto"
 
     def __post_init__(self):
         for f in ("start", "end", "tolerance", "residual_tol", "newton_tol", "min_step",
@@ -97,6 +106,8 @@ class ContinuationSettings:
              f"`min_step` must be a positive number, got {self.min_step!r}"),
             (_finite(self.max_step) and self.max_step > 0,
              f"`max_step` must be a positive number, got {self.max_step!r}"),
+            (self.solver in SOLVERS,
+             f"`solver` must be one of {', '.join(SOLVERS)}, got {self.solver!r}"),
         ]
         for ok, msg in checks:
             if not ok:
