@@ -119,11 +119,12 @@ def derivative_matrix(H: int) -> np.ndarray:
 
 
 def lattice(qs: QuadraticSystem) -> int:
-    """The harmonic lattice of the system: g such that every known time function is a sum of
-    harmonics (of omega/period) that are multiples of g, G / gcd(G, period) with G the largest
-    such (so the subharmonic `period` a system asks for is kept: a period-2 system forced at
-    omega has G = 2 and g = 1).  0 when nothing depends on time; 1 for an autonomous system,
-    whose limit cycles have every harmonic.
+    """The harmonic lattice of the system: g = G / gcd(G, period), G the largest integer such
+    that every known time function is a sum of harmonics (of omega/period) that are multiples
+    of G.  When every time function is a harmonic of a base frequency omega_e (a gear mesh),
+    the lattice solutions have `period` times the period of omega_e: the subharmonic a system
+    asks for is kept (a period-2 system forced at omega has G = 2 and g = 1).  0 when nothing
+    depends on time; 1 for an autonomous system, whose limit cycles have every harmonic.
 
     With g > 1 the harmonics that are multiples of g form an invariant subspace: the residual
     of a solution whose harmonics all lie on the lattice lies on it too, and the Jacobian there

@@ -337,17 +337,20 @@ def test_shaft_and_mesh_fundamentals_give_the_same_solution():
     mm = gears.model(tr, harmonics=2, fundamental="mesh")
     w_s, w_m = float(ms.omega(3000)), float(mm.omega(3000))
     assert w_m == pytest.approx(50 * w_s, rel=1e-14)
-    def d_coefficients(model, w):
-        U = anm.periodic_solution(model.system, start=w)
+    def d_coefficients(model, w, solver="auto"):
+        U = anm.periodic_solution(model.system, start=w, solver=solver)
         i = anm.build(model.system).variables.index("d_g1_g2")
         w_ = 2 * model.system.harmonics + 1
         return U[i * w_:(i + 1) * w_]
 
-    cs, cm = d_coefficients(ms, w_s), d_coefficients(mm, w_m)
+    # all 100 shaft harmonics solved (solver: full), against the mesh harmonics
+    cs, cm = d_coefficients(ms, w_s, "full"), d_coefficients(mm, w_m)
     np.testing.assert_allclose(cs[[0, 99, 100, 199, 200]], cm, atol=1e-10)
     mask = np.ones(201, bool)
     mask[[0, 99, 100, 199, 200]] = False
     assert np.max(np.abs(cs[mask])) < 1e-10
+    # the default solves the lattice of 50 shaft harmonics: the same solution
+    np.testing.assert_allclose(d_coefficients(ms, w_s), cs, atol=1e-10)
 
 
 # --- power balance -----------------------------------------------------------------------------
