@@ -32,6 +32,9 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--harmonics", type=int, help="override `harmonics`")
     c.add_argument("--order", type=int, help="override the series order")
     c.add_argument("--max-steps", type=int, help="override `max_steps`")
+    c.add_argument("--solver", choices=["auto", "full"],
+                   help="override `solver`: auto (default) solves only the harmonic lattice of "
+                        "the excitation where it applies, full every harmonic")
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
     c.add_argument("--no-stability", action="store_true",
                    help="skip the Floquet multipliers (Hill's method) at the points")
@@ -341,6 +344,8 @@ def _continue(args) -> int:
         overrides["order"] = args.order
     if args.max_steps is not None:
         overrides["max_steps"] = args.max_steps
+    if args.solver is not None:
+        overrides["solver"] = args.solver
     if args.var is not None and args.var not in system.equations:
         from .errors import InputError
 
@@ -404,6 +409,7 @@ def _continue(args) -> int:
         f"  steps {s['steps']}, points {len(branch)}, Newton corrections {s['newton_corrections']}"
         f" ({s['newton_iterations']} iterations), harmonics {branch.H}, order "
         f"{system.continuation.order if not args.order else args.order}",
+        *([f"  solver: {s['solver']}"] if s.get("solver") else []),
         f"  {branch.parameter} reached [{branch.param.min():.8g}, {branch.param.max():.8g}]",
         *([] if stability_note else [
             "  folds at " + (", ".join(f"{branch.parameter} = {f['param']:.10g}" for f in folds)

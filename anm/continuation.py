@@ -40,7 +40,6 @@ from .system import ContinuationSettings, System
 
 #: How many times each kernel has been traced (compiled); tests use it to prove no retracing.
 TRACES: collections.Counter = collections.Counter()
-UNROLL = 1
 
 
 @functools.partial(jax.jit, static_argnames=("order",))
@@ -80,17 +79,22 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
         partner = jax.lax.dynamic_slice_in_dim(Sb, order + 1 - p, order + 1, 0)
         prod = jnp.sum(Sa * partner, axis=0)
         rhs = -(Pq @ (Wq * prod) @ ops.A.T).reshape(-1)
-        rem = anchor_remainder(ops, p, Bs, Fs, mask, ks, order)
-        rhs = rhs.at[ops.anc_row].set(rem).at[ops.ph_row].set(0.0)
+        anchored = ops.anc_row.shape[0] > 0            # static: no anchor work without them
+        if anchored:
+            rem = anchor_remainder(ops, p, Bs, Fs, mask, ks, order)
+            rhs = rhs.at[ops.anc_row].set(rem)
+        if ops.ph_row.shape[0]:
+            rhs = rhs.at[ops.ph_row].set(0.0)
         z = lu_solve(lu, jnp.concatenate([rhs, jnp.zeros(1)]))
         Up = z - (U1 @ z) / ut * t
-        _, Bp = anchor_values(ops, Up)
-        Bs, Fs = Bs.at[:, p].set(Bp), Fs.at[:, p].set(dF0 * Bp + rem)
+        if anchored:
+            _, Bp = anchor_values(ops, Up)
+            Bs, Fs = Bs.at[:, p].set(Bp), Fs.at[:, p].set(dF0 * Bp + rem)
         S = signals(ops, Up, 0.0)
         return (series.at[p].set(Up), Sa.at[p].set(S[ia]), Sb.at[order + 1 - p].set(S[ib]),
                 Bs, Fs)
 
-    series, *_ = jax.lax.fori_loop(2, order + 1, body, (series, Sa, Sb, Bs, Fs), unroll=UNROLL)
+    series, *_ = jax.lax.fori_loop(2, order + 1, body, (series, Sa, Sb, Bs, Fs))
     a_max = (tolerance / jnp.linalg.norm(series[order])) ** (1.0 / (order - 1))
     a_max = jnp.minimum(a_max, max_step)
     ok = jnp.all(jnp.isfinite(series)) & jnp.isfinite(ut)
@@ -337,6 +341,9 @@ def _with_overrides(system: System, overrides: dict) -> System:
 
 def _boundary_cut(lam_coeffs, a_max, lo, hi, span):
     """Smallest a in (0, a_max] where lambda(a) leaves [lo, hi], or None."""
+    reach = np.sum(np.abs(lam_coeffs[1:]) * a_max ** np.arange(1, len(lam_coeffs)))
+    if lo < lam_coeffs[0] - reach and lam_coeffs[0] + reach < hi:
+        return None                     # |lambda(a) - lambda(0)| <= reach on the whole step
     grid = np.linspace(0.0, a_max, 257)[1:]
     lam = np.polynomial.polynomial.polyval(grid, lam_coeffs)
     slack = 1e-13 * span
@@ -415,7 +422,7 @@ def continuation(system: System, *, progress: bool = False,
     try:
         for _ in range(settings.max_steps):
             series, a_max, ok, res = jax.device_get(anm_series(
-                hb.ops, jnp.asarray(U0), jnp.asarray(t_prev), settings.tolerance,
+                hb.ops, U0, t_prev, settings.tolerance,
                 settings.max_step, settings.order))
             if not ok:
                 status = "singular"
@@ -493,10 +500,15 @@ def _returned(steps, U_end) -> bool:
     if len(steps) < 8:
         return False
     earlier = steps[:-4]
-    starts = np.array([st.series[0] for st in earlier])    # in the solved layout, like U_end
+    # a start within half a step has its parameter within half a step: look only at those
+    lam = np.array([st.series[0, -1] for st in earlier])
+    near = np.flatnonzero(np.abs(lam - U_end[-1]) <= 0.5 * steps[-1].length)
+    if near.size == 0:
+        return False
+    starts = np.array([earlier[i].series[0] for i in near])   # the solved layout, like U_end
     d = np.linalg.norm(starts - U_end, axis=1)
-    k = int(np.argmin(d))
-    if d[k] > 0.5 * min(earlier[k].length, steps[-1].length):
+    k = int(near[np.argmin(d)])
+    if np.min(d) > 0.5 * min(earlier[k].length, steps[-1].length):
         return False
     t_now = steps[-1].derivative(steps[-1].length)
     t_then = earlier[k].derivative(0.0)
