@@ -28,29 +28,10 @@ from anm import timeint  # noqa: E402
 from _common import machine, write_section  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-def _files(anm_file, rk_file):
-    return lambda: (anm.load_system(ROOT / "systems" / anm_file),
-                    anm.load_system(ROOT / "systems" / rk_file))
-
-
-def _table1_4dof():
-    """The thesis' own case: Table 1 pair, 4 DOF (eq. 34), 400 shaft harmonics; RK4 on the
-    same (smoothed) equations."""
-    from anm import gears
-
-    m = gears.model(gears.load_train(ROOT / "systems/trains/table1_pair.yaml"), level="lateral",
-                    harmonics=400, fundamental="shaft")
-    return m.system, m.ode(exact=False)
-
-
 CASES = [
-    # name, (ANM system, RK4 system or ODE), harmonics, variable, match, RK4 steps per period
-    ("Duffing (duffing.yaml)", _files("duffing.yaml", "duffing.yaml"), 15, "x", 1e-6,
-     (64, 128, 256, 512, 1024)),
-    ("gear pair, eq. 29 / eq. 26", _files("gear_pair.yaml", "gear_pair_natural.yaml"), 30, "x",
-     1e-5, (64, 128, 256, 512, 1024)),
-    ("Table 1 pair, 4 DOF (eq. 34), shaft fundamental", _table1_4dof, 400, "d_g1_g2", 1e-4,
-     (3200, 6400, 12800, 25600)),
+    # name, ANM system, RK4 system (natural form), harmonics, variable, match
+    ("Duffing (duffing.yaml)", "duffing.yaml", "duffing.yaml", 15, "x", 1e-6),
+    ("gear pair, eq. 29 / eq. 26", "gear_pair.yaml", "gear_pair_natural.yaml", 30, "x", 1e-5),
 ]
 
 
@@ -68,13 +49,11 @@ def main(argv=None):
     ap.add_argument("--points", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--no-write", action="store_true")
-    ap.add_argument("--only", help="run the cases whose name contains this")
     args = ap.parse_args(argv)
     rows = []
-    for title, load, H, var, match, spps in CASES:
-        if args.only and args.only not in title:
-            continue
-        s_anm, s_rk = load()
+    for title, anm_file, rk_file, H, var, match in CASES:
+        s_anm = anm.load_system(ROOT / "systems" / anm_file)
+        s_rk = anm.load_system(ROOT / "systems" / rk_file)
         lo, hi = s_anm.continuation.start, s_anm.continuation.end
         grid = np.linspace(lo, hi, args.points)
 
@@ -90,7 +69,7 @@ def main(argv=None):
         for f in folds:
             near |= np.abs(grid - f) < 2 * (grid[1] - grid[0])
         chosen = None
-        for spp in spps:
+        for spp in (64, 128, 256, 512, 1024):
             kw = dict(steps_per_period=spp, tol=1e-9, harmonics=H)
             timeint.sweep(s_rk, grid[:2], **kw)           # compile
             states, t_rk = timed(lambda: timeint.sweep(s_rk, grid, **kw), 1)
