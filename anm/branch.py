@@ -28,6 +28,17 @@ def series_derivative(series: np.ndarray) -> np.ndarray:
     return series[1:] * p[:, None]
 
 
+def scatter(x, slots: np.ndarray | None, size: int) -> np.ndarray:
+    """Entries `x` (last axis) placed at `slots` of vectors of `size` zeros (x itself when
+    `slots` is None): a harmonic-lattice vector in the full layout."""
+    if slots is None:
+        return x
+    x = np.asarray(x)
+    out = np.zeros(x.shape[:-1] + (size,))
+    out[..., slots] = x
+    return out
+
+
 @dataclasses.dataclass
 class Step:
     """One ANM step: ``U(a) = sum_p series[p] a**p`` for ``0 <= a <= length``.
@@ -52,12 +63,7 @@ class Step:
 
     def expand(self, x) -> np.ndarray:
         """Entries of the solved vector(s) as full vectors (identity without `slots`)."""
-        if self.slots is None:
-            return x
-        x = np.asarray(x)
-        out = np.zeros(x.shape[:-1] + (self.full_size,))
-        out[..., self.slots] = x
-        return out
+        return scatter(x, self.slots, self.full_size)
 
     @property
     def full_series(self) -> np.ndarray:

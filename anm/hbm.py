@@ -242,12 +242,9 @@ class HarmonicBalance:
     def expand(self, U) -> np.ndarray:
         """A vector (or array of vectors, last axis) of this balance as a full vector of
         H_full harmonics (zeros off the lattice)."""
-        U = np.asarray(U)
-        if self.stride == 1:
-            return U
-        out = np.zeros(U.shape[:-1] + (self.full_size,))
-        out[..., self.slots] = U
-        return out
+        from .branch import scatter
+
+        return np.asarray(U) if self.stride == 1 else scatter(U, self.slots, self.full_size)
 
     def compress(self, U) -> np.ndarray:
         """The lattice entries of a full vector (the inverse of :meth:`expand` on the lattice)."""
