@@ -379,8 +379,13 @@ def _continue(args) -> int:
         system = branch.system
     else:
         branch = continuation(system, progress=not args.no_progress, **overrides)
-    stability_note = None
-    if not args.no_stability and len(branch) and branch.parameter in branch.system.parameters:
+    settings = {"command": "anm continue", "overrides": overrides}
+    branch.save(out, settings=settings)       # written before the stability pass: never lost
+    stability_note, stability_interrupted = None, False
+    if branch.status == "interrupted" and not args.no_stability:
+        stability_note = ("  stability not computed (interrupted): `anm.load(file).stability()` "
+                          "computes it from the file")
+    elif not args.no_stability and len(branch) and branch.parameter in branch.system.parameters:
         try:
             stable = branch.stable
             if system.free:
@@ -400,7 +405,11 @@ def _continue(args) -> int:
             stability_note = str(note)
         except Exception as exc:  # noqa: BLE001 - the branch must still be written
             stability_note = f"  stability not computed: {_one_line(exc)}"
-    branch.save(out, settings={"command": "anm continue", "overrides": overrides})
+        except KeyboardInterrupt:
+            stability_note = "  stability interrupted: the branch is written without it"
+            branch._anm_floquet = branch._anm_special = None
+            stability_interrupted = True
+    branch.save(out, settings=settings)
     wall = time.perf_counter() - t0
     s = branch.stats
     folds = branch.folds()
@@ -428,7 +437,7 @@ def _continue(args) -> int:
             multipliers_plot(branch, path=mpng)
             lines.append(f"  wrote {mpng}")
     print("\n".join(lines))
-    if branch.status == "interrupted":
+    if branch.status == "interrupted" or stability_interrupted:
         return 130
     return 0 if branch.status in ("end", "start", "max_steps", "closed") else 1
 
