@@ -47,7 +47,8 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
     """Taylor series of the branch through U0.
 
     Returns (series (N+1, size), a_max (at most `max_step`), ok (all finite), relative residual
-    at the series end U(a_max)) -- everything the driver needs, in one call and one transfer.
+    at the series end, the end U(a_max), the unit tangent there) -- everything the driver
+    needs, in one call and one transfer.
     """
     TRACES["anm_series"] += 1
     size = U0.shape[0]
@@ -98,9 +99,11 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
     a_max = (tolerance / jnp.linalg.norm(series[order])) ** (1.0 / (order - 1))
     a_max = jnp.minimum(a_max, max_step)
     ok = jnp.all(jnp.isfinite(series)) & jnp.isfinite(ut)
-    U_end = jax.lax.fori_loop(0, order + 1, lambda i, y: y * a_max + series[order - i],
-                              jnp.zeros(size))             # Horner over the orders
-    return series, a_max, ok, relative_residual(ops, U_end)
+    powers = a_max ** ks                       # the terms decrease along the range: summed
+    U_end = powers @ series                     # directly, as accurate as Horner here
+    tangent = (ks[1:] * powers[:-1]) @ series[1:]
+    tangent = tangent / jnp.linalg.norm(tangent)
+    return series, a_max, ok, relative_residual(ops, U_end), U_end, tangent
 
 
 def anchor_remainder(ops: Operators, p, Bs, Fs, mask, ks, order):
@@ -421,7 +424,7 @@ def continuation(system: System, *, progress: bool = False,
     s0 = 0.0
     try:
         for _ in range(settings.max_steps):
-            series, a_max, ok, res = jax.device_get(anm_series(
+            series, a_max, ok, res, U_a, t_a = jax.device_get(anm_series(
                 hb.ops, U0, t_prev, settings.tolerance,
                 settings.max_step, settings.order))
             if not ok:
@@ -430,12 +433,12 @@ def continuation(system: System, *, progress: bool = False,
                            "(a bifurcation point exactly on the step start?); the branch so far "
                            "is kept: restart slightly beside this point or change `tolerance`")
                 break
-            a_max = float(a_max)
+            a_kernel = a_max = float(a_max)
             cut = _boundary_cut(series[:, -1], a_max, lo, hi, span)
             if cut is not None:
-                a_max, res = cut, None
+                a_max, res, U_a = cut, None, None
             step, U_end, ok, iters = _finish_step(hb, series, a_max, s0, settings, res,
-                                                  fixed_lambda=cut is not None)
+                                                  fixed_lambda=cut is not None, U_end=U_a)
             if not ok:
                 status = "correction_failed"
                 message = (f"Newton could not correct the step end near {settings.parameter} = "
@@ -472,9 +475,11 @@ def continuation(system: System, *, progress: bool = False,
                            f"{settings.parameter} = {U_end[-1]:.10g} (a singular point?); the "
                            "branch so far is kept")
                 break
-            d = series_derivative(series)
-            tangent = horner(d, step.length)
-            t_prev = tangent / np.linalg.norm(tangent)
+            if step.length == a_kernel:
+                t_prev = t_a                  # the kernel's unit tangent at the step end
+            else:
+                tangent = horner(series_derivative(series), step.length)
+                t_prev = tangent / np.linalg.norm(tangent)
             U0 = U_end
     except KeyboardInterrupt:
         status, message = "interrupted", "interrupted by the user; the branch so far is kept"
@@ -516,12 +521,14 @@ def _returned(steps, U_end) -> bool:
     return bool(cos > 0.99)
 
 
-def _finish_step(hb, series, a_max, s0, settings, res=None, fixed_lambda=False):
+def _finish_step(hb, series, a_max, s0, settings, res=None, fixed_lambda=False, U_end=None):
     """End point of a step: evaluate, correct only if needed; halve the step if Newton fails.
-    `res`: the relative residual at `a_max` if already known; `fixed_lambda`: correct at the
-    end's parameter value (the last step, cut at the range boundary) instead of orthogonally."""
+    `res`, `U_end`: the relative residual and the series at `a_max` if already known;
+    `fixed_lambda`: correct at the end's parameter value (the last step, cut at the range
+    boundary) instead of orthogonally."""
     for _ in range(6):
-        U_end = horner(series, a_max)
+        if U_end is None:
+            U_end = horner(series, a_max)
         if res is None:
             res = float(_relative_residual(hb.ops, jnp.asarray(U_end)))
         if res <= settings.residual_tol:
@@ -541,7 +548,7 @@ def _finish_step(hb, series, a_max, s0, settings, res=None, fixed_lambda=False):
             return Step(series=series, length=a_max, s0=s0, corrected=True, residual=res,
                         U_end=Uc), Uc, True, int(it)
         a_max *= 0.5
-        res = None
+        res = U_end = None
     return None, None, False, 0
 
 

@@ -93,9 +93,12 @@ def test_ctrl_c_writes_what_was_computed(tmp_path):
         "max_steps: 100000}")
     p.write_text(text)
     out = tmp_path / "slow.h5"
+    # a user's Ctrl-C in a terminal: SIGINT is not ignored in the child, even when the tests
+    # themselves run as a background job (which inherits SIGINT ignored)
     proc = subprocess.Popen([sys.executable, "-m", "anm", "continue", str(p), "-o", str(out),
                              "--no-plot"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            env=ENV)
+                            env=ENV,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     os.set_blocking(proc.stderr.fileno(), False)
     seen, t0 = b"", time.time()
     while b"omega=" not in seen and time.time() - t0 < 120 and proc.poll() is None:
