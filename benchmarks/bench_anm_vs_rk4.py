@@ -28,11 +28,33 @@ from anm import timeint  # noqa: E402
 from _common import machine, write_section  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
+def _files(anm_file, rk_file):
+    return lambda: (anm.load_system(ROOT / "systems" / anm_file),
+                    anm.load_system(ROOT / "systems" / rk_file))
+
+
+def _table1_4dof():
+    """The thesis' own case: Table 1 pair, 4 DOF (eq. 34), 400 shaft harmonics; RK4 on the
+    same (smoothed) equations."""
+    from anm import gears
+
+    m = gears.model(gears.load_train(ROOT / "systems/trains/table1_pair.yaml"), level="lateral",
+                    harmonics=400, fundamental="shaft")
+    return m.system, m.ode(exact=False)
+
+
 CASES = [
-    # name, ANM system, RK4 system (natural form), harmonics, variable, match
-    ("Duffing (duffing.yaml)", "duffing.yaml", "duffing.yaml", 15, "x", 1e-6),
-    ("gear pair, eq. 29 / eq. 26", "gear_pair.yaml", "gear_pair_natural.yaml", 30, "x", 1e-5),
+    # name, (ANM system, RK4 system or ODE), harmonics, variable, match, RK4 steps per period
+    ("Duffing (duffing.yaml)", _files("duffing.yaml", "duffing.yaml"), 15, "x", 1e-6,
+     (64, 128, 256, 512, 1024)),
+    ("gear pair, eq. 29 / eq. 26", _files("gear_pair.yaml", "gear_pair_natural.yaml"), 30, "x",
+     1e-5, (64, 128, 256, 512, 1024)),
+    # 1 %: the thesis compares RMS curves by eye; the gear tests hold ANM to RK4 at 1 %
+    ("Table 1 pair, 4 DOF (eq. 34), shaft fundamental", _table1_4dof, 400, "d_g1_g2", 1e-2,
+     (3200, 6400)),
 ]
+#: RK4 periods allowed per grid point (a point that has not settled by then counts as it is)
+MAX_PERIODS = {"Table 1 pair, 4 DOF (eq. 34), shaft fundamental": 400}
 
 
 def timed(fn, repeats):
@@ -49,11 +71,13 @@ def main(argv=None):
     ap.add_argument("--points", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--no-write", action="store_true")
+    ap.add_argument("--only", help="run the cases whose name contains this")
     args = ap.parse_args(argv)
     rows = []
-    for title, anm_file, rk_file, H, var, match in CASES:
-        s_anm = anm.load_system(ROOT / "systems" / anm_file)
-        s_rk = anm.load_system(ROOT / "systems" / rk_file)
+    for title, load, H, var, match, spps in CASES:
+        if args.only and args.only not in title:
+            continue
+        s_anm, s_rk = load()
         lo, hi = s_anm.continuation.start, s_anm.continuation.end
         grid = np.linspace(lo, hi, args.points)
 
@@ -69,8 +93,9 @@ def main(argv=None):
         for f in folds:
             near |= np.abs(grid - f) < 2 * (grid[1] - grid[0])
         chosen = None
-        for spp in (64, 128, 256, 512, 1024):
-            kw = dict(steps_per_period=spp, tol=1e-9, harmonics=H)
+        for spp in spps:
+            kw = dict(steps_per_period=spp, tol=1e-9, harmonics=H,
+                      max_periods=MAX_PERIODS.get(title, 5000))
             timeint.sweep(s_rk, grid[:2], **kw)           # compile
             states, t_rk = timed(lambda: timeint.sweep(s_rk, grid, **kw), 1)
             c = timeint.compare(branch, states, var)
@@ -100,11 +125,14 @@ def main(argv=None):
     for (title, H, pts, steps, nsol, tb, ta, spp, per, tr, err, ratio) in rows:
         lines.append(f"| {title} | {H} | {pts} | {steps} | {nsol} | {tb * 1e3:.0f} | "
                      f"{ta * 1e3:.0f} | {spp} | {per} | {tr:.2f} | {err:.1e} | {ratio:.2f} |")
-    lines += ["", "Reading: our RK4 is compiled JAX (about 0.1-0.3 us per step for these one-DOF "
-              "models), not the interpreted block-diagram integrator of the thesis' 95:1; on "
-              "one-DOF models a carried sweep of stable states is cheap, and the ANM advantage is "
-              "the unstable solutions, the folds and the continuous branch. The per-step cost of "
-              "ANM at larger H and system size is issue 8's subject (see the core table above)."]
+    lines += ["", "Reading: our RK4 is compiled JAX (about 0.1-0.6 us per step for these models), "
+              "not the interpreted block-diagram integrator of the thesis' 95:1; on one-DOF "
+              "models a carried sweep of stable states is cheap, and the ANM advantage is the "
+              "unstable solutions, the folds and the continuous branch. The last row is the "
+              "thesis' own case, the 4-DOF pair at 400 shaft harmonics (solved on its harmonic "
+              "lattice, see the gear pair section), against RK4 of the same smoothed equations "
+              f"at {MAX_PERIODS['Table 1 pair, 4 DOF (eq. 34), shaft fundamental']} periods at "
+              "most per speed (a point not settled by then is compared as it is)."]
     if not args.no_write:
         write_section("bench_anm_vs_rk4", "\n".join(lines))
         print("updated benchmarks/RESULTS.md")
