@@ -132,7 +132,8 @@ def main(argv=None):
               "thesis' own case, the 4-DOF pair at 400 shaft harmonics (solved on its harmonic "
               "lattice, see the gear pair section), against RK4 of the same smoothed equations "
               f"at {MAX_PERIODS['Table 1 pair, 4 DOF (eq. 34), shaft fundamental']} periods at "
-              "most per speed (a point not settled by then is compared as it is)."]
+              "most per speed (a point not settled by then is compared as it is). Accuracy "
+              "targets, in row order: " + ", ".join(f"{c[4]:g}" for c in CASES) + "."]
     if not args.no_write:
         write_section("bench_anm_vs_rk4", "\n".join(lines))
         print("updated benchmarks/RESULTS.md")
