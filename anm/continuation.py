@@ -34,7 +34,8 @@ from scipy.optimize import brentq
 from .branch import Branch, Step, horner, series_derivative
 from .errors import ConvergenceError, InputError
 from .hbm import (HarmonicBalance, Operators, anchor_function, anchor_values,
-                  jacobian_matrix, lattice, relative_residual, residual, signals)
+                  jacobian_matrix, lattice, relative_residual, residual, signals,
+                  slot_harmonics)
 from .quadratic import build
 from .system import ContinuationSettings, System
 
@@ -240,7 +241,7 @@ def choose_stride(qs, H: int, solver: str = "auto", guess: Mapping | None = None
     if U_start is not None:
         X = np.asarray(U_start, dtype=float)[:-1].reshape(qs.n, 2 * H + 1)
         mag = np.max(np.abs(X), axis=0)
-        harm = np.r_[0, np.repeat(np.arange(1, H + 1), 2)]
+        harm = slot_harmonics(H)
         present += list(harm[mag > 1e-13 * max(float(mag.max()), 1e-300)])
     for k in present:
         if k <= H:

@@ -109,6 +109,11 @@ def fourier_matrices(H: int, M: int):
     return E, Ed, A, tau
 
 
+def slot_harmonics(H: int) -> np.ndarray:
+    """The harmonic of each coefficient of the layout [c0, c1, s1, ..., cH, sH]."""
+    return np.r_[0, np.repeat(np.arange(1, H + 1), 2)]
+
+
 def derivative_matrix(H: int) -> np.ndarray:
     """d/dtau on the coefficient layout [c0, c1, s1, ..., cH, sH]."""
     D = np.zeros((2 * H + 1, 2 * H + 1))
@@ -225,7 +230,7 @@ class HarmonicBalance:
     @property
     def harmonic(self) -> np.ndarray:
         """Harmonic (of the base frequency omega/period) of each coefficient of an unknown."""
-        return np.r_[0, np.repeat(np.arange(1, self.H + 1), 2)] * self.stride
+        return slot_harmonics(self.H) * self.stride
 
     @functools.cached_property
     def slots(self) -> np.ndarray:
@@ -377,7 +382,7 @@ def _anchor_operators(qs: QuadraticSystem, H: int) -> dict:
 def _cyclic_operators(qs: QuadraticSystem, H: int, stride: int = 1) -> dict:
     """Index arrays of the cyclic sums' linear operator (see `Operators`)."""
     size = 2 * H + 1
-    harm = np.r_[0, np.repeat(np.arange(1, H + 1), 2)] * stride
+    harm = slot_harmonics(H) * stride
     rows, cols, vals = [], [], []
     for y, x, N in qs.cyclic:
         j = np.flatnonzero(harm % N == 0)
@@ -454,7 +459,7 @@ def _multiplication_gathers(H: int, M: int):
     G[L + 2 * H - m, 2 * m] = -0.5
     Ag = G @ A2
     size = 2 * H + 1
-    k = np.r_[0, np.repeat(np.arange(1, H + 1), 2)]                 # harmonic of each slot
+    k = slot_harmonics(H)
     is_sin = np.r_[False, np.tile([False, True], H)]
     K, Lh = k[:, None], k[None, :]
     rs, cs = is_sin[:, None], is_sin[None, :]

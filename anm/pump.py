@@ -577,7 +577,7 @@ class PumpModel:
         w = 2 * hb.H + 1
         for v, x in sig.items():
             U[hb.qs.variables.index(v) * w:][:w] = _fourier(x, hb.H)
-        harm = np.r_[0, np.repeat(np.arange(1, hb.H + 1), 2)]
+        harm = hb.harmonic
         i, j = hb.qs.variables.index(f"Qd__cyclic{self.N}"), hb.qs.variables.index("Qd")
         U[i * w:(i + 1) * w] = np.where(harm % self.N == 0, self.N * U[j * w:(j + 1) * w], 0.0)
         return U

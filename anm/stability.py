@@ -60,7 +60,7 @@ def _hb(branch):
 
 def floquet(branch, U, tol: float = 1e-7) -> Floquet:
     """Floquet exponents and multipliers of the periodic solution U of `branch`'s system."""
-    from .hbm import hill_matrices
+    from .hbm import hill_matrices, slot_harmonics
 
     hb = _hb(branch)
     qs = hb.qs
@@ -94,7 +94,7 @@ def floquet(branch, U, tol: float = 1e-7) -> Floquet:
         state = [i - (i > qs.phase[0]) for i in state]
     Vs = np.concatenate([V[i * size:(i + 1) * size] for i in state], axis=0)
     weight = np.sum(np.abs(Vs) ** 2, axis=0) / np.maximum(np.sum(np.abs(V) ** 2, axis=0), 1e-300)
-    harm = np.r_[0, np.repeat(np.arange(1, hb.H + 1), 2)]
+    harm = slot_harmonics(hb.H)
     k = np.tile(harm, n_d)
     energy = np.abs(Vs) ** 2
     mean_k = (k @ energy) / np.maximum(energy.sum(axis=0), 1e-300)
