@@ -258,9 +258,20 @@ def harmonic_balance(qs, H: int, solver: str = "auto", guess=None, U_start=None,
     return HarmonicBalance.build(qs, H, stride=stride)
 
 
+def _full_vector(qs, H: int, U, what: str) -> np.ndarray:
+    """`U` as a float vector of the full layout (n unknowns x 2H+1 coefficients + the
+    parameter), or an InputError saying what was expected."""
+    U = np.array(U, dtype=float).reshape(-1)
+    full = qs.n * (2 * H + 1) + 1
+    if U.shape != (full,):
+        raise InputError(f"{what} has {U.size} entries, expected {full} ({qs.n} unknowns x "
+                         f"{2 * H + 1} coefficients + the parameter)")
+    return U
+
+
 def solver_summary(hb: HarmonicBalance) -> str:
     """One line saying how the steps are solved (for summaries and the HDF5 file)."""
-    full = hb.n * (2 * hb.H_full + 1) + 1
+    full = hb.full_size
     if hb.stride == 1:
         return f"dense LU of the full Jacobian ({full} unknowns)"
     return (f"harmonic lattice of {hb.stride}: harmonics 0, {hb.stride}, ..., "
@@ -312,11 +323,7 @@ def periodic_solution(system: System, U_guess=None, **overrides) -> np.ndarray:
     system = _with_overrides(system, overrides)
     qs = build(system)
     if U_guess is not None:
-        U_guess = np.asarray(U_guess, dtype=float).copy()
-        full = qs.n * (2 * system.harmonics + 1) + 1
-        if U_guess.shape != (full,):
-            raise InputError(f"U_guess has shape {U_guess.shape}, expected ({full},) for "
-                             f"{qs.n} unknowns and H = {system.harmonics}")
+        U_guess = _full_vector(qs, system.harmonics, U_guess, "U_guess")
         U_guess[-1] = system.continuation.start
     hb = harmonic_balance(qs, system.harmonics, system.continuation.solver,
                           system.initial_guess, U_guess)
@@ -391,12 +398,7 @@ def continuation(system: System, *, progress: bool = False,
     settings = system.continuation
     qs = build(system, settings.parameter)
     if U_start is not None:
-        U_start = np.asarray(U_start, dtype=float).reshape(-1)
-        full = qs.n * (2 * system.harmonics + 1) + 1
-        if U_start.shape != (full,):
-            raise InputError(f"the start vector has {U_start.size} entries, expected {full} "
-                             f"({qs.n} unknowns x {2 * system.harmonics + 1} coefficients + "
-                             "the parameter)")
+        U_start = _full_vector(qs, system.harmonics, U_start, "the start vector")
     hb = harmonic_balance(qs, system.harmonics, settings.solver, system.initial_guess,
                           U_start, stride)
     if U_start is not None:
