@@ -1,7 +1,7 @@
 """ANM continuation: Taylor series steps in a pseudo-arclength, one factorisation per step.
 
-One step from a regular point U0 with previous tangent t_prev (all inside one compiled kernel,
-:func:`anm_series`):
+One step from a regular point U0 with previous tangent t_prev (:func:`anm_series`, compiled
+inside :func:`anm_steps`, which chains several steps per call):
 
 1. J = dR/dU(U0) (n(2H+1) x n(2H+1)+1), K = [J; t_prev^T], one LU of K.
 2. Tangent: K t = e_last, U1 = t/||t||  (orientation kept: t_prev . t = 1 > 0).
@@ -39,19 +39,57 @@ from .hbm import (HarmonicBalance, Operators, anchor_function, anchor_values,
 from .quadratic import build
 from .system import ContinuationSettings, System
 
+#: Wall time one call of the step kernel aims at (it chains steps up to that; see continuation).
+BATCH_TIME = 0.05
+
 #: How many times each kernel has been traced (compiled); tests use it to prove no retracing.
 TRACES: collections.Counter = collections.Counter()
 
 
-@functools.partial(jax.jit, static_argnames=("order",))
+@functools.partial(jax.jit, static_argnames=("order", "capacity"))
+def anm_steps(ops: Operators, U0, t_prev, tolerance, max_step, residual_tol, lo, hi, limit,
+              order: int, capacity: int):
+    """Up to `limit` (<= `capacity`) consecutive ANM steps from U0, in one compiled call.
+
+    Each step starts where the previous one ended (U(a_max), the unit tangent there), as the
+    driver would chain them.  The batch stops after a step that the driver must look at
+    itself: not finite, a residual at the end above `residual_tol` (a Newton correction), or a
+    parameter range that may leave [lo, hi] (the boundary cut).  Returns (count, series
+    (capacity, N+1, size), a_max, ok, residual, U_end, unit tangent at the end), the first
+    `count` entries valid: one call and one transfer for many steps, so the fixed cost of a
+    call (dispatch, transfer, the driver's Python) is shared when steps are cheap.
+    """
+    TRACES["anm_steps"] += 1
+    size = U0.shape[0]
+    ks = jnp.arange(order + 1)
+    out = (jnp.zeros((capacity, order + 1, size)), jnp.zeros(capacity),
+           jnp.zeros(capacity, dtype=bool), jnp.zeros(capacity), jnp.zeros((capacity, size)),
+           jnp.zeros((capacity, size)))
+
+    def cond(state):
+        i, go, *_ = state
+        return go & (i < limit)
+
+    def body(state):
+        i, _, U0, t_prev, out = state
+        step = anm_series(ops, U0, t_prev, tolerance, max_step, order)
+        series, a_max, ok, res, U_end, tangent = step
+        lam = series[:, -1]
+        reach = jnp.sum(jnp.abs(lam[1:]) * a_max ** ks[1:])
+        inside = (lo < lam[0] - reach) & (lam[0] + reach < hi)
+        out = tuple(o.at[i].set(v) for o, v in zip(out, step))
+        return i + 1, ok & (res <= residual_tol) & inside, U_end, tangent, out
+
+    count, _, _, _, out = jax.lax.while_loop(cond, body, (0, True, U0, t_prev, out))
+    return (count, *out)
+
+
 def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
-    """Taylor series of the branch through U0.
+    """Taylor series of the branch through U0 (one step; traced inside :func:`anm_steps`).
 
     Returns (series (N+1, size), a_max (at most `max_step`), ok (all finite), relative residual
-    at the series end, the end U(a_max), the unit tangent there) -- everything the driver
-    needs, in one call and one transfer.
+    at the series end, the end U(a_max), the unit tangent there).
     """
-    TRACES["anm_series"] += 1
     size = U0.shape[0]
     K = jnp.vstack([jacobian_matrix(ops, U0), t_prev[None, :]])
     lu = lu_factor(K)
@@ -425,65 +463,82 @@ def continuation(system: System, *, progress: bool = False,
     status, message = "max_steps", f"stopped after max_steps = {settings.max_steps} steps"
     bar = _progress_bar(progress, settings)
     s0 = 0.0
+
+    def take(series, a_max, ok, res, U_a, t_a):
+        """Finish one kernel step (cut, correct, record); (status, message) if it ends the
+        branch, else None, with U0 and t_prev moved to its end."""
+        nonlocal U0, t_prev, s0
+        if not ok:
+            return "singular", (f"the Jacobian is singular at {settings.parameter} = "
+                                f"{U0[-1]:.10g} (a bifurcation point exactly on the step "
+                                "start?); the branch so far is kept: restart slightly beside "
+                                "this point or change `tolerance`")
+        a_kernel = a_max = float(a_max)
+        cut = _boundary_cut(series[:, -1], a_max, lo, hi, span)
+        if cut is not None:
+            a_max, res, U_a = cut, None, None
+        step, U_end, ok, iters = _finish_step(hb, series, a_max, s0, settings, res,
+                                              fixed_lambda=cut is not None, U_end=U_a)
+        if not ok:
+            return "correction_failed", (
+                f"Newton could not correct the step end near {settings.parameter} = "
+                f"{U0[-1]:.10g}; the branch so far is kept: try a smaller `tolerance` or a "
+                "larger `order`")
+        stats["newton_iterations"] += iters
+        stats["newton_corrections"] += step.corrected
+        if hb.stride > 1:
+            step = dataclasses.replace(step, U_end=hb.expand(step.U_end), slots=hb.slots,
+                                       full_size=hb.full_size)
+        steps.append(step)
+        if callback is not None:
+            callback(step)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(f"{settings.parameter}={U_end[-1]:.6g}")
+        s0 += step.length
+        if cut is not None and step.length == a_max:
+            end = abs(U_end[-1] - settings.end) <= abs(U_end[-1] - settings.start)
+            return ("end" if end else "start"), (
+                f"reached {settings.parameter} = {U_end[-1]:.10g} "
+                f"({'the end' if end else 'back at the start'} of the range)")
+        if _returned(steps, U_end):
+            return "closed", (f"the branch returned to a point it had already passed near "
+                              f"{settings.parameter} = {U_end[-1]:.10g} (a closed loop: an "
+                              "isola, or a loop entered at a branch point); stopped after one "
+                              "turn")
+        if step.length < settings.min_step:
+            return "step_collapsed", (f"the step length collapsed to {step.length:.3g} near "
+                                      f"{settings.parameter} = {U_end[-1]:.10g} (a singular "
+                                      "point?); the branch so far is kept")
+        if step.length == a_kernel:
+            t_prev = t_a                      # the kernel's unit tangent at the step end
+        else:
+            tangent = horner(series_derivative(series), step.length)
+            t_prev = tangent / np.linalg.norm(tangent)
+        U0 = U_end
+        return None
+
+    # several steps per kernel call when steps are cheap: as many as take about BATCH_TIME
+    # (measured on the previous call), so that progress and Ctrl-C stay responsive
+    capacity = max(1, min(32, 2 ** 17 // ((settings.order + 1) * hb.size)))
+    limit = 1
     try:
-        for _ in range(settings.max_steps):
-            series, a_max, ok, res, U_a, t_a = jax.device_get(anm_series(
-                hb.ops, U0, t_prev, settings.tolerance,
-                settings.max_step, settings.order))
-            if not ok:
-                status = "singular"
-                message = (f"the Jacobian is singular at {settings.parameter} = {U0[-1]:.10g} "
-                           "(a bifurcation point exactly on the step start?); the branch so far "
-                           "is kept: restart slightly beside this point or change `tolerance`")
+        while len(steps) < settings.max_steps:
+            t_call = time.perf_counter()
+            count, *batch = jax.device_get(anm_steps(
+                hb.ops, U0, t_prev, settings.tolerance, settings.max_step,
+                settings.residual_tol, lo, hi, min(limit, settings.max_steps - len(steps)),
+                order=settings.order, capacity=capacity))
+            stop = None
+            for j in range(int(count)):
+                stop = take(*(b[j] for b in batch))
+                if stop is not None:
+                    break
+            if stop is not None:
+                status, message = stop
                 break
-            a_kernel = a_max = float(a_max)
-            cut = _boundary_cut(series[:, -1], a_max, lo, hi, span)
-            if cut is not None:
-                a_max, res, U_a = cut, None, None
-            step, U_end, ok, iters = _finish_step(hb, series, a_max, s0, settings, res,
-                                                  fixed_lambda=cut is not None, U_end=U_a)
-            if not ok:
-                status = "correction_failed"
-                message = (f"Newton could not correct the step end near {settings.parameter} = "
-                           f"{U0[-1]:.10g}; the branch so far is kept: try a smaller "
-                           "`tolerance` or a larger `order`")
-                break
-            stats["newton_iterations"] += iters
-            stats["newton_corrections"] += step.corrected
-            if hb.stride > 1:
-                step = dataclasses.replace(step, U_end=hb.expand(step.U_end), slots=hb.slots,
-                                           full_size=hb.full_size)
-            steps.append(step)
-            if callback is not None:
-                callback(step)
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix_str(f"{settings.parameter}={U_end[-1]:.6g}")
-            s0 += step.length
-            if cut is not None and step.length == a_max:
-                reached = "end" if abs(U_end[-1] - settings.end) <= abs(U_end[-1] - settings.start) else "start"
-                status = "end" if reached == "end" else "start"
-                message = (f"reached {settings.parameter} = {U_end[-1]:.10g} "
-                           f"({'the end' if reached == 'end' else 'back at the start'} of the range)")
-                break
-            if _returned(steps, U_end):
-                status = "closed"
-                message = (f"the branch returned to a point it had already passed near "
-                           f"{settings.parameter} = {U_end[-1]:.10g} (a closed loop: an isola, or "
-                           "a loop entered at a branch point); stopped after one turn")
-                break
-            if step.length < settings.min_step:
-                status = "step_collapsed"
-                message = (f"the step length collapsed to {step.length:.3g} near "
-                           f"{settings.parameter} = {U_end[-1]:.10g} (a singular point?); the "
-                           "branch so far is kept")
-                break
-            if step.length == a_kernel:
-                t_prev = t_a                  # the kernel's unit tangent at the step end
-            else:
-                tangent = horner(series_derivative(series), step.length)
-                t_prev = tangent / np.linalg.norm(tangent)
-            U0 = U_end
+            per_step = (time.perf_counter() - t_call) / max(int(count), 1)
+            limit = max(1, min(capacity, int(BATCH_TIME / per_step)))
     except KeyboardInterrupt:
         status, message = "interrupted", "interrupted by the user; the branch so far is kept"
     except Exception as exc:  # noqa: BLE001 - never lose the steps already computed
@@ -518,8 +573,8 @@ def _returned(steps, U_end) -> bool:
     k = int(near[np.argmin(d)])
     if np.min(d) > 0.5 * min(earlier[k].length, steps[-1].length):
         return False
-    t_now = steps[-1].derivative(steps[-1].length)
-    t_then = earlier[k].derivative(0.0)
+    t_now = horner(series_derivative(steps[-1].series), steps[-1].length)  # solved layout
+    t_then = earlier[k].series[1]
     cos = t_now @ t_then / (np.linalg.norm(t_now) * np.linalg.norm(t_then))
     return bool(cos > 0.99)
 

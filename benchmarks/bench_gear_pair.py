@@ -39,13 +39,16 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def per_step(system, **kw):
-    """(branch, median time per step, total time) of a warm continuation."""
+    """(branch, time per step, total time) of a warm continuation.  The time per step is
+    measured from the first step's end to the last's, divided by the steps in between (the
+    start point and the first kernel call, which runs one step, are outside it; later calls
+    chain several steps, so one step's own time is not observable)."""
     anm.continuation(system, **{**kw, "max_steps": 2})   # compile
     times = []
     t0 = time.perf_counter()
     b = anm.continuation(system, callback=lambda _: times.append(time.perf_counter()), **kw)
     total = time.perf_counter() - t0
-    return b, statistics.median(np.diff([t0] + times)[1:]), total
+    return b, (times[-1] - times[0]) / (len(times) - 1), total
 
 
 def best_of(fn, repeat):
@@ -136,8 +139,8 @@ times** below one dense LU of the full 4-DOF Jacobian and {rows[-1]['full_step']
 times below a step of the dense path. It is {rows[-1]['step'] / rows[-1]['asm_lu']:.1f} times
 the assembly and factorisation of that block{within}: at {rows[-1]['lattice']}
 unknowns the LU is a fraction of a millisecond and the fixed costs of a step weigh (the 19
-Taylor orders' back-substitutions and products, tens of microseconds each in XLA on this CPU,
-and the Python driver). On the dense path the step is {rows[-1]['full_step'] / rows[-1]['dense']:.2f}
+Taylor orders' back-substitutions and products, tens of microseconds each in XLA on this CPU;
+the driver's share is small, as one kernel call chains the steps of about 50 ms). On the dense path the step is {rows[-1]['full_step'] / rows[-1]['dense']:.2f}
 dense LUs. Folds [rpm]: {folds}.
 """)
 

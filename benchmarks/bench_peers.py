@@ -1,19 +1,27 @@
-"""anm against peer Python packages on the forced Duffing oscillator of systems/duffing.yaml.
+"""anm against peer Python packages, on two cases: the forced Duffing oscillator and the gear pair.
 
-    x'' + 0.1 x' + x + 0.1 x^3 = 0.18 cos(omega t),   omega 0.5 -> 1.6,   H = 15 harmonics
+    duffing  systems/duffing.yaml:  x'' + 0.1 x' + x + 0.1 x^3 = 0.18 cos(omega t),
+             omega 0.5 -> 1.6, H = 15 harmonics
+    gear     systems/gear_pair_natural.yaml (thesis eq. 26, Table 1 data):
+             x'' + 2 zeta x' + k(t) g(x) = F, mesh stiffness k(t) (8 harmonics of omega), smoothed
+             backlash g(x) = x + sqrt((x-1)^2 + 4 eta^2)/2 - sqrt((x+1)^2 + 4 eta^2)/2,
+             omega 0.3 -> 1.5, H = 30 harmonics
 
 Each peer gets its own virtual environment under benchmarks/.peers/<name> (created and
 `pip install`ed here when missing; pyHarm-os pins an old jax, hence one venv per peer) and a driver
-script benchmarks/peers/<name>_duffing.py run as a subprocess with that venv's python.  A driver
+script benchmarks/peers/<name>_<case>.py run as a subprocess with that venv's python.  A driver
 prints one JSON line {"folds", "wall_s", "H", "notes", ...}: the two folds (turning points of
 omega) and the wall time of the computation, warm (second run) where the peer compiles.  Each
 driver is run at the peer's default settings first; if it does not give both folds within 1e-4 of
 the reference, it is rerun with tightened settings ("tight") and that is the row reported.  anm is
 timed in this process on the same case (one compiling call, then the median of timed calls).
 
-Reference folds (shooting): 1.103377838 (upper) and 1.100155035 (lower).
+Reference folds, from periodic shooting (time integration, no harmonic truncation): Duffing
+1.103377838 (upper) and 1.100155035 (lower); gear pair: see GEAR_REF
+(benchmarks/peers/gear_reference.py computes them).
 
-    python benchmarks/bench_peers.py [--peers NAME ...] [--reinstall] [--no-write]
+    python benchmarks/bench_peers.py [--cases duffing gear] [--peers NAME ...] [--reinstall]
+                                     [--no-write]
 """
 
 from __future__ import annotations
@@ -33,11 +41,24 @@ sys.path.insert(0, str(HERE))
 import anm  # noqa: E402
 from _common import machine, write_section  # noqa: E402
 
-SYSTEM = ROOT / "systems" / "duffing.yaml"
 PEERS_DIR = HERE / ".peers"
 DRIVERS = HERE / "peers"
-REF = (1.103377838, 1.100155035)
-H = 15
+GEAR_REF = (0.8334882241, 0.7105317603)  # benchmarks/peers/gear_reference.py (shooting)
+CASES = {
+    "duffing": dict(
+        system=ROOT / "systems" / "duffing.yaml", H=15, ref=(1.103377838, 1.100155035),
+        section="Peers", title="Peers: Duffing frequency response",
+        what="`systems/duffing.yaml` at H = 15: x'' + 0.1 x' + x + 0.1 x^3 = 0.18 cos(omega t), "
+             "omega 0.5 -> 1.6"),
+    "gear": dict(
+        system=ROOT / "systems" / "gear_pair_natural.yaml", H=30, ref=GEAR_REF,
+        section="Peers gear pair", title="Peers: the gear pair (thesis eq. 26)",
+        what="`systems/gear_pair_natural.yaml` at H = 30: x'' + 2 zeta x' + k(t) g(x) = F with "
+             "the mesh stiffness k(t) of 8 harmonics of omega and the smoothed backlash g(x) = "
+             "x + sqrt((x-1)^2 + 4 eta^2)/2 - sqrt((x+1)^2 + 4 eta^2)/2 (Table 1 data: zeta "
+             "0.0706, F 0.473, eta 0.05), omega 0.3 -> 1.5; anm recasts the natural equation "
+             "itself (two square-root auxiliaries)"),
+}
 TOL = 1e-4
 INSTALL_TIMEOUT = 900
 RUN_TIMEOUT = 600
@@ -116,9 +137,10 @@ def version_of(py: Path, dist: str) -> str:
     return r.stdout.strip() if r.returncode == 0 else ""
 
 
-def run_driver(py: Path, name: str, mode: str) -> dict:
+def run_driver(py: Path, name: str, case: str, mode: str) -> dict:
     """Run a driver in its venv; cwd = the venv (pyHarm writes a .pyHarm/ kernel file there)."""
-    script = DRIVERS / f"{name}_duffing.py"
+    script = DRIVERS / f"{name}_{case}.py"
+    H = CASES[case]["H"]
     t0 = time.perf_counter()
     try:
         r = subprocess.run([str(py), str(script), str(H), mode], capture_output=True, text=True,
@@ -135,21 +157,22 @@ def run_driver(py: Path, name: str, mode: str) -> dict:
     return {"error": f"driver failed (rc {r.returncode}, {mode}): {tail[0][:200]}"}
 
 
-def fold_errors(folds: list[float]) -> list[float] | None:
-    """Errors vs (upper, lower) reference; None unless both folds are there."""
+def fold_errors(folds: list[float], ref) -> list[float] | None:
+    """Errors vs the (upper, lower) reference; None unless both folds are there."""
     if len(folds) < 2:
         return None
     f = sorted(folds, reverse=True)[:2]
-    return [f[0] - REF[0], f[1] - REF[1]]
+    return [f[0] - ref[0], f[1] - ref[1]]
 
 
-def accurate(res: dict) -> bool:
-    e = fold_errors(res.get("folds", []))
+def accurate(res: dict, ref) -> bool:
+    e = fold_errors(res.get("folds", []), ref)
     return e is not None and max(map(abs, e)) <= TOL
 
 
-def time_anm(repeats: int) -> dict:
-    system = anm.load_system(SYSTEM).replace(harmonics=H)
+def time_anm(case: str, repeats: int) -> dict:
+    H = CASES[case]["H"]
+    system = anm.load_system(CASES[case]["system"]).replace(harmonics=H)
     t0 = time.perf_counter()
     anm.continuation(system)
     cold = time.perf_counter() - t0
@@ -174,17 +197,30 @@ def fmt_err(e: list[float] | None, folds: list[float]) -> str:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
     ap.add_argument("--peers", nargs="*", default=list(PEERS), choices=list(PEERS))
     ap.add_argument("--repeats", type=int, default=3, help="timed anm calls (median)")
     ap.add_argument("--reinstall", action="store_true", help="recreate the peers' venvs")
     ap.add_argument("--no-write", action="store_true", help="do not update RESULTS.md")
     args = ap.parse_args(argv)
+    for case in args.cases:
+        text = run_case(case, args)
+        print("\n" + text)
+        if not args.no_write:
+            write_section(CASES[case]["section"], text)
+        args.reinstall = False
 
-    ref = time_anm(args.repeats)
-    log(f"anm {getattr(anm, '__version__', '?')}: H={H} warm {ref['wall_s'] * 1e3:.1f} ms, "
-        f"folds {ref['folds']}")
+
+def run_case(case: str, args) -> str:
+    """The peers against anm on one case: the RESULTS.md section, as text."""
+    c = CASES[case]
+    H, ref_folds = c["H"], c["ref"]
+    ref = time_anm(case, args.repeats)
+    log(f"[{case}] anm {getattr(anm, '__version__', '?')}: H={H} warm "
+        f"{ref['wall_s'] * 1e3:.1f} ms, folds {ref['folds']}")
     rows = [("**anm**", getattr(anm, "__version__", "?"), H, "defaults (order 20, tol 1e-8)",
-             ref["wall_s"], fmt_err(fold_errors(ref["folds"]), ref["folds"]), "1", ref["notes"])]
+             ref["wall_s"], fmt_err(fold_errors(ref["folds"], ref_folds), ref["folds"]), "1",
+             ref["notes"])]
 
     for name in args.peers:
         req, dist = PEERS[name]
@@ -192,47 +228,47 @@ def main(argv=None):
         version = version_of(py, dist) if py else "-"
         if py is not None and name in NO_DRIVER:
             reason = NO_DRIVER[name]
-        elif py is not None and not (DRIVERS / f"{name}_duffing.py").exists():
+        elif py is not None and not (DRIVERS / f"{name}_{case}.py").exists():
             reason = "no driver script"
         if reason:
             log(f"SKIP {name}: {reason}")
             rows.append((name, version, "-", "skipped", None, "-", "-", f"skipped: {reason}"))
             continue
-        log(f"[{name}] {version}: running driver (default settings)")
-        res = run_driver(py, name, "default")
+        log(f"[{case}] [{name}] {version}: running driver (default settings)")
+        res = run_driver(py, name, case, "default")
         first = res
-        if "error" not in res and not accurate(res):
-            e = fold_errors(res.get("folds", []))
-            log(f"[{name}] default settings: {fmt_err(e, res.get('folds', []))}; "
+        if "error" not in res and "skip" not in res and not accurate(res, ref_folds):
+            e = fold_errors(res.get("folds", []), ref_folds)
+            log(f"[{case}] [{name}] default settings: {fmt_err(e, res.get('folds', []))}; "
                 f"rerunning with tightened settings")
-            res = run_driver(py, name, "tight")
+            res = run_driver(py, name, case, "tight")
         if "error" in res or "skip" in res:
             why = res.get("error") or res.get("skip")
             log(f"SKIP {name}: {why}")
-            rows.append((name, version, "-", "failed", None, "-", "-", f"skipped: {why}"))
+            rows.append((name, version, "-", "failed" if "error" in res else "skipped", None,
+                         "-", "-", f"skipped: {why}"))
             continue
-        e = fold_errors(res["folds"])
+        e = fold_errors(res["folds"], ref_folds)
         settings = res.get("settings", "?")
         note = res.get("notes", "")
         if res is not first:
-            fe = fold_errors(first.get("folds", []))
+            fe = fold_errors(first.get("folds", []), ref_folds)
             note = (f"at default settings: {fmt_err(fe, first.get('folds', []))}"
                     + (f" ({first['error']})" if "error" in first else "") + "; " + note)
-        log(f"[{name}] {settings}: wall {res['wall_s']:.3f} s, folds {res['folds']} -> "
+        log(f"[{case}] [{name}] {settings}: wall {res['wall_s']:.3f} s, folds {res['folds']} -> "
             f"{fmt_err(e, res['folds'])}")
         rows.append((name, version, res.get("H", H), settings, res["wall_s"],
                      fmt_err(e, res["folds"]), f"{res['wall_s'] / ref['wall_s']:.0f}", note))
 
-    lines = ["## Peers: Duffing frequency response (`benchmarks/bench_peers.py`)", "",
+    lines = [f"## {c['title']} (`benchmarks/bench_peers.py`)", "",
              f"Machine: {machine()}.", "",
-             "`systems/duffing.yaml` at H = 15: x'' + 0.1 x' + x + 0.1 x^3 = 0.18 cos(omega t), "
-             "omega 0.5 -> 1.6. Fold errors = (upper, lower) fold minus the shooting reference "
-             f"({REF[0]}, {REF[1]}). Each peer runs in its own venv (`benchmarks/.peers/`) via "
-             "`benchmarks/peers/<name>_duffing.py`, first at its default settings, then with "
-             f"tightened ones if a fold is missing or off by more than {TOL:g}. Wall = the "
-             "computation only, warm (second run) for peers that compile (pyHarm-os: numba; "
-             "jaxcont: jax), cold for pure numpy/scipy peers; anm = median of "
-             f"{args.repeats} warm calls. Ratio = peer wall / anm wall.", "",
+             f"{c['what']}. Fold errors = (upper, lower) fold minus the shooting reference "
+             f"({ref_folds[0]}, {ref_folds[1]}). Each peer runs in its own venv "
+             f"(`benchmarks/.peers/`) via `benchmarks/peers/<name>_{case}.py`, first at its "
+             "default settings, then with tightened ones if a fold is missing or off by more "
+             f"than {TOL:g}. Wall = the computation only, warm (second run) for peers that "
+             "compile (pyHarm-os: numba; jaxcont: jax), cold for pure numpy/scipy peers; anm = "
+             f"median of {args.repeats} warm calls. Ratio = peer wall / anm wall.", "",
              "| peer | version | H | settings | wall (s) | fold error (upper / lower) | "
              "peer / anm | notes |",
              "|---|---|---|---|---|---|---|---|"]
@@ -240,10 +276,7 @@ def main(argv=None):
         w = "-" if wall is None else f"{wall:.3f}"
         lines.append(f"| {name} | {version} | {h} | {settings} | {w} | {err} | {ratio} | "
                      f"{note.replace('|', '/')} |")
-    text = "\n".join(lines)
-    print("\n" + text)
-    if not args.no_write:
-        write_section("Peers", text)
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

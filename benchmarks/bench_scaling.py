@@ -1,18 +1,20 @@
-"""Scaling of the ANM step: time per step against the harmonic count H and against the number of
-gears of a chain, with fitted exponents, and the ratio to one dense LU of the same size.
+"""Scaling of the ANM continuation: time per step and per branch against the harmonic count H
+and against the number of gears of a chain, with fitted exponents, and the ratio of a step to
+one dense LU of the same size.
 
-Gear pair: thesis Table 1, torsional, mesh fundamental, H = 4 .. 256 mesh harmonics (x 50 for
+Gear pair: thesis Table 1, torsional, mesh fundamental, H = 5 .. 400 mesh harmonics (x 50 for
 shaft harmonics).  Chains: 2 .. 17 identical gears (Table 3's first gear data, ISO stiffness
-wave), gear 1 on a shaft to the motor, a load on the last, torsional, H = 8.  Each point is the
-median time of the steps of a short warm continuation (compiled once before).
+wave), gear 1 on a shaft to the motor, a load on the last, torsional, H = 8.  The time per step
+is that of a short warm continuation (compiled once before), from its first step's end to its
+last's; the branch time is a whole warm continuation over the model's speed range, start point
+included (up to --branch-max unknowns: beyond, a branch takes minutes).
 
-    python benchmarks/bench_scaling.py
+    python benchmarks/bench_scaling.py [--harmonics H ...] [--gears N ...] [--no-write]
 """
 
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -29,18 +31,20 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def step_time(system, steps=6):
+    """(time per step, unknowns): the steps after the first of a short warm continuation (the
+    kernel chains several steps per call when they are cheap, so single steps are not timed)."""
     kw = dict(max_steps=steps)
     anm.continuation(system, **kw)                      # compile
     times = []
+    b = anm.continuation(system, callback=lambda _: times.append(time.perf_counter()), **kw)
+    return (times[-1] - times[0]) / (len(times) - 1), b.points.shape[1]
 
-    def cb(_):
-        times.append(time.perf_counter())
 
+def branch_time(system):
+    """(wall time, steps) of the whole warm branch (compiled by step_time before)."""
     t0 = time.perf_counter()
-    b = anm.continuation(system, callback=cb, **kw)
-    times = [t0] + times
-    per = statistics.median(np.diff(times)) if len(times) > 2 else (times[-1] - t0)
-    return per, b.points.shape[1]
+    b = anm.continuation(system)
+    return time.perf_counter() - t0, len(b.steps)
 
 
 def lu_time(n, repeats=3):
@@ -72,41 +76,67 @@ def fit(x, y):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--harmonics", type=int, nargs="*", default=[4, 8, 16, 32, 64, 128])
+    ap.add_argument("--harmonics", type=int, nargs="*", default=[5, 10, 25, 50, 100, 200, 400])
     ap.add_argument("--gears", type=int, nargs="*", default=[2, 3, 5, 9, 13, 17])
+    ap.add_argument("--branch-max", type=int, default=1500,
+                    help="largest system (unknowns) whose whole branch is timed")
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args(argv)
     tr = gears.load_train(ROOT / "systems/trains/table1_pair.yaml")
+
+    def measure(system):
+        per, n = step_time(system, steps=4 if n_guess(system) > 2500 else 6)
+        br, steps = branch_time(system) if n <= args.branch_max else (None, None)
+        return n, per, lu_time(n), br, steps
+
     rows_h = []
     for H in args.harmonics:
-        s = gears.model(tr, harmonics=H, fundamental="mesh").system
-        per, n = step_time(s)
-        rows_h.append((H, 50 * H, n, per, lu_time(n)))
+        rows_h.append((H, *measure(gears.model(tr, harmonics=H, fundamental="mesh").system)))
         print(rows_h[-1], flush=True)
     rows_g = []
     for n_g in args.gears:
-        per, n = step_time(chain(n_g))
-        rows_g.append((n_g, n, per, lu_time(n)))
+        rows_g.append((n_g, *measure(chain(n_g))))
         print(rows_g[-1], flush=True)
-    eh = fit([r[2] for r in rows_h[2:]], [r[3] for r in rows_h[2:]])
-    eg = fit([r[0] for r in rows_g[2:]], [r[2] for r in rows_g[2:]])
-    t1 = ["| mesh harmonics | = shaft harmonics | HBM unknowns | time per ANM step [s] | one dense LU [s] | step / LU |",
-          "|---|---|---|---|---|---|"]
-    t1 += [f"| {H} | {Hs} | {n} | {p:.4f} | {lu:.4f} | {p / lu:.1f} |" for H, Hs, n, p, lu in rows_h]
-    t2 = ["| gears | HBM unknowns | time per ANM step [s] | one dense LU [s] | step / LU |",
-          "|---|---|---|---|---|"]
-    t2 += [f"| {g} | {n} | {p:.4f} | {lu:.4f} | {p / lu:.1f} |" for g, n, p, lu in rows_g]
-    text = ("Gear pair (Table 1, torsional), against H:\n\n" + "\n".join(t1) +
-            f"\n\nFitted: time per step ~ size^{eh:.2f} (the last points).\n\n"
-            "Chains of 2-17 gears (torsional, 8 mesh harmonics), against the number of gears:\n\n"
-            + "\n".join(t2) + f"\n\nFitted: time per step ~ gears^{eg:.2f} (the last points).")
+
+    def br(b, steps):
+        return "-" if b is None else f"{b:.2f} | {steps}"
+
+    def fits(x, rows, col):
+        pts = [(a, r[col]) for a, r in zip(x, rows) if r[col] is not None][-4:]
+        return fit([p[0] for p in pts], [p[1] for p in pts])
+
+    head = "time per ANM step [s] | one dense LU [s] | step / LU | branch [s] | branch steps |"
+    t1 = [f"| mesh harmonics H | HBM unknowns | {head}", "|---|---|---|---|---|---|---|"]
+    t1 += [f"| {H} | {n} | {p:.4f} | {lu:.4f} | {p / lu:.1f} | {br(b, k)} |"
+           for H, n, p, lu, b, k in rows_h]
+    t2 = [f"| gears | HBM unknowns | {head}", "|---|---|---|---|---|---|---|"]
+    t2 += [f"| {g} | {n} | {p:.4f} | {lu:.4f} | {p / lu:.1f} | {br(b, k)} |"
+           for g, n, p, lu, b, k in rows_g]
+    size_h = [r[1] for r in rows_h]
+    text = (
+        "Gear pair (Table 1, torsional, mesh fundamental), against H (the shaft harmonics are "
+        "50 H):\n\n" + "\n".join(t1) + "\n\nFitted over the last four points: time per step ~ "
+        f"unknowns^{fits(size_h, rows_h, 2):.2f} (dense LU: unknowns^"
+        f"{fits(size_h, rows_h, 3):.2f}); branch ~ unknowns^{fits(size_h, rows_h, 4):.2f}.\n\n"
+        "Chains of 2-17 gears (torsional, 8 mesh harmonics), against the number of gears:\n\n"
+        + "\n".join(t2) + "\n\nFitted over the last four points: time per step ~ gears^"
+        f"{fits([r[0] for r in rows_g], rows_g, 2):.2f}; branch ~ gears^"
+        f"{fits([r[0] for r in rows_g], rows_g, 4):.2f}.")
     print(text)
     if not args.no_write:
-        write_section("Scaling", f"""`python benchmarks/bench_scaling.py`. Machine: {machine()}.
-The step uses the dense path: one LU of the full Jacobian, then the Taylor orders (compiled).
+        write_section("Scaling", f"""## Scaling in H and in the number of gears (`benchmarks/bench_scaling.py`)
+
+Machine: {machine()}.
+These systems have no harmonic lattice (mesh fundamental), so the step takes the dense path: one
+LU of the full Jacobian, then the Taylor orders (compiled). Where the step is cheap, one kernel
+call chains several steps.
 
 {text}
 """)
+
+
+def n_guess(system):
+    return len(system.equations) * (2 * system.harmonics + 1)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,7 @@
 """ANM continuation: order independence, closed forms, consistency, compile-once, stops."""
 
+import importlib
+
 import numpy as np
 import pytest
 from scipy.optimize import brentq
@@ -110,6 +112,23 @@ def test_compiled_once_per_shape(duffing, duffing_branch):
     b = anm.continuation(s2, max_steps=5)
     assert len(b.steps) == 5
     assert dict(TRACES) == before, "a new parameter set of the same shape must not retrace"
+
+
+def test_chained_steps_equal_single_steps(duffing, duffing_branch, monkeypatch):
+    # several steps per kernel call (the default when steps are cheap) must trace the same
+    # branch as one step per call, the driver looking at every step itself
+    cont = importlib.import_module("anm.continuation")     # the module, not the function
+    monkeypatch.setattr(cont, "BATCH_TIME", 0.0)           # one step per call
+    single = anm.continuation(duffing)
+    assert len(single.steps) == len(duffing_branch.steps)
+    for a, b in zip(single.steps, duffing_branch.steps):
+        assert a.length == pytest.approx(b.length, rel=1e-12)
+        np.testing.assert_allclose(a.series, b.series, rtol=1e-9, atol=1e-12)
+    monkeypatch.setattr(cont, "BATCH_TIME", 1e9)           # as many as the kernel holds
+    capped = anm.continuation(duffing, max_steps=7)
+    assert len(capped.steps) == 7 and capped.status == "max_steps"
+    np.testing.assert_allclose(capped.points[-1], duffing_branch.steps[6].U_end, rtol=1e-9,
+                               atol=1e-12)
 
 
 def test_interrupt_keeps_the_steps_done(duffing):
