@@ -43,7 +43,7 @@ def per_step(system, **kw):
     measured from the first step's end to the last's, divided by the steps in between (the
     start point and the first kernel call, which runs one step, are outside it; later calls
     chain several steps, so one step's own time is not observable)."""
-    anm.continuation(system, **{**kw, "max_steps": 2})   # compile
+    anm.continuation(system, **kw)   # compile everything the run needs (its last step's too)
     times = []
     t0 = time.perf_counter()
     b = anm.continuation(system, callback=lambda _: times.append(time.perf_counter()), **kw)

@@ -52,12 +52,15 @@ CASES = {
              "omega 0.5 -> 1.6"),
     "gear": dict(
         system=ROOT / "systems" / "gear_pair_natural.yaml", H=30, ref=GEAR_REF,
-        section="Peers gear pair", title="Peers: the gear pair (thesis eq. 26)",
+        section="Peers gear pair", title="Peers: the gear pair (thesis eq. 26)", more_H=(60, 90),
         what="`systems/gear_pair_natural.yaml` at H = 30: x'' + 2 zeta x' + k(t) g(x) = F with "
              "the mesh stiffness k(t) of 8 harmonics of omega and the smoothed backlash g(x) = "
              "x + sqrt((x-1)^2 + 4 eta^2)/2 - sqrt((x+1)^2 + 4 eta^2)/2 (Table 1 data: zeta "
              "0.0706, F 0.473, eta 0.05), omega 0.3 -> 1.5; anm recasts the natural equation "
-             "itself (two square-root auxiliaries)"),
+             "itself (two square-root auxiliaries). The peers evaluate g(x(t)) on time "
+             "samples (AFT); anm's quadratic recast also truncates the auxiliaries "
+             "sqrt((x-+1)^2 + 4 eta^2) at H harmonics, so at equal H its lower fold is less "
+             "accurate (the rows at H = 60, 90 show the convergence)"),
 }
 TOL = 1e-4
 INSTALL_TIMEOUT = 900
@@ -170,8 +173,8 @@ def accurate(res: dict, ref) -> bool:
     return e is not None and max(map(abs, e)) <= TOL
 
 
-def time_anm(case: str, repeats: int) -> dict:
-    H = CASES[case]["H"]
+def time_anm(case: str, repeats: int, H: int | None = None) -> dict:
+    H = H or CASES[case]["H"]
     system = anm.load_system(CASES[case]["system"]).replace(harmonics=H)
     t0 = time.perf_counter()
     anm.continuation(system)
@@ -221,6 +224,13 @@ def run_case(case: str, args) -> str:
     rows = [("**anm**", getattr(anm, "__version__", "?"), H, "defaults (order 20, tol 1e-8)",
              ref["wall_s"], fmt_err(fold_errors(ref["folds"], ref_folds), ref["folds"]), "1",
              ref["notes"])]
+    for H2 in c.get("more_H", ()):
+        # the recast's auxiliaries are truncated at H harmonics too: more H for the same error
+        r2 = time_anm(case, args.repeats, H2)
+        rows.append(("**anm**", getattr(anm, "__version__", "?"), H2,
+                     "defaults (order 20, tol 1e-8)", r2["wall_s"],
+                     fmt_err(fold_errors(r2["folds"], ref_folds), r2["folds"]),
+                     f"{r2['wall_s'] / ref['wall_s']:.1f}", r2["notes"]))
 
     for name in args.peers:
         req, dist = PEERS[name]
@@ -268,7 +278,8 @@ def run_case(case: str, args) -> str:
              "default settings, then with tightened ones if a fold is missing or off by more "
              f"than {TOL:g}. Wall = the computation only, warm (second run) for peers that "
              "compile (pyHarm-os: numba; jaxcont: jax), cold for pure numpy/scipy peers; anm = "
-             f"median of {args.repeats} warm calls. Ratio = peer wall / anm wall.", "",
+             f"median of {args.repeats} warm calls. Ratio = peer wall / anm wall (anm at "
+             f"H = {H}).", "",
              "| peer | version | H | settings | wall (s) | fold error (upper / lower) | "
              "peer / anm | notes |",
              "|---|---|---|---|---|---|---|---|"]

@@ -16,6 +16,27 @@ import numpy as np
 
 DUFFING = dict(c=0.1, k=1.0, gamma=0.1, F=0.18, omega_start=0.5, omega_end=1.6)
 
+# The smoothed one-DOF gear pair of systems/gear_pair_natural.yaml (thesis eq. 26):
+#   x'' + 2 zeta x' + k(t) g(x) = F,   k(t) = 1 + dk/pi sum_{j=1..8} sin(j pi d)/j cos(j omega t),
+#   g(x) = x + sqrt((x-1)^2 + 4 eta^2)/2 - sqrt((x+1)^2 + 4 eta^2)/2   (smoothed backlash),
+# omega 0.3 -> 1.5 from the static-like solution x ~ x0 (g(x0) ~ F).
+GEAR = dict(zeta=0.0706, F=0.473, eta=0.05, d=0.7, dk=0.9091, omega_start=0.3, omega_end=1.5,
+            x0=1.47)
+GEAR_NK = 8  # harmonics of the mesh stiffness k(t)
+
+
+def gear_k(theta, xp=np):
+    """Mesh stiffness k at phase theta = omega t (xp: numpy or jax.numpy)."""
+    d, dk = GEAR["d"], GEAR["dk"]
+    return 1.0 + dk / np.pi * sum(np.sin(j * np.pi * d) / j * xp.cos(j * theta)
+                                  for j in range(1, GEAR_NK + 1))
+
+
+def gear_g(x, xp=np):
+    """Smoothed backlash (deadzone of half-width 1, smoothing eta) (xp: numpy or jax.numpy)."""
+    e2 = 4.0 * GEAR["eta"] ** 2
+    return x + 0.5 * xp.sqrt((x - 1.0) ** 2 + e2) - 0.5 * xp.sqrt((x + 1.0) ** 2 + e2)
+
 
 def folds_from_branch(omega, amp) -> list[float]:
     omega = np.asarray(omega, float)
