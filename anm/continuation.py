@@ -463,11 +463,12 @@ def continuation(system: System, *, progress: bool = False,
     status, message = "max_steps", f"stopped after max_steps = {settings.max_steps} steps"
     bar = _progress_bar(progress, settings)
     s0 = 0.0
+    starts = np.empty((64, hb.size))
 
     def take(series, a_max, ok, res, U_a, t_a):
         """Finish one kernel step (cut, correct, record); (status, message) if it ends the
         branch, else None, with U0 and t_prev moved to its end."""
-        nonlocal U0, t_prev, s0
+        nonlocal U0, t_prev, s0, starts
         if not ok:
             return "singular", (f"the Jacobian is singular at {settings.parameter} = "
                                 f"{U0[-1]:.10g} (a bifurcation point exactly on the step "
@@ -490,6 +491,9 @@ def continuation(system: System, *, progress: bool = False,
             step = dataclasses.replace(step, U_end=hb.expand(step.U_end), slots=hb.slots,
                                        full_size=hb.full_size)
         steps.append(step)
+        if len(steps) > len(starts):                    # the step starts, one row each
+            starts = np.concatenate([starts, np.empty_like(starts)])
+        starts[len(steps) - 1] = series[0]
         if callback is not None:
             callback(step)
         if bar is not None:
@@ -501,7 +505,7 @@ def continuation(system: System, *, progress: bool = False,
             return ("end" if end else "start"), (
                 f"reached {settings.parameter} = {U_end[-1]:.10g} "
                 f"({'the end' if end else 'back at the start'} of the range)")
-        if _returned(steps, U_end):
+        if _returned(steps, starts, U_end):
             return "closed", (f"the branch returned to a point it had already passed near "
                               f"{settings.parameter} = {U_end[-1]:.10g} (a closed loop: an "
                               "isola, or a loop entered at a branch point); stopped after one "
@@ -556,25 +560,25 @@ def continuation(system: System, *, progress: bool = False,
                              status=status, message=message, stats=stats, stride=hb.stride)
 
 
-def _returned(steps, U_end) -> bool:
+def _returned(steps, starts, U_end) -> bool:
     """Whether the branch runs again along a part it has already traced: the end point lies
     within half a step of an earlier step start (not among the last few) and the two tangents
-    point the same way."""
+    point the same way.  `starts`: the steps' start points (solved layout, like U_end), one row
+    per step."""
     if len(steps) < 8:
         return False
-    earlier = steps[:-4]
+    earlier = starts[:len(steps) - 4]
     # a start within half a step has its parameter within half a step: look only at those
-    lam = np.array([st.series[0, -1] for st in earlier])
-    near = np.flatnonzero(np.abs(lam - U_end[-1]) <= 0.5 * steps[-1].length)
+    near = np.flatnonzero(np.abs(earlier[:, -1] - U_end[-1]) <= 0.5 * steps[-1].length)
     if near.size == 0:
         return False
-    starts = np.array([earlier[i].series[0] for i in near])   # the solved layout, like U_end
-    d = np.linalg.norm(starts - U_end, axis=1)
-    k = int(near[np.argmin(d)])
-    if np.min(d) > 0.5 * min(earlier[k].length, steps[-1].length):
+    d = np.linalg.norm(earlier[near] - U_end, axis=1)
+    i = int(np.argmin(d))
+    k = int(near[i])
+    if d[i] > 0.5 * min(steps[k].length, steps[-1].length):
         return False
     t_now = horner(series_derivative(steps[-1].series), steps[-1].length)  # solved layout
-    t_then = earlier[k].series[1]
+    t_then = steps[k].series[1]
     cos = t_now @ t_then / (np.linalg.norm(t_now) * np.linalg.norm(t_then))
     return bool(cos > 0.99)
 

@@ -38,17 +38,21 @@ from anm.hbm import HarmonicBalance, jacobian_matrix  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def per_step(system, **kw):
-    """(branch, time per step, total time) of a warm continuation.  The time per step is
-    measured from the first step's end to the last's, divided by the steps in between (the
-    start point and the first kernel call, which runs one step, are outside it; later calls
-    chain several steps, so one step's own time is not observable)."""
+def per_step(system, repeats=1, **kw):
+    """(branch, time per step, total time) of a warm continuation, medians over `repeats`
+    runs.  The time per step is measured from the first step's end to the last's, divided by
+    the steps in between (the start point and the first kernel call, which runs one step, are
+    outside it; later calls chain several steps, so one step's own time is not observable)."""
     anm.continuation(system, **kw)   # compile everything the run needs (its last step's too)
-    times = []
-    t0 = time.perf_counter()
-    b = anm.continuation(system, callback=lambda _: times.append(time.perf_counter()), **kw)
-    total = time.perf_counter() - t0
-    return b, (times[-1] - times[0]) / (len(times) - 1), total
+    per, total = [], []
+    for _ in range(repeats):
+        times = []
+        t0 = time.perf_counter()
+        b = anm.continuation(system, callback=lambda _: times.append(time.perf_counter()),
+                             **kw)
+        total.append(time.perf_counter() - t0)
+        per.append((times[-1] - times[0]) / (len(times) - 1))
+    return b, statistics.median(per), statistics.median(total)
 
 
 def best_of(fn, repeat):
@@ -64,7 +68,7 @@ def case(level, full_steps):
     tr = gears.load_train(ROOT / "systems/trains/table1_pair.yaml")
     m = gears.model(tr, level=level, harmonics=400, fundamental="shaft")
     system = m.system
-    b, t_step, t_branch = per_step(system)
+    b, t_step, t_branch = per_step(system, repeats=7)
     qs = anm.build(system, system.continuation.parameter)
     hb = harmonic_balance(qs, 400)
     k = len(b.steps) // 2
@@ -126,7 +130,7 @@ def main(argv=None):
 
 Table 1 pair (`systems/trains/table1_pair.yaml`), `fundamental: shaft`, `harmonics: 400`
 (8 mesh harmonics, the thesis' setting), branch 1000-12000 rpm, order 20, tolerance 1e-8.
-Warm, in one process. Machine: {machine()}.
+Warm, in one process (the lattice branch: medians of 7 runs). Machine: {machine()}.
 
 Solver chosen (`solver: auto`), as the summary says: "{rows[-1]['solver']}".
 

@@ -168,6 +168,12 @@ def fold_errors(folds: list[float], ref) -> list[float] | None:
     return [f[0] - ref[0], f[1] - ref[1]]
 
 
+def max_error(folds, ref) -> float | None:
+    """The larger of the two fold errors (None unless both folds are there)."""
+    e = fold_errors(folds, ref)
+    return None if e is None else max(map(abs, e))
+
+
 def accurate(res: dict, ref) -> bool:
     e = fold_errors(res.get("folds", []), ref)
     return e is not None and max(map(abs, e)) <= TOL
@@ -223,14 +229,15 @@ def run_case(case: str, args) -> str:
         f"{ref['wall_s'] * 1e3:.1f} ms, folds {ref['folds']}")
     rows = [("**anm**", getattr(anm, "__version__", "?"), H, "defaults (order 20, tol 1e-8)",
              ref["wall_s"], fmt_err(fold_errors(ref["folds"], ref_folds), ref["folds"]), "1",
-             ref["notes"])]
+             ref["notes"], max_error(ref["folds"], ref_folds))]
     for H2 in c.get("more_H", ()):
         # the recast's auxiliaries are truncated at H harmonics too: more H for the same error
         r2 = time_anm(case, args.repeats, H2)
         rows.append(("**anm**", getattr(anm, "__version__", "?"), H2,
                      "defaults (order 20, tol 1e-8)", r2["wall_s"],
                      fmt_err(fold_errors(r2["folds"], ref_folds), r2["folds"]),
-                     f"{r2['wall_s'] / ref['wall_s']:.1f}", r2["notes"]))
+                     f"{r2['wall_s'] / ref['wall_s']:.1f}", r2["notes"],
+                     max_error(r2["folds"], ref_folds)))
 
     for name in args.peers:
         req, dist = PEERS[name]
@@ -242,7 +249,8 @@ def run_case(case: str, args) -> str:
             reason = "no driver script"
         if reason:
             log(f"SKIP {name}: {reason}")
-            rows.append((name, version, "-", "skipped", None, "-", "-", f"skipped: {reason}"))
+            rows.append((name, version, "-", "skipped", None, "-", "-", f"skipped: {reason}",
+                         None))
             continue
         log(f"[{case}] [{name}] {version}: running driver (default settings)")
         res = run_driver(py, name, case, "default")
@@ -256,7 +264,7 @@ def run_case(case: str, args) -> str:
             why = res.get("error") or res.get("skip")
             log(f"SKIP {name}: {why}")
             rows.append((name, version, "-", "failed" if "error" in res else "skipped", None,
-                         "-", "-", f"skipped: {why}"))
+                         "-", "-", f"skipped: {why}", None))
             continue
         e = fold_errors(res["folds"], ref_folds)
         settings = res.get("settings", "?")
@@ -268,7 +276,8 @@ def run_case(case: str, args) -> str:
         log(f"[{case}] [{name}] {settings}: wall {res['wall_s']:.3f} s, folds {res['folds']} -> "
             f"{fmt_err(e, res['folds'])}")
         rows.append((name, version, res.get("H", H), settings, res["wall_s"],
-                     fmt_err(e, res["folds"]), f"{res['wall_s'] / ref['wall_s']:.0f}", note))
+                     fmt_err(e, res["folds"]), f"{res['wall_s'] / ref['wall_s']:.0f}", note,
+                     max_error(res["folds"], ref_folds)))
 
     lines = [f"## {c['title']} (`benchmarks/bench_peers.py`)", "",
              f"Machine: {machine()}.", "",
@@ -279,14 +288,20 @@ def run_case(case: str, args) -> str:
              f"than {TOL:g}. Wall = the computation only, warm (second run) for peers that "
              "compile (pyHarm-os: numba; jaxcont: jax), cold for pure numpy/scipy peers; anm = "
              f"median of {args.repeats} warm calls. Ratio = peer wall / anm wall (anm at "
-             f"H = {H}).", "",
+             f"H = {H}); at equal accuracy = peer wall / the wall of the fastest anm row "
+             "whose two fold errors are both no larger than the peer's larger one.", "",
              "| peer | version | H | settings | wall (s) | fold error (upper / lower) | "
-             "peer / anm | notes |",
-             "|---|---|---|---|---|---|---|---|"]
-    for name, version, h, settings, wall, err, ratio, note in rows:
+             "peer / anm | peer / anm at equal accuracy | notes |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    ours = [(r[4], r[8]) for r in rows if r[0] == "**anm**" and r[8] is not None]
+    for name, version, h, settings, wall, err, ratio, note, emax in rows:
         w = "-" if wall is None else f"{wall:.3f}"
+        equal = "-"
+        if name != "**anm**" and emax is not None:
+            fits = [t for t, e in ours if e <= emax]
+            equal = f"{wall / min(fits):.0f}" if fits else "anm less accurate in these rows"
         lines.append(f"| {name} | {version} | {h} | {settings} | {w} | {err} | {ratio} | "
-                     f"{note.replace('|', '/')} |")
+                     f"{equal} | {note.replace('|', '/')} |")
     return "\n".join(lines)
 
 

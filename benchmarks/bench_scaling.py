@@ -15,6 +15,7 @@ included (up to --branch-max unknowns: beyond, a branch takes minutes).
 from __future__ import annotations
 
 import argparse
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -30,14 +31,18 @@ from anm import gears  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def step_time(system, steps=6):
+def step_time(system, steps=6, repeats=3):
     """(time per step, unknowns): the steps after the first of a short warm continuation (the
-    kernel chains several steps per call when they are cheap, so single steps are not timed)."""
+    kernel chains several steps per call when they are cheap, so single steps are not timed);
+    the median of `repeats` runs."""
     kw = dict(max_steps=steps)
     anm.continuation(system, **kw)                      # compile
-    times = []
-    b = anm.continuation(system, callback=lambda _: times.append(time.perf_counter()), **kw)
-    return (times[-1] - times[0]) / (len(times) - 1), b.points.shape[1]
+    per = []
+    for _ in range(repeats):
+        times = []
+        b = anm.continuation(system, callback=lambda _: times.append(time.perf_counter()), **kw)
+        per.append((times[-1] - times[0]) / (len(times) - 1))
+    return statistics.median(per), b.points.shape[1]
 
 
 def branch_time(system):
@@ -85,7 +90,8 @@ def main(argv=None):
     tr = gears.load_train(ROOT / "systems/trains/table1_pair.yaml")
 
     def measure(system):
-        per, n = step_time(system, steps=4 if n_guess(system) > 2500 else 6)
+        big = n_guess(system) > 2500
+        per, n = step_time(system, steps=4 if big else 6, repeats=1 if big else 3)
         br, steps = branch_time(system) if n <= args.branch_max else (None, None)
         return n, per, lu_time(n), br, steps
 
