@@ -52,7 +52,7 @@ CASES = {
              "omega 0.5 -> 1.6"),
     "gear": dict(
         system=ROOT / "systems" / "gear_pair_natural.yaml", H=30, ref=GEAR_REF,
-        section="Peers gear pair", title="Peers: the gear pair (thesis eq. 26)", more_H=(60, 90),
+        section="Peers gear pair", title="Peers: the gear pair (thesis eq. 26)", more_H=(60, 90, 120),
         what="`systems/gear_pair_natural.yaml` at H = 30: x'' + 2 zeta x' + k(t) g(x) = F with "
              "the mesh stiffness k(t) of 8 harmonics of omega and the smoothed backlash g(x) = "
              "x + sqrt((x-1)^2 + 4 eta^2)/2 - sqrt((x+1)^2 + 4 eta^2)/2 (Table 1 data: zeta "
@@ -60,7 +60,7 @@ CASES = {
              "itself (two square-root auxiliaries). The peers evaluate g(x(t)) on time "
              "samples (AFT); anm's quadratic recast also truncates the auxiliaries "
              "sqrt((x-+1)^2 + 4 eta^2) at H harmonics, so at equal H its lower fold is less "
-             "accurate (the rows at H = 60, 90 show the convergence)"),
+             "accurate (the rows at H = 60, 90, 120 show the convergence)"),
 }
 TOL = 1e-4
 INSTALL_TIMEOUT = 900
@@ -299,7 +299,9 @@ def run_case(case: str, args) -> str:
         equal = "-"
         if name != "**anm**" and emax is not None:
             fits = [t for t, e in ours if e <= emax]
-            equal = f"{wall / min(fits):.0f}" if fits else "anm less accurate in these rows"
+            r = wall / min(fits) if fits else None
+            equal = ("anm less accurate in these rows" if r is None
+                     else f"{r:.1f}" if r < 10 else f"{r:.0f}")
         lines.append(f"| {name} | {version} | {h} | {settings} | {w} | {err} | {ratio} | "
                      f"{equal} | {note.replace('|', '/')} |")
     return "\n".join(lines)
