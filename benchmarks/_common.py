@@ -33,6 +33,30 @@ def machine() -> str:
             f"{datetime.date.today().isoformat()}")
 
 
+def time_per_step(system, repeats=1, **kw):
+    """(branch, time per step, total time) of a warm continuation of `system` (`kw`: its
+    overrides), medians over `repeats` runs after one run that compiles everything the run
+    needs (its last step's Newton too).  The time per step is measured from the first step's
+    end to the last's, divided by the steps in between: the start point and the first kernel
+    call (one step) are outside it, and later calls chain several steps, so one step's own
+    time is not observable."""
+    import statistics
+    import time
+
+    import anm
+
+    anm.continuation(system, **kw)
+    per, total = [], []
+    for _ in range(repeats):
+        times = []
+        t0 = time.perf_counter()
+        b = anm.continuation(system, callback=lambda _: times.append(time.perf_counter()),
+                             **kw)
+        total.append(time.perf_counter() - t0)
+        per.append((times[-1] - times[0]) / (len(times) - 1))
+    return b, statistics.median(per), statistics.median(total)
+
+
 def write_section(name: str, body: str) -> None:
     """Replace (or append) the section `name` of RESULTS.md."""
     text = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n\nWritten by the scripts in `benchmarks/`; rerun them to refresh.\n"

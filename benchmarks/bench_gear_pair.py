@@ -30,29 +30,12 @@ import scipy.linalg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import anm  # noqa: E402
-from _common import machine, write_section  # noqa: E402
+from _common import machine, time_per_step, write_section  # noqa: E402
 from anm import gears  # noqa: E402
 from anm.continuation import harmonic_balance  # noqa: E402
 from anm.hbm import HarmonicBalance, jacobian_matrix  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def per_step(system, repeats=1, **kw):
-    """(branch, time per step, total time) of a warm continuation, medians over `repeats`
-    runs.  The time per step is measured from the first step's end to the last's, divided by
-    the steps in between (the start point and the first kernel call, which runs one step, are
-    outside it; later calls chain several steps, so one step's own time is not observable)."""
-    anm.continuation(system, **kw)   # compile everything the run needs (its last step's too)
-    per, total = [], []
-    for _ in range(repeats):
-        times = []
-        t0 = time.perf_counter()
-        b = anm.continuation(system, callback=lambda _: times.append(time.perf_counter()),
-                             **kw)
-        total.append(time.perf_counter() - t0)
-        per.append((times[-1] - times[0]) / (len(times) - 1))
-    return b, statistics.median(per), statistics.median(total)
 
 
 def best_of(fn, repeat):
@@ -68,7 +51,7 @@ def case(level, full_steps):
     tr = gears.load_train(ROOT / "systems/trains/table1_pair.yaml")
     m = gears.model(tr, level=level, harmonics=400, fundamental="shaft")
     system = m.system
-    b, t_step, t_branch = per_step(system, repeats=7)
+    b, t_step, t_branch = time_per_step(system, repeats=7)
     qs = anm.build(system, system.continuation.parameter)
     hb = harmonic_balance(qs, 400)
     k = len(b.steps) // 2
@@ -87,7 +70,7 @@ def case(level, full_steps):
                     np.asarray(b.steps[k].derivative(0.0))[None]])
     t_dense = best_of(lambda: scipy.linalg.lu_factor(Kf, check_finite=False), 2)
     del Kf
-    bf, t_full_step, _ = per_step(system, solver="full", max_steps=full_steps)
+    bf, t_full_step, _ = time_per_step(system, solver="full", max_steps=full_steps)
     return dict(level=level, n=hb.n, lattice=hb.size, full=full.size, steps=len(b.steps),
                 branch=t_branch, step=t_step, lu=t_lu, asm_lu=t_asm_lu, dense=t_dense,
                 full_step=t_full_step, solver=b.stats["solver"], status=b.status,

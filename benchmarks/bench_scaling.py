@@ -15,7 +15,6 @@ included (up to --branch-max unknowns: beyond, a branch takes minutes).
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -25,28 +24,14 @@ import scipy.linalg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import anm  # noqa: E402
-from _common import machine, write_section  # noqa: E402
+from _common import machine, time_per_step, write_section  # noqa: E402
 from anm import gears  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def step_time(system, steps=6, repeats=3):
-    """(time per step, unknowns): the steps after the first of a short warm continuation (the
-    kernel chains several steps per call when they are cheap, so single steps are not timed);
-    the median of `repeats` runs."""
-    kw = dict(max_steps=steps)
-    anm.continuation(system, **kw)                      # compile
-    per = []
-    for _ in range(repeats):
-        times = []
-        b = anm.continuation(system, callback=lambda _: times.append(time.perf_counter()), **kw)
-        per.append((times[-1] - times[0]) / (len(times) - 1))
-    return statistics.median(per), b.points.shape[1]
-
-
 def branch_time(system):
-    """(wall time, steps) of the whole warm branch (compiled by step_time before)."""
+    """(wall time, steps) of the whole warm branch (compiled by time_per_step before)."""
     t0 = time.perf_counter()
     b = anm.continuation(system)
     return time.perf_counter() - t0, len(b.steps)
@@ -91,7 +76,8 @@ def main(argv=None):
 
     def measure(system):
         big = n_guess(system) > 2500
-        per, n = step_time(system, steps=4 if big else 6, repeats=1 if big else 3)
+        b, per, _ = time_per_step(system, repeats=1 if big else 3, max_steps=4 if big else 6)
+        n = b.points.shape[1]
         br, steps = branch_time(system) if n <= args.branch_max else (None, None)
         return n, per, lu_time(n), br, steps
 
