@@ -42,6 +42,10 @@ from .system import ContinuationSettings, System
 #: Wall time one call of the step kernel aims at (it chains steps up to that; see continuation).
 BATCH_TIME = 0.05
 
+#: Launch the next kernel call from the kernel's own end point before the host has looked at
+#: the batch (kept only where the host ends the batch exactly there; see continuation).
+SPECULATE = True
+
 #: How many times each kernel has been traced (compiled); tests use it to prove no retracing.
 TRACES: collections.Counter = collections.Counter()
 
@@ -54,10 +58,13 @@ def anm_steps(ops: Operators, U0, t_prev, tolerance, max_step, residual_tol, lo,
     Each step starts where the previous one ended (U(a_max), the unit tangent there), as the
     driver would chain them.  The batch stops after a step that the driver must look at
     itself: not finite, a residual at the end above `residual_tol` (a Newton correction), or a
-    parameter range that may leave [lo, hi] (the boundary cut).  Returns (count, series
-    (capacity, N+1, size), a_max, ok, residual, U_end, unit tangent at the end), the first
-    `count` entries valid: one call and one transfer for many steps, so the fixed cost of a
-    call (dispatch, transfer, the driver's Python) is shared when steps are cheap.
+    parameter range that may leave [lo, hi] (the boundary cut).  Returns (count, clean, U_end,
+    tangent, series (capacity, N+1, size), a_max, ok, residual, U_end, unit tangent at the
+    end): the first `count` entries of the stacked outputs are valid; `clean` says that the
+    last step needs no driver work, and (U_end, tangent) are its end, where the next batch
+    starts (the driver launches it before it has looked at this one).  One call and one
+    transfer for many steps, so the fixed cost of a call (dispatch, transfer, the driver's
+    Python) is shared when steps are cheap.
     """
     TRACES["anm_steps"] += 1
     size = U0.shape[0]
@@ -80,8 +87,9 @@ def anm_steps(ops: Operators, U0, t_prev, tolerance, max_step, residual_tol, lo,
         out = tuple(o.at[i].set(v) for o, v in zip(out, step))
         return i + 1, ok & (res <= residual_tol) & inside, U_end, tangent, out
 
-    count, _, _, _, out = jax.lax.while_loop(cond, body, (0, True, U0, t_prev, out))
-    return (count, *out)
+    count, clean, U_end, tangent, out = jax.lax.while_loop(cond, body,
+                                                           (0, True, U0, t_prev, out))
+    return (count, clean, U_end, tangent, *out)
 
 
 def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
@@ -98,13 +106,14 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
     ut = U1 @ t
     series = jnp.zeros((order + 1, size)).at[0].set(U0).at[1].set(U1)
     # the orders' products involve only the terms with two unknown factors; their factor
-    # signals are kept per order: Sa[p] (first factors) and Sb[order + 1 - p] (second
-    # factors, reversed), so that sum_k Sa[k] * Sb[order + 1 - p + k] is the Cauchy product
+    # signals are kept per order, order last (the Cauchy sum then reduces a contiguous axis):
+    # Sa[..., p] (first factors) and Sb[..., order + 1 - p] (second factors, reversed), so
+    # that sum_k Sa[..., k] * Sb[..., order + 1 - p + k] is the Cauchy product
     # sum_{k=1}^{p-1} a_k b_{p-k} (orders 0 and >= p are zero in the buffers)
     ia, ib, Wq, Pq = ops.ia[ops.quad], ops.ib[ops.quad], ops.W[ops.quad], ops.P[:, ops.quad]
     S1 = signals(ops, U1, 0.0)
-    Sa = jnp.zeros((order + 1, *Wq.shape)).at[1].set(S1[ia])
-    Sb = jnp.zeros((2 * order + 2, *Wq.shape)).at[order].set(S1[ib])
+    Sa = jnp.zeros((*Wq.shape, order + 1)).at[..., 1].set(S1[ia])
+    Sb = jnp.zeros((*Wq.shape, 2 * order + 2)).at[..., order].set(S1[ib])
     ks = jnp.arange(order + 1)
     # anchors: Taylor series of B(a) = B(tau=0) and F(a) = f(B(a)) (see anm.recast.Auxiliary)
     _, B0 = anchor_values(ops, U0)
@@ -116,8 +125,9 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
     def body(p, carry):
         series, Sa, Sb, Bs, Fs = carry
         mask = ((ks >= 1) & (ks <= p - 1)).astype(U0.dtype)
-        partner = jax.lax.dynamic_slice_in_dim(Sb, order + 1 - p, order + 1, 0)
-        prod = jnp.sum(Sa * partner, axis=0)
+        partner = jax.lax.dynamic_slice_in_dim(Sb, order + 1 - p, order + 1, 2)
+        # (a matrix-vector product: faster than a sum over the last axis in XLA on CPU)
+        prod = ((Sa * partner).reshape(-1, order + 1) @ jnp.ones(order + 1)).reshape(Wq.shape)
         rhs = -(Pq @ (Wq * prod) @ ops.A.T).reshape(-1)
         anchored = ops.anc_row.shape[0] > 0            # static: no anchor work without them
         if anchored:
@@ -131,8 +141,8 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
             _, Bp = anchor_values(ops, Up)
             Bs, Fs = Bs.at[:, p].set(Bp), Fs.at[:, p].set(dF0 * Bp + rem)
         S = signals(ops, Up, 0.0)
-        return (series.at[p].set(Up), Sa.at[p].set(S[ia]), Sb.at[order + 1 - p].set(S[ib]),
-                Bs, Fs)
+        return (series.at[p].set(Up), Sa.at[..., p].set(S[ia]),
+                Sb.at[..., order + 1 - p].set(S[ib]), Bs, Fs)
 
     series, *_ = jax.lax.fori_loop(2, order + 1, body, (series, Sa, Sb, Bs, Fs))
     a_max = (tolerance / jnp.linalg.norm(series[order])) ** (1.0 / (order - 1))
@@ -523,26 +533,45 @@ def continuation(system: System, *, progress: bool = False,
         return None
 
     # several steps per kernel call when steps are cheap: as many as take about BATCH_TIME
-    # (measured on the previous call), so that progress and Ctrl-C stay responsive
+    # (measured on the previous call), so that progress and Ctrl-C stay responsive; the next
+    # call is launched from the kernel's own end point before the host looks at this batch
+    # (its steps' Python runs while the device computes), and kept if the host ends the batch
+    # exactly there (no cut, correction or stop): the same steps as one call at a time
     capacity = max(1, min(32, 2 ** 17 // ((settings.order + 1) * hb.size)))
-    limit = 1
+
+    def launch(U, t, n):
+        return anm_steps(hb.ops, U, t, settings.tolerance, settings.max_step,
+                         settings.residual_tol, lo, hi, n, order=settings.order,
+                         capacity=capacity)
+
     try:
-        while len(steps) < settings.max_steps:
+        pending, t_call = launch(U0, t_prev, 1), time.perf_counter()
+        while True:
+            count, clean, U_last, t_last, *batch = jax.device_get(pending)
+            count = int(count)
+            per_step = (time.perf_counter() - t_call) / max(count, 1)
+            limit = max(1, min(capacity, int(BATCH_TIME / per_step)))
+            ahead = min(limit, settings.max_steps - len(steps) - count)
+            speculative = None
+            if SPECULATE and clean and ahead > 0:
+                speculative = launch(pending[2], pending[3], ahead)
             t_call = time.perf_counter()
-            count, *batch = jax.device_get(anm_steps(
-                hb.ops, U0, t_prev, settings.tolerance, settings.max_step,
-                settings.residual_tol, lo, hi, min(limit, settings.max_steps - len(steps)),
-                order=settings.order, capacity=capacity))
             stop = None
-            for j in range(int(count)):
+            for j in range(count):
                 stop = take(*(b[j] for b in batch))
                 if stop is not None:
                     break
             if stop is not None:
                 status, message = stop
                 break
-            per_step = (time.perf_counter() - t_call) / max(int(count), 1)
-            limit = max(1, min(capacity, int(BATCH_TIME / per_step)))
+            if len(steps) >= settings.max_steps:
+                break
+            if (speculative is not None and np.array_equal(U0, U_last)
+                    and np.array_equal(t_prev, t_last)):
+                pending = speculative
+            else:
+                pending = launch(U0, t_prev, min(limit, settings.max_steps - len(steps)))
+                t_call = time.perf_counter()
     except KeyboardInterrupt:
         status, message = "interrupted", "interrupted by the user; the branch so far is kept"
     except Exception as exc:  # noqa: BLE001 - never lose the steps already computed

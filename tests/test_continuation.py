@@ -115,15 +115,28 @@ def test_compiled_once_per_shape(duffing, duffing_branch):
 
 
 def test_chained_steps_equal_single_steps(duffing, duffing_branch, monkeypatch):
-    # several steps per kernel call (the default when steps are cheap) must trace the same
-    # branch as one step per call, the driver looking at every step itself
+    # several steps per kernel call (the default when steps are cheap), and the next call
+    # launched before the host has looked at a batch, must trace the same branch as one step
+    # per call, the driver looking at every step before it starts the next
     cont = importlib.import_module("anm.continuation")     # the module, not the function
     monkeypatch.setattr(cont, "BATCH_TIME", 0.0)           # one step per call
+    monkeypatch.setattr(cont, "SPECULATE", False)
     single = anm.continuation(duffing)
     assert len(single.steps) == len(duffing_branch.steps)
     for a, b in zip(single.steps, duffing_branch.steps):
         assert a.length == pytest.approx(b.length, rel=1e-12)
         np.testing.assert_allclose(a.series, b.series, rtol=1e-9, atol=1e-12)
+    # one step per call, launched ahead: the launches ahead are kept (about one call a step,
+    # not two), and the steps are the same
+    monkeypatch.setattr(cont, "SPECULATE", True)
+    launches = []
+    kernel = cont.anm_steps
+    monkeypatch.setattr(cont, "anm_steps", lambda *a, **k: launches.append(1) or kernel(*a, **k))
+    ahead = anm.continuation(duffing)
+    assert len(ahead.steps) == len(single.steps) and len(launches) <= len(ahead.steps) + 2
+    for a, b in zip(ahead.steps, single.steps):
+        np.testing.assert_allclose(a.series, b.series, rtol=1e-13, atol=1e-15)
+    monkeypatch.setattr(cont, "anm_steps", kernel)
     monkeypatch.setattr(cont, "BATCH_TIME", 1e9)           # as many as the kernel holds
     capped = anm.continuation(duffing, max_steps=7)
     assert len(capped.steps) == 7 and capped.status == "max_steps"
