@@ -64,6 +64,14 @@ def case(level, full_steps):
     lu(K)
     t_lu = best_of(lambda: lu(K), 200)
     t_asm_lu = best_of(lambda: lu(assemble(hb.ops, U, t)), 200)
+    # the back-substitutions a step cannot avoid: the tangent's and one per Taylor order
+    # (order + 1 - 1 of them), chained as in the kernel, with that LU
+    order = system.continuation.order
+    solves = jax.jit(lambda f, b: jax.lax.fori_loop(
+        0, order, lambda i, x: jax.scipy.linalg.lu_solve(f, x) * 1e-3, b))
+    factors = lu(K)
+    solves(factors, U)
+    t_solves = best_of(lambda: solves(factors, U), 200)
     # the dense path on the same problem
     full = HarmonicBalance.build(qs, 400)
     Kf = np.vstack([np.asarray(jax.jit(jacobian_matrix)(full.ops, jnp.asarray(b.points[k]))),
@@ -72,7 +80,8 @@ def case(level, full_steps):
     del Kf
     bf, t_full_step, _ = time_per_step(system, solver="full", max_steps=full_steps)
     return dict(level=level, n=hb.n, lattice=hb.size, full=full.size, steps=len(b.steps),
-                branch=t_branch, step=t_step, lu=t_lu, asm_lu=t_asm_lu, dense=t_dense,
+                branch=t_branch, step=t_step, lu=t_lu, asm_lu=t_asm_lu, solves=t_solves,
+                order=order, dense=t_dense,
                 full_step=t_full_step, solver=b.stats["solver"], status=b.status,
                 folds=[round(float(m.rpm(f["param"]))) for f in b.folds()])
 
@@ -90,16 +99,19 @@ def main(argv=None):
         rows.append(r)
     head = ("| model | unknowns | HBM unknowns: lattice / full | ANM steps | branch 1000-12000 rpm "
             "[s] | per step [ms] | LU of the lattice [J; t] [ms] | assembly + LU [ms] | step / "
-            "LU | step / (assembly + LU) | dense path: per step [s] | one dense LU of the full "
-            "Jacobian [s] | dense LU / step | dense step / step |")
-    lines = [head, "|" + "---|" * 14]
+            f"LU | step / (assembly + LU) | the step's {rows[0]['order']} back-substitutions [ms] | "
+            "step / "
+            "(assembly + LU + back-substitutions) | dense path: per step [s] | one dense LU of "
+            "the full Jacobian [s] | dense LU / step | dense step / step |")
+    lines = [head, "|" + "---|" * 16]
     for r in rows:
         name = {"torsional": "torsional (1 DOF)", "lateral": "4-DOF (eq. 34)"}[r["level"]]
         lines.append(
             f"| {name} | {r['n']} | {r['lattice']} / {r['full']} | {r['steps']} | "
             f"{r['branch']:.2f} | {1e3 * r['step']:.2f} | {1e3 * r['lu']:.3f} | "
             f"{1e3 * r['asm_lu']:.3f} | {r['step'] / r['lu']:.1f} | "
-            f"{r['step'] / r['asm_lu']:.1f} | {r['full_step']:.2f} | {r['dense']:.2f} | "
+            f"{r['step'] / r['asm_lu']:.1f} | {1e3 * r['solves']:.3f} | "
+            f"{r['step'] / (r['asm_lu'] + r['solves']):.2f} | {r['full_step']:.2f} | {r['dense']:.2f} | "
             f"**{r['dense'] / r['step']:.0f}** | {r['full_step'] / r['step']:.0f} |")
     table = "\n".join(lines)
     print(table)
@@ -107,28 +119,36 @@ def main(argv=None):
     print("folds [rpm]:", folds)
     if args.no_write:
         return
-    within = (", within 2 times" if rows[-1]["step"] <= 2 * rows[-1]["asm_lu"]
-              else ", not within 2 times")
+    r = rows[-1]
+    floor = r["asm_lu"] + r["solves"]
     write_section("Gear pair H = 400", f"""## The thesis' gear pair at 400 shaft harmonics (`benchmarks/bench_gear_pair.py`)
 
 Table 1 pair (`systems/trains/table1_pair.yaml`), `fundamental: shaft`, `harmonics: 400`
-(8 mesh harmonics, the thesis' setting), branch 1000-12000 rpm, order 20, tolerance 1e-8.
+(8 mesh harmonics, the thesis' setting), branch 1000-12000 rpm, order {r['order']}, tolerance 1e-8.
 Warm, in one process (the lattice branch: medians of 7 runs). Machine: {machine()}.
 
-Solver chosen (`solver: auto`), as the summary says: "{rows[-1]['solver']}".
+Solver chosen (`solver: auto`), as the summary says: "{r['solver']}".
 
 {table}
 
 Reading: every excitation is a mesh harmonic, so the harmonics that are not multiples of 50 stay
 exactly zero on the branch and the Jacobian is block diagonal by residue classes mod 50; the
-ANM step needs only the class-0 block. A step is then **{rows[-1]['dense'] / rows[-1]['step']:.0f}
-times** below one dense LU of the full 4-DOF Jacobian and {rows[-1]['full_step'] / rows[-1]['step']:.0f}
-times below a step of the dense path. It is {rows[-1]['step'] / rows[-1]['asm_lu']:.1f} times
-the assembly and factorisation of that block{within}: at {rows[-1]['lattice']}
-unknowns the LU is a fraction of a millisecond and the fixed costs of a step weigh (the 19
-Taylor orders' back-substitutions and products, tens of microseconds each in XLA on this CPU;
-the driver's share is small, as one kernel call chains the steps of about 50 ms). On the dense path the step is {rows[-1]['full_step'] / rows[-1]['dense']:.2f}
-dense LUs. Folds [rpm]: {folds}.
+ANM step needs only the class-0 block. A step is then **{r['dense'] / r['step']:.0f}
+times** below one dense LU of the full 4-DOF Jacobian and {r['full_step'] / r['step']:.0f}
+times below a step of the dense path. It is {r['step'] / r['lu']:.1f} times the LU of that block
+and {r['step'] / r['asm_lu']:.1f} times its assembly and LU: at {r['lattice']} unknowns the LU is
+a fraction of a millisecond, and the {r['order']} back-substitutions that a step of order
+{r['order']} needs (the tangent's and one per Taylor order, each waiting for the one before)
+cost as much as the LU: {1e3 * r['solves']:.2f} ms with the kernel's own LAPACK triangular
+solves, timed alone. Assembly, LU and back-substitutions are
+{1e3 * floor:.2f} ms; the whole step is {r['step'] / floor:.2f} times that (the products of the
+orders, the end point's residual, the driver's share). A step within 2 LUs is therefore out
+of reach at this size: one back-substitution takes {1e6 * r['solves'] / r['order']:.0f} us
+against {1e6 * r['lu']:.0f} us for the LU (LAPACK's triangular solves with one right-hand side
+run far below their flop rate), so the {r['order']} of them and the assembly alone exceed one
+LU. It would take triangular solves several times faster, or a much lower order (more steps
+per branch). On the dense path the step is {r['full_step'] / r['dense']:.2f} dense LUs.
+Folds [rpm]: {folds}.
 """)
 
 
