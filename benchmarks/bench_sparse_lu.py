@@ -1,0 +1,154 @@
+"""Would a sparse LU beat the dense path?  SuperLU against the dense LU on our Jacobians.
+
+For the systems that take the dense path (no harmonic lattice): the pump, gear chains, the
+gear pair at the mesh fundamental.  The step matrix [J; t] at a branch point is factored by
+`scipy.linalg.lu_factor` (dense LAPACK) and by `scipy.sparse.linalg.splu` (SuperLU, COLAMD
+ordering), each then solving the order+1 systems a step of order 20 needs.  Measured side by
+side in one process; the sparse times include neither the conversion to CSC nor a host round
+trip, so they favour the sparse path.
+
+    python benchmarks/bench_sparse_lu.py [--no-write]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import scipy.linalg
+import scipy.sparse
+import scipy.sparse.linalg
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import anm  # noqa: E402
+from _common import machine, write_section  # noqa: E402
+from anm import gears, pump  # noqa: E402
+from anm.continuation import harmonic_balance, solve_start  # noqa: E402
+from anm.hbm import jacobian_matrix  # noqa: E402
+from bench_scaling import chain  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+SOLVES = 20          # the back-substitutions of a step of order 20
+
+
+def best(fn, repeat=3):
+    ts = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return min(ts)
+
+
+def step_matrix(system, U=None):
+    s = system.continuation
+    hb = harmonic_balance(anm.build(system, s.parameter), system.harmonics, s.solver,
+                          system.initial_guess)
+    if U is None:
+        U, _ = solve_start(hb, s, system.initial_guess, None)
+    J = np.asarray(jax.jit(jacobian_matrix)(hb.ops, jnp.asarray(U)))
+    # the border the step uses: the unit tangent there (J t = 0), a dense row
+    e = np.zeros(hb.size)
+    e[-1] = 1.0
+    t = np.linalg.solve(np.vstack([J, e[None]]), e)
+    return hb, np.vstack([J, t[None] / np.linalg.norm(t)])
+
+
+def measure(name, hb, K):
+    n = K.shape[0]
+    b = np.random.default_rng(0).normal(size=n)
+    t_dense = best(lambda: scipy.linalg.lu_factor(K, check_finite=False))
+    f = scipy.linalg.lu_factor(K, check_finite=False)
+    t_dsolve = best(lambda: [scipy.linalg.lu_solve(f, b, check_finite=False)
+                             for _ in range(SOLVES)]) / SOLVES
+    Ks = scipy.sparse.csc_matrix(K)
+    t_sparse = best(lambda: scipy.sparse.linalg.splu(Ks, permc_spec="COLAMD"))
+    sf = scipy.sparse.linalg.splu(Ks, permc_spec="COLAMD")
+    t_ssolve = best(lambda: [sf.solve(b) for _ in range(SOLVES)]) / SOLVES
+    err = np.linalg.norm(K @ sf.solve(b) - b) / np.linalg.norm(b)
+    # bordering instead: the square J without the column c where the tangent is largest (regular
+    # at regular points and simple folds), its SuperLU, and one more solve (J_c^-1 J[:, c]) to
+    # eliminate the tangent row
+    c = int(np.argmax(np.abs(K[-1])))
+    Jc = scipy.sparse.csc_matrix(np.delete(K[:-1], c, axis=1))
+    t_border = best(lambda: scipy.sparse.linalg.splu(Jc, permc_spec="COLAMD"))
+    bf = scipy.sparse.linalg.splu(Jc, permc_spec="COLAMD")
+    t_bsolve = best(lambda: [bf.solve(b[:-1]) for _ in range(SOLVES)]) / SOLVES
+    dense = t_dense + SOLVES * t_dsolve
+    sparse = t_sparse + SOLVES * t_ssolve
+    border = t_border + (SOLVES + 1) * t_bsolve
+    return dict(name=name, n=n, density=Ks.nnz / n**2, fill=(sf.L.nnz + sf.U.nnz) / Ks.nnz,
+                bfill=(bf.L.nnz + bf.U.nnz) / Jc.nnz, t_dense=t_dense, t_sparse=t_sparse,
+                t_dsolve=t_dsolve, t_ssolve=t_ssolve, dense=dense, sparse=sparse,
+                border=border, err=err)
+
+
+def cases():
+    for g in (9, 17):
+        yield f"chain of {g} gears (torsional, H = 8)", chain(g), None
+    tr = gears.load_train(ROOT / "systems/trains/table1_pair.yaml")
+    yield ("gear pair (Table 1, torsional, mesh fundamental, H = 100)",
+           gears.model(tr, level="torsional", harmonics=100).system, None)
+    pm = pump.PumpModel(pump.load(ROOT / "systems/pump/axial_piston_9.yaml"), 100e5)
+    # the pump's start needs an RK4 steady state; the sparsity pattern and the costs do not
+    # depend on the point, so a random one serves
+    yield "axial piston pump (100 bar)", pm.system, "random"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--no-write", action="store_true")
+    args = ap.parse_args(argv)
+    rows = []
+    for name, system, start in cases():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            hb, K = step_matrix(system) if start is None else step_matrix(
+                system, np.random.default_rng(1).normal(size=harmonic_balance(
+                    anm.build(system, system.continuation.parameter), system.harmonics).size))
+        r = measure(name, hb, K)
+        print(r, flush=True)
+        rows.append(r)
+    lines = ["| system | unknowns | nonzeros | SuperLU fill (L + U) / nonzeros: [J; t] / J "
+             "bordered | dense LU [ms] | SuperLU [ms] | one dense solve [ms] | one SuperLU "
+             f"solve [ms] | LU + {SOLVES} solves: dense [ms] | SuperLU of [J; t] [ms] | "
+             "SuperLU bordered [ms] | dense / SuperLU of [J; t] | dense / SuperLU bordered |",
+             "|" + "---|" * 13]
+    for r in rows:
+        lines.append(f"| {r['name']} | {r['n']} | {100 * r['density']:.1f} % | {r['fill']:.1f} / "
+                     f"{r['bfill']:.1f} | {1e3 * r['t_dense']:.1f} | {1e3 * r['t_sparse']:.1f} | "
+                     f"{1e3 * r['t_dsolve']:.2f} | {1e3 * r['t_ssolve']:.2f} | "
+                     f"{1e3 * r['dense']:.1f} | {1e3 * r['sparse']:.1f} | "
+                     f"{1e3 * r['border']:.1f} | {r['dense'] / r['sparse']:.2f} | "
+                     f"{r['dense'] / r['border']:.2f} |")
+    table = "\n".join(lines)
+    print(table)
+    if args.no_write:
+        return
+    best_gain = max(r["dense"] / r["sparse"] for r in rows)
+    write_section("Sparse LU", f"""## Sparse LU against the dense path (`benchmarks/bench_sparse_lu.py`)
+
+The systems without a harmonic lattice take the dense path. Would SuperLU
+(`scipy.sparse.linalg.splu`, COLAMD) do better on their step matrix [J; t]? Both on the host, in
+one process, the same matrix at a branch point; the sparse side is not charged for the
+conversion to CSC or the host round trip the compiled kernel would need.
+Machine: {machine()}.
+
+{table}
+
+Reading: the harmonic balance fills each coupled pair of unknowns with a dense block of
+(2H+1)^2 (a time-varying coefficient couples all harmonics), and SuperLU's fill-in brings the
+factors back near dense: at best {best_gain:.1f} times faster over a step's LU and solves, before
+the conversion and round trip it was not charged for. The dense path, compiled and
+device-agnostic, stays the one `solver: auto` takes for these systems.
+""")
+
+
+if __name__ == "__main__":
+    main()
