@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from .system import SOLVERS
 
 EXIT_INPUT = 2
 
@@ -32,9 +33,11 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--harmonics", type=int, help="override `harmonics`")
     c.add_argument("--order", type=int, help="override the series order")
     c.add_argument("--max-steps", type=int, help="override `max_steps`")
-    c.add_argument("--solver", choices=["auto", "full"],
+    c.add_argument("--solver", choices=list(SOLVERS),
                    help="override `solver`: auto (default) solves only the harmonic lattice of "
-                        "the excitation where it applies, full every harmonic")
+                        "the excitation where it applies, and takes a sparse LU for large "
+                        "block-sparse systems; full every harmonic (dense LU); sparse every "
+                        "harmonic with a sparse LU")
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
     c.add_argument("--no-stability", action="store_true",
                    help="skip the Floquet multipliers (Hill's method) at the points")

@@ -37,6 +37,7 @@ from .hbm import (HarmonicBalance, Operators, anchor_function, anchor_values,
                   jacobian_matrix, lattice, relative_residual, residual, signals,
                   slot_harmonics)
 from .quadratic import build
+from .sparse import SPARSE_MAX_DENSITY, SPARSE_MIN_SIZE, BorderedLU
 from .system import ContinuationSettings, System
 
 #: Wall time one call of the step kernel aims at (it chains steps up to that; see continuation).
@@ -105,46 +106,78 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
     U1 = t / jnp.linalg.norm(t)
     ut = U1 @ t
     series = jnp.zeros((order + 1, size)).at[0].set(U0).at[1].set(U1)
-    # the orders' products involve only the terms with two unknown factors; their factor
-    # signals are kept per order, order last (the Cauchy sum then reduces a contiguous axis):
-    # Sa[..., p] (first factors) and Sb[..., order + 1 - p] (second factors, reversed), so
-    # that sum_k Sa[..., k] * Sb[..., order + 1 - p + k] is the Cauchy product
-    # sum_{k=1}^{p-1} a_k b_{p-k} (orders 0 and >= p are zero in the buffers)
-    ia, ib, Wq, Pq = ops.ia[ops.quad], ops.ib[ops.quad], ops.W[ops.quad], ops.P[:, ops.quad]
+
+    def body(p, carry):
+        series, state = carry
+        rhs, rem = _order_rhs(ops, state, p, order)
+        z = lu_solve(lu, rhs)
+        Up = z - (U1 @ z) / ut * t
+        return series.at[p].set(Up), _order_push(ops, state, Up, rem, p, order)
+
+    state = _recursion_start(ops, U0, U1, order)
+    series, _ = jax.lax.fori_loop(2, order + 1, body, (series, state))
+    return (series, *_series_end(ops, series, ut, tolerance, max_step, order))
+
+
+# The order recursion, shared by the compiled kernel (anm_series, dense LU) and the host step
+# of the sparse solver (_sparse_series): K U_p = rhs_p, then U_p -= (U1 . U_p / U1 . t) t.
+
+def _recursion_start(ops: Operators, U0, U1, order: int):
+    """State of the order recursion once orders 0 and 1 are known.
+
+    The orders' products involve only the terms with two unknown factors; their factor
+    signals are kept per order, order last (the Cauchy sum then reduces a contiguous axis):
+    Sa[..., p] (first factors) and Sb[..., order + 1 - p] (second factors, reversed), so that
+    sum_k Sa[..., k] * Sb[..., order + 1 - p + k] is the Cauchy product sum_{k=1}^{p-1}
+    a_k b_{p-k} (orders 0 and >= p are zero in the buffers).  Anchors: Taylor series of
+    B(a) = B(tau=0) and F(a) = f(B(a)) (see anm.recast.Auxiliary).
+    """
+    ia, ib, Wq = ops.ia[ops.quad], ops.ib[ops.quad], ops.W[ops.quad]
     S1 = signals(ops, U1, 0.0)
     Sa = jnp.zeros((*Wq.shape, order + 1)).at[..., 1].set(S1[ia])
     Sb = jnp.zeros((*Wq.shape, 2 * order + 2)).at[..., order].set(S1[ib])
-    ks = jnp.arange(order + 1)
-    # anchors: Taylor series of B(a) = B(tau=0) and F(a) = f(B(a)) (see anm.recast.Auxiliary)
     _, B0 = anchor_values(ops, U0)
     F0, dF0 = anchor_function(ops, B0)
     _, B1 = anchor_values(ops, U1)
     Bs = jnp.zeros((B0.shape[0], order + 1)).at[:, 0].set(B0).at[:, 1].set(B1)
     Fs = jnp.zeros_like(Bs).at[:, 0].set(F0).at[:, 1].set(dF0 * B1)
+    return Sa, Sb, Bs, Fs, dF0
 
-    def body(p, carry):
-        series, Sa, Sb, Bs, Fs = carry
-        mask = ((ks >= 1) & (ks <= p - 1)).astype(U0.dtype)
-        partner = jax.lax.dynamic_slice_in_dim(Sb, order + 1 - p, order + 1, 2)
-        # (a matrix-vector product: faster than a sum over the last axis in XLA on CPU)
-        prod = ((Sa * partner).reshape(-1, order + 1) @ jnp.ones(order + 1)).reshape(Wq.shape)
-        rhs = -(Pq @ (Wq * prod) @ ops.A.T).reshape(-1)
-        anchored = ops.anc_row.shape[0] > 0            # static: no anchor work without them
-        if anchored:
-            rem = anchor_remainder(ops, p, Bs, Fs, mask, ks, order)
-            rhs = rhs.at[ops.anc_row].set(rem)
-        if ops.ph_row.shape[0]:
-            rhs = rhs.at[ops.ph_row].set(0.0)
-        z = lu_solve(lu, jnp.concatenate([rhs, jnp.zeros(1)]))
-        Up = z - (U1 @ z) / ut * t
-        if anchored:
-            _, Bp = anchor_values(ops, Up)
-            Bs, Fs = Bs.at[:, p].set(Bp), Fs.at[:, p].set(dF0 * Bp + rem)
-        S = signals(ops, Up, 0.0)
-        return (series.at[p].set(Up), Sa.at[..., p].set(S[ia]),
-                Sb.at[..., order + 1 - p].set(S[ib]), Bs, Fs)
 
-    series, *_ = jax.lax.fori_loop(2, order + 1, body, (series, Sa, Sb, Bs, Fs))
+def _order_rhs(ops: Operators, state, p, order: int):
+    """[-sum_{k=1}^{p-1} Q(U_k, U_{p-k}); 0] (the anchors' and phase rows set), and the
+    anchors' remainder at order p."""
+    Sa, Sb, Bs, Fs, _ = state
+    Wq, Pq = ops.W[ops.quad], ops.P[:, ops.quad]
+    partner = jax.lax.dynamic_slice_in_dim(Sb, order + 1 - p, order + 1, 2)
+    # (a matrix-vector product: faster than a sum over the last axis in XLA on CPU)
+    prod = ((Sa * partner).reshape(-1, order + 1) @ jnp.ones(order + 1)).reshape(Wq.shape)
+    rhs = -(Pq @ (Wq * prod) @ ops.A.T).reshape(-1)
+    rem = jnp.zeros(0)
+    if ops.anc_row.shape[0]:                           # static: no anchor work without them
+        ks = jnp.arange(order + 1)
+        mask = ((ks >= 1) & (ks <= p - 1)).astype(rhs.dtype)
+        rem = anchor_remainder(ops, p, Bs, Fs, mask, ks, order)
+        rhs = rhs.at[ops.anc_row].set(rem)
+    if ops.ph_row.shape[0]:
+        rhs = rhs.at[ops.ph_row].set(0.0)
+    return jnp.concatenate([rhs, jnp.zeros(1)]), rem
+
+
+def _order_push(ops: Operators, state, Up, rem, p, order: int):
+    """The recursion's state with order p (U_p) added."""
+    Sa, Sb, Bs, Fs, dF0 = state
+    if ops.anc_row.shape[0]:
+        _, Bp = anchor_values(ops, Up)
+        Bs, Fs = Bs.at[:, p].set(Bp), Fs.at[:, p].set(dF0 * Bp + rem)
+    S = signals(ops, Up, 0.0)
+    ia, ib = ops.ia[ops.quad], ops.ib[ops.quad]
+    return Sa.at[..., p].set(S[ia]), Sb.at[..., order + 1 - p].set(S[ib]), Bs, Fs, dF0
+
+
+def _series_end(ops: Operators, series, ut, tolerance, max_step, order: int):
+    """(a_max, ok, relative residual at the end, U(a_max), unit tangent there) of a series."""
+    ks = jnp.arange(order + 1)
     a_max = (tolerance / jnp.linalg.norm(series[order])) ** (1.0 / (order - 1))
     a_max = jnp.minimum(a_max, max_step)
     ok = jnp.all(jnp.isfinite(series)) & jnp.isfinite(ut)
@@ -152,7 +185,49 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
     U_end = powers @ series                     # directly, as accurate as Horner here
     tangent = (ks[1:] * powers[:-1]) @ series[1:]
     tangent = tangent / jnp.linalg.norm(tangent)
-    return series, a_max, ok, relative_residual(ops, U_end), U_end, tangent
+    return a_max, ok, relative_residual(ops, U_end), U_end, tangent
+
+
+@functools.partial(jax.jit, static_argnames="order")
+def _host_start(ops: Operators, U0, U1, order: int):
+    state = _recursion_start(ops, U0, U1, order)
+    return state, _order_rhs(ops, state, 2, order)
+
+
+@functools.partial(jax.jit, static_argnames="order")
+def _host_next(ops: Operators, state, Up, rem, p, order: int):
+    state = _order_push(ops, state, Up, rem, p, order)
+    return state, _order_rhs(ops, state, p + 1, order)
+
+
+_host_end = jax.jit(_series_end, static_argnames="order")
+
+
+def sparse_series(hb: HarmonicBalance, U0, t_prev, tolerance, max_step, order: int):
+    """One ANM step as :func:`anm_series`, with a sparse LU on the host (anm.sparse): the
+    Jacobian is assembled and the orders' products computed by compiled functions, the
+    factorisation and back-substitutions by SuperLU, the order loop in Python (its overhead is
+    small against the LU of the large systems this solver is for).  Returns numpy arrays."""
+    TRACES["sparse_series"] += 1
+    ops = hb.ops
+    U0 = np.asarray(U0, dtype=float)
+    lu = BorderedLU(hb.jacobian_pattern.matrix(ops, U0), t_prev)
+    e = np.zeros(hb.size)
+    e[-1] = 1.0
+    t = lu.solve(e)
+    U1 = t / np.linalg.norm(t)
+    ut = U1 @ t
+    series = np.zeros((order + 1, hb.size))
+    series[0], series[1] = U0, U1
+    state, (rhs, rem) = _host_start(ops, U0, U1, order)
+    for p in range(2, order + 1):
+        z = lu.solve(np.asarray(rhs))
+        series[p] = z - (U1 @ z) / ut * t
+        if p < order:
+            state, (rhs, rem) = _host_next(ops, state, series[p], rem, p, order)
+    a_max, ok, res, U_end, tangent = jax.device_get(_host_end(ops, series, ut, tolerance,
+                                                              max_step, order))
+    return series, a_max, ok, res, U_end, tangent
 
 
 def anchor_remainder(ops: Operators, p, Bs, Fs, mask, ks, order):
@@ -317,14 +392,31 @@ def _full_vector(qs, H: int, U, what: str) -> np.ndarray:
     return U
 
 
-def solver_summary(hb: HarmonicBalance) -> str:
+def linear_solver(hb: HarmonicBalance, solver: str = "auto") -> str:
+    """How the steps factor their matrix: "sparse" (anm.sparse: SuperLU on the host, bordered)
+    for `solver: sparse`, and for "auto" where the system has at least SPARSE_MIN_SIZE unknowns
+    and at most SPARSE_MAX_DENSITY of its Jacobian's entries are structurally nonzero; else
+    "dense" (the compiled kernel's LU)."""
+    if solver == "sparse":
+        return "sparse"
+    if solver != "auto" or hb.size < SPARSE_MIN_SIZE:
+        return "dense"
+    return "sparse" if hb.jacobian_pattern.density <= SPARSE_MAX_DENSITY else "dense"
+
+
+def solver_summary(hb: HarmonicBalance, linear: str = "dense") -> str:
     """One line saying how the steps are solved (for summaries and the HDF5 file)."""
     full = hb.full_size
+    if linear == "sparse":
+        lu = (f"sparse LU (SuperLU, bordered) of {hb.size} unknowns, "
+              f"{100 * hb.jacobian_pattern.density:.1f} % of the Jacobian nonzero")
+    else:
+        lu = f"dense LU of {hb.size} unknowns"
     if hb.stride == 1:
-        return f"dense LU of the full Jacobian ({full} unknowns)"
+        return (f"dense LU of the full Jacobian ({full} unknowns)" if linear == "dense"
+                else f"{lu}: every harmonic")
     return (f"harmonic lattice of {hb.stride}: harmonics 0, {hb.stride}, ..., "
-            f"{hb.stride * hb.H} solved, the others exactly zero; dense LU of "
-            f"{hb.size} unknowns instead of {full}")
+            f"{hb.stride * hb.H} solved, the others exactly zero; {lu} instead of {full}")
 
 
 def solve_start(hb: HarmonicBalance, settings: ContinuationSettings, guess=None,
@@ -460,6 +552,7 @@ def continuation(system: System, *, progress: bool = False,
                       "the start point converges to (typically an equilibrium)",
                       stacklevel=2)
     wall0 = time.perf_counter()
+    linear = linear_solver(hb, settings.solver)
     U0, start_iters = solve_start(hb, settings, system.initial_guess, U_start)
 
     lo, hi = sorted((settings.start, settings.end))
@@ -469,7 +562,7 @@ def continuation(system: System, *, progress: bool = False,
     t_prev[-1] = direction
     steps: list[Step] = []
     stats = {"newton_corrections": 0, "newton_iterations": 0, "start_newton_iterations":
-             start_iters, "solver": solver_summary(hb), "stride": hb.stride}
+             start_iters, "solver": solver_summary(hb, linear), "stride": hb.stride}
     status, message = "max_steps", f"stopped after max_steps = {settings.max_steps} steps"
     bar = _progress_bar(progress, settings)
     s0 = 0.0
@@ -540,6 +633,10 @@ def continuation(system: System, *, progress: bool = False,
     capacity = max(1, min(32, 2 ** 17 // ((settings.order + 1) * hb.size)))
 
     def launch(U, t, n):
+        if linear == "sparse":             # one step, on the host, in the kernel's layout
+            step = sparse_series(hb, U, t, settings.tolerance, settings.max_step,
+                                 settings.order)
+            return (1, False, step[4], step[5], *(np.asarray(v)[None] for v in step))
         return anm_steps(hb.ops, U, t, settings.tolerance, settings.max_step,
                          settings.residual_tol, lo, hi, n, order=settings.order,
                          capacity=capacity)

@@ -233,6 +233,13 @@ class HarmonicBalance:
         return slot_harmonics(self.H) * self.stride
 
     @functools.cached_property
+    def jacobian_pattern(self):
+        """Structural nonzeros of the Jacobian (:class:`anm.sparse.Pattern`), found once."""
+        from .sparse import Pattern
+
+        return Pattern(self)
+
+    @functools.cached_property
     def slots(self) -> np.ndarray:
         """Positions of this balance's unknowns in the full vector of H_full harmonics."""
         w = 2 * self.H_full + 1

@@ -34,7 +34,7 @@ from .errors import InputError
 # Continuation settings
 
 
-SOLVERS = ("auto", "full")
+SOLVERS = ("auto", "full", "sparse")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,7 +59,11 @@ class ContinuationSettings:
         g omega/period (g > 1, e.g. a gear mesh: g = number of teeth when omega is the shaft
         speed) and the start lies on that lattice, solve only the harmonics 0, g, 2g, ...
         (the others stay exactly zero on the branch; see :func:`anm.hbm.lattice`);
-        "full": always solve all harmonics 0..H (one dense LU of the whole Jacobian per step).
+        where that does not apply, a system of at least 500 unknowns whose Jacobian is at most
+        20 % nonzero (chains of gears, the pump) takes the sparse LU (see "sparse");
+        "full": always solve all harmonics 0..H (one dense LU of the whole Jacobian per step);
+        "sparse": all harmonics, a sparse LU (SuperLU, on the host) of the Jacobian bordered
+        by the tangent (:mod:`anm.sparse`).
     """
 
     parameter: str

@@ -1,0 +1,68 @@
+"""The sparse solver (anm.sparse): its bordered LU against a dense solve, its branch against the
+dense path's, and the automatic choice."""
+
+import numpy as np
+import pytest
+import scipy.sparse
+
+import anm
+from anm import gears
+from anm.continuation import harmonic_balance, linear_solver
+from anm.sparse import BorderedLU
+
+
+def chain(n, harmonics=4):
+    """A chain of n identical gears (torsional): a block-sparse Jacobian."""
+    g = {"mass": 0.12, "inertia": 8.49e-5, "teeth": 25, "module": 3e-3, "pressure_angle": 20}
+    d = {"name": f"chain{n}", "model": "torsional", "fundamental": "mesh",
+         "harmonics": harmonics, "speed": {"gear": "g1", "rpm": [1000, 1500]},
+         "gears": {f"g{i}": dict(g) for i in range(1, n + 1)},
+         "meshes": [{"gears": [f"g{i}", f"g{i + 1}"], "backlash": 20e-6, "damping": 300,
+                     "stiffness": {"iso6336": {"face_width": 0.015}, "terms": 4}}
+                    for i in range(1, n)],
+         "links": [{"gears": ["g1", "motor"], "stiffness": 1e4, "damping": 1.0}],
+         "torques": {f"g{n}": {"mean": 50 if n % 2 == 0 else -50}}}
+    return gears.model(gears.train_from_dict(d)).system
+
+
+def test_bordered_lu_solves_the_bordered_system():
+    rng = np.random.default_rng(3)
+    n = 60
+    J = scipy.sparse.random(n - 1, n, density=0.1, random_state=4, format="csc")
+    J = (J + scipy.sparse.eye(n - 1, n) * 5).tocsc()
+    t = rng.normal(size=n)
+    K = np.vstack([J.toarray(), t[None]])
+    b = rng.normal(size=n)
+    x = BorderedLU(J, t).solve(b)
+    np.testing.assert_allclose(x, np.linalg.solve(K, b), rtol=1e-10, atol=1e-12)
+    # a singular J without the tangent's largest column: NaN, which the driver reports
+    Js = J.tolil()
+    Js[:, :] = 0
+    assert np.all(np.isnan(BorderedLU(Js.tocsc(), t).solve(b)))
+
+
+def test_sparse_branch_is_the_dense_branch():
+    system = chain(6)
+    dense = anm.continuation(system, solver="full")
+    sparse = anm.continuation(system, solver="sparse")
+    assert sparse.stats["solver"].startswith("sparse LU (SuperLU, bordered) of ")
+    assert dense.stats["solver"].startswith("dense LU")
+    assert sparse.status == dense.status == "end"
+    assert len(sparse.steps) == len(dense.steps)
+    for a, b in zip(sparse.steps, dense.steps):
+        assert a.length == pytest.approx(b.length, rel=1e-9)
+        np.testing.assert_allclose(a.series, b.series, rtol=1e-8,
+                                   atol=1e-10 * np.max(np.abs(b.series)))
+    np.testing.assert_allclose(sparse.points[-1], dense.points[-1], rtol=1e-10, atol=1e-12)
+
+
+def test_auto_takes_the_sparse_lu_for_large_block_sparse_systems():
+    def choice(system):
+        qs = anm.build(system, system.continuation.parameter)
+        return linear_solver(harmonic_balance(qs, system.harmonics), "auto")
+
+    assert choice(chain(9, harmonics=8)) == "sparse"       # 715 unknowns, 8 % nonzero
+    assert choice(chain(9, harmonics=4)) == "dense"        # 379 unknowns: below 500
+    tr = gears.load_train("systems/trains/table1_pair.yaml")
+    pair = gears.model(tr, level="torsional", harmonics=50).system
+    assert choice(pair) == "dense"                         # 708 unknowns, 45 % nonzero
