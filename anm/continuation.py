@@ -194,7 +194,7 @@ def _host_start(ops: Operators, U0, U1, order: int):
     return state, _order_rhs(ops, state, 2, order)
 
 
-@functools.partial(jax.jit, static_argnames="order")
+@functools.partial(jax.jit, static_argnames="order", donate_argnums=1)
 def _host_next(ops: Operators, state, Up, rem, p, order: int):
     state = _order_push(ops, state, Up, rem, p, order)
     return state, _order_rhs(ops, state, p + 1, order)

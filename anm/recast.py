@@ -25,6 +25,7 @@ relation stays quadratic.  See ``docs/recast.md``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Callable
 
 import sympy as sp
@@ -335,6 +336,13 @@ def _stem(e, names=None) -> str:
     return "_".join(s.replace("aux_", "").replace("#", "") for s in syms[:3]) or "t"
 
 
+@functools.lru_cache(maxsize=4096)
+def _numpy_function(syms: tuple, expr):
+    """sympy.lambdify(syms, expr, "numpy"), once per expression (lambdify takes milliseconds,
+    and every continuation of a recast system evaluates its auxiliaries)."""
+    return sp.lambdify(syms, expr, "numpy")
+
+
 def evaluate_auxiliaries(auxiliaries, values: dict, describe=str):
     """Sample the explicit definitions of the auxiliaries.
 
@@ -347,7 +355,7 @@ def evaluate_auxiliaries(auxiliaries, values: dict, describe=str):
 
     out = {}
     for aux in auxiliaries:
-        syms = sorted(aux.definition.free_symbols, key=str)
+        syms = tuple(sorted(aux.definition.free_symbols, key=str))
         missing = [str(s) for s in syms if str(s) not in values]
         if missing:
             raise InputError(f"cannot evaluate the auxiliary {aux.name} = {aux.definition}: "
@@ -355,7 +363,7 @@ def evaluate_auxiliaries(auxiliaries, values: dict, describe=str):
         args = [np.asarray(values[str(s)], dtype=float) for s in syms]
         if aux.kind == "root":
             radicand = aux.definition.base if aux.definition.is_Pow else aux.definition
-            r = sp.lambdify(syms, radicand, "numpy")(*args)
+            r = _numpy_function(syms, radicand)(*args)
             if np.min(r) <= 0:
                 raise InputError(f"singular recast: {describe(radicand)} reaches "
                                  f"{np.min(r):.3g} <= 0 at the start guess, so its root "
@@ -363,14 +371,14 @@ def evaluate_auxiliaries(auxiliaries, values: dict, describe=str):
                                  "relation there; give an `initial_guess` where it stays positive")
         if aux.kind == "inverse":
             den = 1 / aux.definition
-            d = np.asarray(sp.lambdify(syms, den, "numpy")(*args), dtype=float)
+            d = np.asarray(_numpy_function(syms, den)(*args), dtype=float)
             if np.min(np.abs(d)) < 1e-12 * max(1.0, np.max(np.abs(d))) or \
                     (np.min(d) < 0 < np.max(d)):
                 raise InputError(f"singular recast: the denominator {describe(den)} reaches "
                                  "zero at the start guess; give an `initial_guess` where it "
                                  "keeps one sign")
         with np.errstate(all="ignore"):
-            v = sp.lambdify(syms, aux.definition, "numpy")(*args)
+            v = _numpy_function(syms, aux.definition)(*args)
         v = np.broadcast_to(np.asarray(v, dtype=float), np.broadcast(*args).shape if args else ())
         if not np.all(np.isfinite(v)):
             raise InputError(f"singular recast: the auxiliary {aux.name} = {aux.definition} is "

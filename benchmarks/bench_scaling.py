@@ -30,10 +30,12 @@ from anm import gears  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def branch_time(system):
-    """(wall time, steps) of the whole warm branch (compiled by time_per_step before)."""
+def branch_time(system, **kw):
+    """(wall time, steps) of the whole branch, warm: the second of two runs (the first compiles
+    what the short runs of time_per_step did not reach, such as the end's Newton)."""
+    anm.continuation(system, **kw)
     t0 = time.perf_counter()
-    b = anm.continuation(system)
+    b = anm.continuation(system, **kw)
     return time.perf_counter() - t0, len(b.steps)
 
 
@@ -74,21 +76,23 @@ def main(argv=None):
     args = ap.parse_args(argv)
     tr = gears.load_train(ROOT / "systems/trains/table1_pair.yaml")
 
-    def measure(system):
+    def measure(system, **kw):
         big = n_guess(system) > 2500
-        b, per, _ = time_per_step(system, repeats=1 if big else 3, max_steps=4 if big else 6)
+        b, per, _ = time_per_step(system, repeats=1 if big else 3, max_steps=4 if big else 6,
+                                  **kw)
         n = b.points.shape[1]
-        br, steps = branch_time(system) if n <= args.branch_max else (None, None)
-        return n, per, lu_time(n), br, steps
+        br, steps = branch_time(system, **kw) if n <= args.branch_max else (None, None)
+        return n, per, lu_time(n), br, steps, b.stats["solver"]
 
     rows_h = []
     for H in args.harmonics:
         rows_h.append((H, *measure(gears.model(tr, harmonics=H, fundamental="mesh").system)))
         print(rows_h[-1], flush=True)
-    rows_g = []
+    rows_g, dense_g = [], []
     for n_g in args.gears:
         rows_g.append((n_g, *measure(chain(n_g))))
-        print(rows_g[-1], flush=True)
+        dense_g.append(measure(chain(n_g), solver="full"))
+        print(rows_g[-1], dense_g[-1][1], flush=True)
 
     def br(b, steps):
         return "-" if b is None else f"{b:.2f} | {steps}"
@@ -100,17 +104,24 @@ def main(argv=None):
     head = "time per ANM step [s] | one dense LU [s] | step / LU | branch [s] | branch steps |"
     t1 = [f"| mesh harmonics H | HBM unknowns | {head}", "|---|---|---|---|---|---|---|"]
     t1 += [f"| {H} | {n} | {p:.4f} | {lu:.4f} | {p / lu:.1f} | {br(b, k)} |"
-           for H, n, p, lu, b, k in rows_h]
-    t2 = [f"| gears | HBM unknowns | {head}", "|---|---|---|---|---|---|---|"]
-    t2 += [f"| {g} | {n} | {p:.4f} | {lu:.4f} | {p / lu:.1f} | {br(b, k)} |"
-           for g, n, p, lu, b, k in rows_g]
+           for H, n, p, lu, b, k, _ in rows_h]
+    t2 = [f"| gears | HBM unknowns | solver (`auto`) | {head} dense path (`solver: full`): "
+          "time per step [s] | branch [s] | dense / auto: step | branch |",
+          "|" + "---|" * 12]
+    t2 += [f"| {g} | {n} | {'sparse' if sol.startswith('sparse') else 'dense'} | {p:.4f} | "
+           f"{lu:.4f} | {p / lu:.1f} | {br(b, k)} | {d[1]:.4f} | "
+           f"{'-' if d[3] is None else f'{d[3]:.2f}'} | {d[1] / p:.1f} | "
+           f"{'-' if d[3] is None or b is None else f'{d[3] / b:.1f}'} |"
+           for (g, n, p, lu, b, k, sol), d in zip(rows_g, dense_g)]
     size_h = [r[1] for r in rows_h]
     text = (
         "Gear pair (Table 1, torsional, mesh fundamental), against H (the shaft harmonics are "
         "50 H):\n\n" + "\n".join(t1) + "\n\nFitted over the last four points: time per step ~ "
         f"unknowns^{fits(size_h, rows_h, 2):.2f} (dense LU: unknowns^"
         f"{fits(size_h, rows_h, 3):.2f}); branch ~ unknowns^{fits(size_h, rows_h, 4):.2f}.\n\n"
-        "Chains of 2-17 gears (torsional, 8 mesh harmonics), against the number of gears:\n\n"
+        "Chains of 2-17 gears (torsional, 8 mesh harmonics), against the number of gears; "
+        "`solver: auto` takes the sparse LU (anm.sparse) from 500 unknowns, as their Jacobian "
+        "is block tridiagonal, and the dense path is timed beside it:\n\n"
         + "\n".join(t2) + "\n\nFitted over the last four points: time per step ~ gears^"
         f"{fits([r[0] for r in rows_g], rows_g, 2):.2f}; branch ~ gears^"
         f"{fits([r[0] for r in rows_g], rows_g, 4):.2f}.")
@@ -119,9 +130,10 @@ def main(argv=None):
         write_section("Scaling", f"""## Scaling in H and in the number of gears (`benchmarks/bench_scaling.py`)
 
 Machine: {machine()}.
-These systems have no harmonic lattice (mesh fundamental), so the step takes the dense path: one
-LU of the full Jacobian, then the Taylor orders (compiled). Where the step is cheap, one kernel
-call chains several steps.
+These systems have no harmonic lattice (mesh fundamental). The gear pair's Jacobian is 45 %
+nonzero, so its step takes the dense path: one LU of the full Jacobian, then the Taylor orders
+(compiled; where the step is cheap, one kernel call chains several steps). The chains' is
+block tridiagonal: from 500 unknowns their step takes the sparse LU on the host.
 
 {text}
 """)
