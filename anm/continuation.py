@@ -37,7 +37,7 @@ from .hbm import (HarmonicBalance, Operators, anchor_function, anchor_values,
                   jacobian_matrix, lattice, relative_residual, residual, signals,
                   slot_harmonics)
 from .quadratic import build
-from .sparse import SPARSE_MAX_DENSITY, SPARSE_MIN_SIZE, BorderedLU
+from .sparse import SPARSE_MAX_DENSITY, SPARSE_MIN_SIZE, BorderedLU, block_density
 from .system import ContinuationSettings, System
 
 #: Wall time one call of the step kernel aims at (it chains steps up to that; see continuation).
@@ -190,12 +190,14 @@ def _series_end(ops: Operators, series, ut, tolerance, max_step, order: int):
 
 @functools.partial(jax.jit, static_argnames="order")
 def _host_start(ops: Operators, U0, U1, order: int):
+    TRACES["sparse_start"] += 1
     state = _recursion_start(ops, U0, U1, order)
     return state, _order_rhs(ops, state, 2, order)
 
 
 @functools.partial(jax.jit, static_argnames="order", donate_argnums=1)
 def _host_next(ops: Operators, state, Up, rem, p, order: int):
+    TRACES["sparse_order"] += 1
     state = _order_push(ops, state, Up, rem, p, order)
     return state, _order_rhs(ops, state, p + 1, order)
 
@@ -208,7 +210,6 @@ def sparse_series(hb: HarmonicBalance, U0, t_prev, tolerance, max_step, order: i
     Jacobian is assembled and the orders' products computed by compiled functions, the
     factorisation and back-substitutions by SuperLU, the order loop in Python (its overhead is
     small against the LU of the large systems this solver is for).  Returns numpy arrays."""
-    TRACES["sparse_series"] += 1
     ops = hb.ops
     U0 = np.asarray(U0, dtype=float)
     lu = BorderedLU(hb.jacobian_pattern.matrix(ops, U0), t_prev)
@@ -396,10 +397,12 @@ def linear_solver(hb: HarmonicBalance, solver: str = "auto") -> str:
     """How the steps factor their matrix: "sparse" (anm.sparse: SuperLU on the host, bordered)
     for `solver: sparse`, and for "auto" where the system has at least SPARSE_MIN_SIZE unknowns
     and at most SPARSE_MAX_DENSITY of its Jacobian's entries are structurally nonzero; else
-    "dense" (the compiled kernel's LU)."""
+    "dense" (the compiled kernel's LU).  The density is bounded first from the coupled blocks
+    (no evaluation), so a dense system is never evaluated for its pattern."""
     if solver == "sparse":
         return "sparse"
-    if solver != "auto" or hb.size < SPARSE_MIN_SIZE:
+    if solver != "auto" or hb.size < SPARSE_MIN_SIZE or \
+            block_density(hb.ops) > 2 * SPARSE_MAX_DENSITY:
         return "dense"
     return "sparse" if hb.jacobian_pattern.density <= SPARSE_MAX_DENSITY else "dense"
 

@@ -37,7 +37,6 @@ import dataclasses
 import functools
 import math
 import warnings
-from pathlib import Path
 from typing import Mapping
 
 import jax

@@ -27,6 +27,15 @@ SPARSE_MIN_SIZE = 500
 SPARSE_MAX_DENSITY = 0.2
 
 
+def block_density(ops: Operators) -> float:
+    """Fraction of the Jacobian covered by its coupled (equation, unknown) blocks: an upper
+    bound of its density, from the operators' structure alone (no evaluation)."""
+    n, w = ops.P.shape[0], ops.E.shape[1]
+    pairs = {(int(e), int(u)) for dest in (ops.v_dest, ops.d_dest)
+             for e, u in np.asarray(dest).T if u < n}
+    return (len(pairs) * w * w + n * w) / ((n * w) * (n * w + 1))
+
+
 class Pattern:
     """Structural nonzeros of the Jacobian J (n(2H+1) x n(2H+1)+1) of a harmonic balance, in
     compressed-column order: J's values at ``(rows, cols)`` are the CSC data."""

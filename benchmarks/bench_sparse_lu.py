@@ -1,4 +1,4 @@
-"""Would a sparse LU beat the dense path?  SuperLU against the dense LU on our Jacobians.
+"""Where does a sparse LU beat the dense one?  SuperLU against the dense LU on our Jacobians.
 
 For the systems that take the dense path (no harmonic lattice): the pump, gear chains, the
 gear pair at the mesh fundamental.  The step matrix [J; t] at a branch point is factored by
@@ -31,6 +31,7 @@ from _common import machine, write_section  # noqa: E402
 from anm import gears, pump  # noqa: E402
 from anm.continuation import harmonic_balance, solve_start  # noqa: E402
 from anm.hbm import jacobian_matrix  # noqa: E402
+from anm.sparse import SPARSE_MAX_DENSITY, SPARSE_MIN_SIZE  # noqa: E402
 from bench_scaling import chain  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -131,22 +132,27 @@ def main(argv=None):
     print(table)
     if args.no_write:
         return
-    best_gain = max(r["dense"] / r["sparse"] for r in rows)
-    write_section("Sparse LU", f"""## Sparse LU against the dense path (`benchmarks/bench_sparse_lu.py`)
+    gains = {r["name"]: r["dense"] / r["border"] for r in rows}
+    write_section("Sparse LU", f"""## Sparse LU against the dense LU (`benchmarks/bench_sparse_lu.py`)
 
-The systems without a harmonic lattice take the dense path. Would SuperLU
-(`scipy.sparse.linalg.splu`, COLAMD) do better on their step matrix [J; t]? Both on the host, in
-one process, the same matrix at a branch point; the sparse side is not charged for the
-conversion to CSC or the host round trip the compiled kernel would need.
+The step matrix [J; t] of the systems without a harmonic lattice, at a branch point, factored
+and solved {SOLVES} times (a step of order {SOLVES}) by the dense LU and by SuperLU
+(`scipy.sparse.linalg.splu`, COLAMD), both on the host in one process, the sparse side not
+charged for the conversion to CSC. "Bordered" is what `anm.sparse` does: SuperLU of J without
+the column where the tangent is largest, then one elimination of the tangent row.
 Machine: {machine()}.
 
 {table}
 
-Reading: the harmonic balance fills each coupled pair of unknowns with a dense block of
-(2H+1)^2 (a time-varying coefficient couples all harmonics), and SuperLU's fill-in brings the
-factors back near dense: at best {best_gain:.1f} times faster over a step's LU and solves, before
-the conversion and round trip it was not charged for. The dense path, compiled and
-device-agnostic, stays the one `solver: auto` takes for these systems.
+Reading: the harmonic balance fills each coupled (equation, unknown) pair with a dense block of
+(2H+1)^2, and the tangent row of [J; t] is dense: with it, SuperLU's fill-in grows with the
+system (up to {max(r['fill'] for r in rows):.0f} times the nonzeros) and its gain fades (dense /
+SuperLU {min(r['dense'] / r['sparse'] for r in rows):.1f} to {max(r['dense'] / r['sparse'] for r in rows):.1f}). Bordered, it is
+{max(gains.values()):.1f} times faster at best (chains of gears, block tridiagonal; the pump
+{list(gains.values())[-1]:.1f} times) and slower on the gear pair, whose blocks cover 45 % of the
+Jacobian. Hence `solver: auto`: the sparse LU from {SPARSE_MIN_SIZE} unknowns with at most
+{100 * SPARSE_MAX_DENSITY:.0f} % of the entries nonzero, the dense path otherwise (whole steps
+and branches: "Scaling").
 """)
 
 

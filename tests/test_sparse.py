@@ -7,7 +7,7 @@ import scipy.sparse
 
 import anm
 from anm import gears
-from anm.continuation import harmonic_balance, linear_solver
+from anm.continuation import TRACES, harmonic_balance, linear_solver
 from anm.sparse import BorderedLU
 
 
@@ -54,6 +54,11 @@ def test_sparse_branch_is_the_dense_branch():
         np.testing.assert_allclose(a.series, b.series, rtol=1e-8,
                                    atol=1e-10 * np.max(np.abs(b.series)))
     np.testing.assert_allclose(sparse.points[-1], dense.points[-1], rtol=1e-10, atol=1e-12)
+    # compiled once per system: another branch of it (other end) traces nothing new
+    before = dict(TRACES)
+    s = system.continuation
+    again = anm.continuation(system, solver="sparse", end=s.start + 0.8 * (s.end - s.start))
+    assert again.status == "end" and dict(TRACES) == before
 
 
 def test_auto_takes_the_sparse_lu_for_large_block_sparse_systems():
