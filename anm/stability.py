@@ -58,6 +58,52 @@ def _hb(branch):
     return hb
 
 
+def hill_eig(J, B, size: int):
+    """Eigenpairs (w, V) of J p = w B p, Hill's generalised eigenproblem.
+
+    B is zero in the blocks (of `size` coefficients) of the algebraic equations (rows) and of
+    the algebraic unknowns (columns): with R, C the others and E, A those, p_A = -J_EA^-1 J_EC
+    p_C eliminates them, leaving the standard problem B_RC^-1 (J_RC - J_RA J_EA^-1 J_EC) p_C
+    = w p_C, of the differential unknowns only (several times faster than the QZ of the whole
+    pencil, whose infinite eigenvalues it drops).  Falls back to the QZ (scipy.linalg.eig of
+    the pencil) where the blocks do not pair up or J_EA or B_RC is ill-conditioned.
+    """
+    nb = J.shape[0] // size
+    rows = np.any(B.reshape(nb, size, -1) != 0, axis=(1, 2))
+    cols = np.any(B.reshape(-1, nb, size) != 0, axis=(0, 2))
+    R, C = np.repeat(rows, size), np.repeat(cols, size)
+    if R.sum() == C.sum() and R.any():
+        E, A = ~R, ~C
+        S = J[np.ix_(R, C)]
+        X = None
+        ok = True
+        if E.any():
+            lu, ok = _factor(J[np.ix_(E, A)])
+            if ok:
+                X = scipy.linalg.lu_solve(lu, J[np.ix_(E, C)], check_finite=False)
+                S = S - J[np.ix_(R, A)] @ X
+        if ok:
+            lu, ok = _factor(B[np.ix_(R, C)])
+        if ok:
+            M = scipy.linalg.lu_solve(lu, S, check_finite=False)
+            if np.all(np.isfinite(M)):
+                w, Vc = scipy.linalg.eig(M, check_finite=False, overwrite_a=True)
+                V = np.zeros((J.shape[1], w.size), dtype=complex)
+                V[C] = Vc
+                if X is not None:
+                    V[A] = -X @ Vc
+                return w, V
+    return scipy.linalg.eig(J, B)
+
+
+def _factor(M, rcond_min=1e-12):
+    """(LU of M, whether M is well-conditioned: LAPACK's estimate of 1/cond_1 above
+    `rcond_min`)."""
+    lu = scipy.linalg.lu_factor(M, check_finite=False)
+    rcond, info = scipy.linalg.lapack.dgecon(lu[0], np.linalg.norm(M, 1), norm="1")
+    return lu, bool(info == 0 and np.isfinite(rcond) and rcond > rcond_min)
+
+
 def floquet(branch, U, tol: float = 1e-7) -> Floquet:
     """Floquet exponents and multipliers of the periodic solution U of `branch`'s system."""
     from .hbm import hill_matrices, slot_harmonics
@@ -85,7 +131,7 @@ def floquet(branch, U, tol: float = 1e-7) -> Floquet:
     # on a harmonic lattice of g the solution's own period is T/g, its base frequency
     # g omega/period: the exponents are defined modulo i g omega/period, the multipliers over T/g
     base = hb.stride * omega / qs.period
-    w, V = scipy.linalg.eig(J, -scale * B)
+    w, V = hill_eig(J, -scale * B, size)
     finite = np.isfinite(w) & (np.abs(w) < 1e12)
     w, V = w[finite], V[:, finite]
     state = [i for i, f in enumerate(qs.forms) if f == "differential"]   # the natural states

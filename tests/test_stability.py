@@ -265,3 +265,29 @@ def test_nlvib_two_dof_folds_neimark_sacker_and_hill_vs_monodromy():
     for r in (r for r in sp if r["kind"] == "neimark_sacker"):
         ref = brentq(modulus_minus_one, r["param"] - 0.005, r["param"] + 0.005, xtol=1e-10)
         assert r["param"] == pytest.approx(ref, abs=1e-6)
+
+
+def test_hill_eigenproblem_reduced_to_the_differential_unknowns():
+    # the elimination of the algebraic unknowns against the QZ of the whole pencil
+    import jax.numpy as jnp
+    import scipy.linalg
+
+    from anm.continuation import harmonic_balance
+    from anm.hbm import hill_matrices
+    from anm.stability import hill_eig
+
+    sy = anm.load_system("systems/gear_pair_natural.yaml")
+    hb = harmonic_balance(anm.build(sy, "omega"), 10)
+    U = np.random.default_rng(5).normal(size=hb.size) * 0.1
+    U[-1] = 0.8
+    J, B = (np.asarray(m) for m in hill_matrices(hb.ops, jnp.asarray(U)))
+    size = 2 * hb.H + 1
+    assert not np.all(np.any(B != 0, axis=1))              # it has algebraic unknowns
+    w, V = hill_eig(J, -B, size)
+    ref = scipy.linalg.eig(J, -B, right=False)
+    ref = ref[np.isfinite(ref) & (np.abs(ref) < 1e10)]
+    assert w.size == ref.size == np.sum(np.any(B != 0, axis=1))
+    gap = np.abs(w[:, None] - ref[None, :]) / (1 + np.abs(ref[None, :]))
+    assert gap.min(axis=1).max() < 1e-10 and gap.min(axis=0).max() < 1e-10
+    res = np.linalg.norm(J @ V - (-B @ V) * w, axis=0) / np.linalg.norm(V, axis=0)
+    assert res.max() < 1e-9 * np.linalg.norm(J, 1)
