@@ -45,7 +45,7 @@ class Pattern:
         mask = np.zeros((hb.size - 1, hb.size), dtype=bool)
         for _ in range(2):       # two random points: no entry vanishes at both by accident
             U = jnp.asarray(rng.normal(size=hb.size))
-            mask |= np.asarray(_jacobian(hb.ops, U)) != 0
+            mask |= np.asarray(hb.jacobian(U)) != 0
         cols, rows = np.nonzero(mask.T)               # column-major: CSC order
         self.shape = mask.shape
         self.rows = jnp.asarray(rows, dtype=jnp.int32)
@@ -61,9 +61,6 @@ class Pattern:
         """J(U) as a sparse matrix (assembled on the device, only its nonzeros transferred)."""
         data = np.asarray(_values(ops, jnp.asarray(U), self.rows, self.cols))
         return scipy.sparse.csc_matrix((data, self.indices, self.indptr), shape=self.shape)
-
-
-_jacobian = jax.jit(jacobian_matrix)
 
 
 @jax.jit
