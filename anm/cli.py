@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+
 from .system import SOLVERS
 
 EXIT_INPUT = 2

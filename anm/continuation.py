@@ -120,7 +120,7 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
 
 
 # The order recursion, shared by the compiled kernel (anm_series, dense LU) and the host step
-# of the sparse solver (_sparse_series): K U_p = rhs_p, then U_p -= (U1 . U_p / U1 . t) t.
+# of the sparse solver (sparse_series): K U_p = rhs_p, then U_p -= (U1 . U_p / U1 . t) t.
 
 def _recursion_start(ops: Operators, U0, U1, order: int):
     """State of the order recursion once orders 0 and 1 are known.

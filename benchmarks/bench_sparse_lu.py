@@ -18,8 +18,6 @@ import time
 import warnings
 from pathlib import Path
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 import scipy.linalg
 import scipy.sparse
@@ -30,7 +28,6 @@ import anm  # noqa: E402
 from _common import machine, write_section  # noqa: E402
 from anm import gears, pump  # noqa: E402
 from anm.continuation import harmonic_balance, solve_start  # noqa: E402
-from anm.hbm import jacobian_matrix  # noqa: E402
 from anm.sparse import SPARSE_MAX_DENSITY, SPARSE_MIN_SIZE  # noqa: E402
 from bench_scaling import chain  # noqa: E402
 
@@ -47,21 +44,24 @@ def best(fn, repeat=3):
     return min(ts)
 
 
-def step_matrix(system, U=None):
+def step_matrix(system, random_point=False):
+    """[J; t] at the start point of `system` (or at a random point)."""
     s = system.continuation
     hb = harmonic_balance(anm.build(system, s.parameter), system.harmonics, s.solver,
                           system.initial_guess)
-    if U is None:
+    if random_point:
+        U = np.random.default_rng(1).normal(size=hb.size)
+    else:
         U, _ = solve_start(hb, s, system.initial_guess, None)
-    J = np.asarray(jax.jit(jacobian_matrix)(hb.ops, jnp.asarray(U)))
+    J = np.asarray(hb.jacobian(U))
     # the border the step uses: the unit tangent there (J t = 0), a dense row
     e = np.zeros(hb.size)
     e[-1] = 1.0
     t = np.linalg.solve(np.vstack([J, e[None]]), e)
-    return hb, np.vstack([J, t[None] / np.linalg.norm(t)])
+    return np.vstack([J, t[None] / np.linalg.norm(t)])
 
 
-def measure(name, hb, K):
+def measure(name, K):
     n = K.shape[0]
     b = np.random.default_rng(0).normal(size=n)
     t_dense = best(lambda: scipy.linalg.lu_factor(K, check_finite=False))
@@ -92,14 +92,14 @@ def measure(name, hb, K):
 
 def cases():
     for g in (9, 17):
-        yield f"chain of {g} gears (torsional, H = 8)", chain(g), None
+        yield f"chain of {g} gears (torsional, H = 8)", chain(g), False
     tr = gears.load_train(ROOT / "systems/trains/table1_pair.yaml")
     yield ("gear pair (Table 1, torsional, mesh fundamental, H = 100)",
-           gears.model(tr, level="torsional", harmonics=100).system, None)
+           gears.model(tr, level="torsional", harmonics=100).system, False)
     pm = pump.PumpModel(pump.load(ROOT / "systems/pump/axial_piston_9.yaml"), 100e5)
     # the pump's start needs an RK4 steady state; the sparsity pattern and the costs do not
     # depend on the point, so a random one serves
-    yield "axial piston pump (100 bar)", pm.system, "random"
+    yield "axial piston pump (100 bar)", pm.system, True
 
 
 def main(argv=None):
@@ -107,13 +107,11 @@ def main(argv=None):
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args(argv)
     rows = []
-    for name, system, start in cases():
+    for name, system, random_point in cases():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            hb, K = step_matrix(system) if start is None else step_matrix(
-                system, np.random.default_rng(1).normal(size=harmonic_balance(
-                    anm.build(system, system.continuation.parameter), system.harmonics).size))
-        r = measure(name, hb, K)
+            K = step_matrix(system, random_point=random_point)
+        r = measure(name, K)
         print(r, flush=True)
         rows.append(r)
     lines = ["| system | unknowns | nonzeros | SuperLU fill (L + U) / nonzeros: [J; t] / J "
