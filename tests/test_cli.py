@@ -114,6 +114,7 @@ def test_ctrl_c_writes_what_was_computed(tmp_path):
     assert b.param[-1] < 1.6
 
 
+@pytest.mark.slow
 def test_branch_switching_from_the_cli(tmp_path):
     sysfile = tmp_path / "md.yaml"
     sysfile.write_text("name: md\nparameters: {zeta: 0.02, eps: 0.3, gamma: 0.5, omega: 1.5}\n"

@@ -8,6 +8,7 @@ nbformat = pytest.importorskip("nbformat", reason="notebook tests need the test 
 nbclient = pytest.importorskip("nbclient", reason="notebook tests need the test extras")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "notebooks").glob("*.ipynb")))
 def test_notebook_executes(name, monkeypatch):
     monkeypatch.setenv("MPLBACKEND", "Agg")

@@ -14,6 +14,8 @@ from anm.errors import InputError
 ROOT = Path(__file__).resolve().parents[1]
 FILE = ROOT / "systems/pump/axial_piston_9.yaml"
 SPEEDS = (1200.0, 1600.0, 2200.0)
+# one worker computes the module's RK4 fixtures (pytest-xdist, --dist loadgroup)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("pump")]
 
 
 @pytest.fixture(scope="module")

@@ -231,6 +231,7 @@ def test_duffing_folds_are_reported_at_the_shooting_frequencies(duffing):
     np.testing.assert_allclose([p["param"] for p in b.special_points()], ref, rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_nlvib_two_dof_folds_neimark_sacker_and_hill_vs_monodromy():
     from scipy.optimize import brentq
 

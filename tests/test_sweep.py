@@ -23,6 +23,7 @@ def _study(tmp_path, runs_yaml):
     return load_study(p)
 
 
+@pytest.mark.slow
 def test_twenty_runs_survive_a_killed_worker_and_resume(tmp_path):
     grid = "grid:\n  F: [0.12, 0.14, 0.16, 0.18, 0.2]\n  gamma: [0.08, 0.1, 0.12, 0.14]\n"
     study = _study(tmp_path, grid)
