@@ -43,6 +43,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .branch import synthesize
 from .errors import InputError
 from .system import System
 
@@ -128,10 +129,10 @@ class Pump:
         """A^2 [mm^4] of `port` at phi: the exact square, or its Gaussian-smoothed series."""
         if not smoothed:
             return self.area(port, phi) ** 2
-        phi = np.asarray(phi, dtype=float)
         a0, a, b = self.area2_series(port)
-        ph = phi[..., None] * np.arange(1, len(a) + 1)
-        return a0 + np.sum(a * np.cos(ph) + b * np.sin(ph), axis=-1)
+        X = np.empty(2 * len(a) + 1)
+        X[0], X[1::2], X[2::2] = a0, a, b
+        return synthesize(X, phi)
 
     def area2_series(self, port: str, samples: int = 1 << 16):
         """(a0, a_k, b_k), k = 1..2K, of the square of the smoothed area: the piecewise-linear
@@ -584,8 +585,6 @@ class PumpModel:
     def full_state(self, branch, U) -> np.ndarray:
         """The full model's state at t = 0 on branch point U: chamber k is chamber 0 delayed
         by k T/N, so p_k(0) = p(-2 pi k/N); the line at tau = 0."""
-        from .branch import synthesize
-
         tau = -2 * np.pi * np.arange(self.N) / self.N
         n = self.pump.hose_segments
         line = [float(synthesize(branch.coefficients(v, U), np.zeros(1))[0]) for v in

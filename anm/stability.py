@@ -25,7 +25,9 @@ otherwise.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import functools
 import warnings
 
 import jax.numpy as jnp
@@ -96,6 +98,28 @@ def hill_eig(J, B, size: int):
     return scipy.linalg.eig(J, B)
 
 
+# numpy and scipy each bundle an OpenBLAS with its own threads.  Hill's method mixes them, and
+# at a few hundred unknowns the idle threads of one spin while the other works: on 2 cores
+# its problems ran 2-5x slower than on one thread (`anm continue systems/gear_pair.yaml`,
+# 306 unknowns: 30 s against 14 s).  From about a thousand unknowns the threads pay again.
+ONE_BLAS_THREAD_BELOW = 1000
+
+
+@functools.lru_cache(maxsize=None)
+def _blas_controller():
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+def blas_threads(n: int):
+    """A context: one BLAS thread (numpy's and scipy's) for a dense problem of size n below
+    :data:`ONE_BLAS_THREAD_BELOW`, the libraries' own setting otherwise."""
+    if n >= ONE_BLAS_THREAD_BELOW:
+        return contextlib.nullcontext()
+    return _blas_controller().limit(limits=1, user_api="blas")
+
+
 def _factor(M, rcond_min=1e-12):
     """(LU of M, whether M is well-conditioned: LAPACK's estimate of 1/cond_1 above
     `rcond_min`)."""
@@ -131,7 +155,8 @@ def floquet(branch, U, tol: float = 1e-7) -> Floquet:
     # on a harmonic lattice of g the solution's own period is T/g, its base frequency
     # g omega/period: the exponents are defined modulo i g omega/period, the multipliers over T/g
     base = hb.stride * omega / qs.period
-    w, V = hill_eig(J, -scale * B, size)
+    with blas_threads(J.shape[0]):
+        w, V = hill_eig(J, -scale * B, size)
     finite = np.isfinite(w) & (np.abs(w) < 1e12)
     w, V = w[finite], V[:, finite]
     state = [i for i, f in enumerate(qs.forms) if f == "differential"]   # the natural states
@@ -243,26 +268,30 @@ def check_stability(branch, i: int, steps_per_period: int = 2048) -> dict:
 
 # -- special points ------------------------------------------------------------------------------
 
-def _tests(branch, U, tangent=None):
+def _tests(branch, U, tangent=None, need=("fold", "pd", "ns", "det")):
     """Test functions at U: fold prod(mu - 1), period doubling prod(mu + 1), Neimark-Sacker
     prod_{i<j}(mu_i mu_j - 1) (real: the multipliers are closed under conjugation), and the
-    sign of det [J; tangent] (a simple branch point changes it, a fold does not)."""
-    fl = floquet(branch, U)
-    m = fl.multipliers
-    fold = float(np.real(np.prod(m - 1)))
-    pd = float(np.real(np.prod(m + 1)))
-    pairs = [m[i] * m[j] - 1 for i in range(len(m)) for j in range(i + 1, len(m))]
-    ns = float(np.real(np.prod(pairs))) if pairs else 1.0
-    det = np.nan
-    if tangent is not None:
-        from .hbm import jacobian
+    sign of det [J; tangent] (a simple branch point changes it, a fold does not).  Only those in
+    `need` are computed: the multipliers (Hill's eigenproblem) for the first three, the
+    determinant for the last (with a tangent)."""
+    out, fl = {}, None
+    if {"fold", "pd", "ns"} & set(need):
+        fl = floquet(branch, U)
+        m = fl.multipliers
+        pairs = [m[i] * m[j] - 1 for i in range(len(m)) for j in range(i + 1, len(m))]
+        out.update(fold=float(np.real(np.prod(m - 1))), pd=float(np.real(np.prod(m + 1))),
+                   ns=float(np.real(np.prod(pairs))) if pairs else 1.0)
+    if "det" in need:
+        out["det"] = np.nan
+        if tangent is not None:
+            from .hbm import jacobian
 
-        hb = _hb(branch)
-        K = np.vstack([np.asarray(jacobian(hb.ops, jnp.asarray(hb.compress(U)))),
-                       hb.compress(tangent)[None]])
-        sign, _ = np.linalg.slogdet(K)
-        det = float(sign)
-    return {"fold": fold, "pd": pd, "ns": ns, "det": det}, fl
+            hb = _hb(branch)
+            K = np.vstack([np.asarray(jacobian(hb.ops, jnp.asarray(hb.compress(U)))),
+                           hb.compress(tangent)[None]])
+            with blas_threads(K.shape[0]):
+                out["det"] = float(np.linalg.slogdet(K)[0])
+    return out, fl
 
 
 def special_points(branch, samples_per_step: int = 4) -> list[dict]:
@@ -306,7 +335,7 @@ def special_points(branch, samples_per_step: int = 4) -> list[dict]:
                      len(branch.steps) - 1)
             U = branch.evaluate(s)
             t = branch.steps[kk].derivative(s - branch.steps[kk].s0)
-            return _tests(branch, U, t / np.linalg.norm(t))[0][key]
+            return _tests(branch, U, t / np.linalg.norm(t), need=(key,))[0][key]
 
         return brentq(g, s0, s1, xtol=1e-12 * max(1.0, branch.length))
 

@@ -292,3 +292,20 @@ def test_hill_eigenproblem_reduced_to_the_differential_unknowns():
     assert gap.min(axis=1).max() < 1e-10 and gap.min(axis=0).max() < 1e-10
     res = np.linalg.norm(J @ V - (-B @ V) * w, axis=0) / np.linalg.norm(V, axis=0)
     assert res.max() < 1e-9 * np.linalg.norm(J, 1)
+
+
+def test_hill_problems_below_a_thousand_unknowns_run_on_one_blas_thread():
+    from threadpoolctl import threadpool_info
+
+    from anm.stability import ONE_BLAS_THREAD_BELOW, blas_threads
+
+    def blas():
+        return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+
+    before = blas()
+    assert before                                 # numpy's (and scipy's) OpenBLAS are seen
+    with blas_threads(ONE_BLAS_THREAD_BELOW - 1):
+        assert blas() == [1] * len(before)
+    assert blas() == before
+    with blas_threads(ONE_BLAS_THREAD_BELOW):
+        assert blas() == before
