@@ -68,9 +68,12 @@ def interleaved(fns, repeat):
     return [statistics.median(t) for t in times]
 
 
+BOUND = stability.ONE_BLAS_THREAD_BELOW
+
+
 def one_thread(flag):
-    """Set whether Hill's problems take one BLAS thread (anm's default) or the libraries'."""
-    stability.ONE_BLAS_THREAD_BELOW = 1000 if flag else 0
+    """Set whether Hill's problems take one BLAS thread (anm's bound) or the libraries'."""
+    stability.ONE_BLAS_THREAD_BELOW = BOUND if flag else 0
 
 
 def case(name, repeat):
