@@ -37,7 +37,7 @@ from .hbm import (HarmonicBalance, Operators, anchor_function, anchor_values,
                   jacobian_matrix, lattice, relative_residual, residual, signals,
                   slot_harmonics)
 from .quadratic import build
-from .sparse import SPARSE_MAX_DENSITY, SPARSE_MIN_SIZE, BorderedLU, block_density
+from .sparse import SPARSE_MAX_DENSITY, SPARSE_MIN_SIZE, block_density
 from .system import ContinuationSettings, System
 
 #: Wall time one call of the step kernel aims at (it chains steps up to that; see continuation).
@@ -212,7 +212,8 @@ def sparse_series(hb: HarmonicBalance, U0, t_prev, tolerance, max_step, order: i
     small against the LU of the large systems this solver is for).  Returns numpy arrays."""
     ops = hb.ops
     U0 = np.asarray(U0, dtype=float)
-    lu = BorderedLU(hb.jacobian_pattern.matrix(ops, U0), t_prev)
+    pattern = hb.jacobian_pattern
+    lu = pattern.factor(pattern.matrix(ops, U0), t_prev)
     e = np.zeros(hb.size)
     e[-1] = 1.0
     t = lu.solve(e)
@@ -411,8 +412,11 @@ def solver_summary(hb: HarmonicBalance, linear: str = "dense") -> str:
     """One line saying how the steps are solved (for summaries and the HDF5 file)."""
     full = hb.full_size
     if linear == "sparse":
+        pattern = hb.jacobian_pattern
         lu = (f"sparse LU (SuperLU, bordered) of {hb.size} unknowns, "
-              f"{100 * hb.jacobian_pattern.density:.1f} % of the Jacobian nonzero")
+              f"{100 * pattern.density:.1f} % of the Jacobian nonzero")
+        if pattern.ordering is not None:        # chosen at the first factorisation
+            lu += f", columns in {pattern.ordering[0]} order"
     else:
         lu = f"dense LU of {hb.size} unknowns"
     if hb.stride == 1:
@@ -682,6 +686,7 @@ def continuation(system: System, *, progress: bool = False,
         if bar is not None:
             bar.close()
     stats["steps"] = len(steps)
+    stats["solver"] = solver_summary(hb, linear)         # the sparse LU's ordering, now known
     stats["wall_time"] = time.perf_counter() - wall0
     return Branch.from_steps(system=system, variables=qs.variables, H=hb.H_full,
                              parameter=settings.parameter, steps=steps,

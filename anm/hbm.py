@@ -21,8 +21,9 @@ unknowns and lambda.  Then::
     Q(Ua, Ub) = B(S(Ua, 0), S(Ub, 0))     (bilinear part)
     c         = B(S(0, 1), S(0, 1))       (constant part);  L(U) = R(U) - c - Q(U, U)
 
-The Jacobian is assembled densely from multiplication operators (:func:`jacobian_matrix`);
-``jacobian_ad`` (forward-mode ``jax.jacfwd`` of R) is kept as its reference.
+The Jacobian is assembled densely from multiplication operators (:func:`jacobian_matrix`), or
+its nonzeros alone from the same blocks (:func:`jacobian_parts`, gathered by anm.sparse);
+``jacobian_ad`` (forward-mode ``jax.jacfwd`` of R) is kept as their reference.
 
 The jitted functions take an :class:`Operators` pytree of arrays, so they are compiled once per
 array *shape* (system size, H, number of terms) and reused across systems and parameter values.
@@ -431,21 +432,28 @@ def _with_anchor_rows(ops: Operators, R, U):
     return R.at[ops.anc_row].set(z0 - f)
 
 
-def _anchor_jacobian_rows(ops: Operators, J, U):
+def _replaced_rows(ops: Operators, U, ncols: int):
+    """The Jacobian's rows that are not harmonic balances: the phase condition's (U[ph_col])
+    and the anchors' (z(0) - f(B(0))).  Returns (their indices, their values (k, ncols))."""
+    idx, vals = [], []
     if ops.ph_row.shape[0]:
-        J = J.at[ops.ph_row].set(0.0).at[ops.ph_row, ops.ph_col].set(1.0)
+        idx.append(ops.ph_row)
+        vals.append(jnp.zeros((1, ncols), dtype=U.dtype).at[0, ops.ph_col].set(1.0))
     A = ops.anc_row.shape[0]
-    if A == 0:
-        return J
-    size = ops.E.shape[1]
-    _, B0 = anchor_values(ops, U)
-    _, df = anchor_function(ops, B0)
-    rows = jnp.zeros((A, J.shape[1]), dtype=J.dtype)
-    cols = jnp.arange(size)
-    rows = rows.at[jnp.arange(A)[:, None], ops.anc_z[:, None] * size + cols].add(ops.at_zero)
-    rows = rows.at[jnp.arange(A)[:, None], ops.anc_B[:, None] * size + cols].add(
-        -df[:, None] * ops.at_zero)
-    return J.at[ops.anc_row].set(rows)
+    if A:
+        size = ops.E.shape[1]
+        _, B0 = anchor_values(ops, U)
+        _, df = anchor_function(ops, B0)
+        rows = jnp.zeros((A, ncols), dtype=U.dtype)
+        cols = jnp.arange(size)
+        rows = rows.at[jnp.arange(A)[:, None], ops.anc_z[:, None] * size + cols].add(ops.at_zero)
+        rows = rows.at[jnp.arange(A)[:, None], ops.anc_B[:, None] * size + cols].add(
+            -df[:, None] * ops.at_zero)
+        idx.append(ops.anc_row)
+        vals.append(rows)
+    if not idx:
+        return jnp.zeros(0, dtype=jnp.int32), jnp.zeros((0, ncols), dtype=U.dtype)
+    return jnp.concatenate(idx), jnp.concatenate(vals)
 
 
 @functools.lru_cache(maxsize=16)
@@ -546,29 +554,86 @@ def jacobian_matrix(ops: Operators, U):
     `_jacobian_operators`): O(H^2) per block instead of the O(M H^2) of differentiating
     through the samples.
     """
-    J = _assemble(ops, U, ((ops.Cv, ops.v_dest, 0), (ops.Cd, ops.d_dest, 2)))
+    J = _assemble(ops, U, _JACOBIAN_GROUPS)
     J = J.at[ops.cy_row, ops.cy_col].add(ops.cy_val)
-    return _anchor_jacobian_rows(ops, J, U)
+    rows, values = _replaced_rows(ops, U, J.shape[1])
+    return J.at[rows].set(values) if rows.shape[0] else J
 
 
-def _assemble(ops: Operators, U, groups):
-    """Sum of the multiplication-operator blocks of the given pair groups, as a matrix
-    (n(2H+1) x n(2H+1)+1).  A group is (C, dest, k): k = 0 gathers the operator of a value,
-    k = 2 that of a derivative (operator times D)."""
-    n = ops.P.shape[0]
+# (pairs, destinations, gather) of the Jacobian: the value pairs' operators, the derivative
+# pairs' operators times D (see _blocks)
+_JACOBIAN_GROUPS = (("Cv", "v_dest", 0), ("Cd", "d_dest", 2))
+
+
+def _blocks(ops: Operators, U, groups):
+    """The multiplication-operator blocks (P, 2H+1, 2H+1) of each pair group at U.  A group is
+    (pairs, destinations, k), named by their Operators fields: k = 0 gathers the operator of a
+    value, k = 2 that of a derivative (operator times D)."""
     size = ops.E.shape[1]
     S = signals(ops, U, 1.0)
     # contributions of each term through factor a (times s_b) and through factor b (times s_a)
     Wa, Wb = ops.W * S[ops.ib], ops.W * S[ops.ia]
-    J4 = jnp.zeros((n, size, n + 1, size), dtype=U.dtype)
-    for C, dest, k in groups:
+    out = []
+    for C, _, k in groups:
+        C = getattr(ops, C)
         if C.shape[1] == 0:
+            out.append(jnp.zeros((0, size, size), dtype=U.dtype))
             continue
         g = C[0] @ Wa + C[1] @ Wb                       # (P, M) multipliers
         gam = g @ ops.Ag.T                              # (P, 2(4H+1))
-        blocks = (gam[:, ops.T_idx[k]] * ops.T_sgn[k] + gam[:, ops.T_idx[k + 1]] * ops.T_sgn[k + 1])
-        J4 = J4.at[dest[0], :, dest[1], :].add(blocks)
+        out.append(gam[:, ops.T_idx[k]] * ops.T_sgn[k] + gam[:, ops.T_idx[k + 1]] * ops.T_sgn[k + 1])
+    return out
+
+
+def _assemble(ops: Operators, U, groups):
+    """Sum of the blocks of the given pair groups (see `_blocks`) as a matrix
+    (n(2H+1) x n(2H+1)+1)."""
+    n = ops.P.shape[0]
+    size = ops.E.shape[1]
+    J4 = jnp.zeros((n, size, n + 1, size), dtype=U.dtype)
+    for (_, dest, _), blocks in zip(groups, _blocks(ops, U, groups)):
+        dest = getattr(ops, dest)
+        if blocks.shape[0]:
+            J4 = J4.at[dest[0], :, dest[1], :].add(blocks)
     return J4.reshape(n * size, (n + 1) * size)[:, : n * size + 1]
+
+
+def jacobian_parts(ops: Operators, U):
+    """The entries that :func:`jacobian_matrix` sums into dR/dU, before it sums them, as one
+    vector: the pairs' blocks, the cyclic sums' entries and the replaced rows (phase condition,
+    anchors), in that order.  :func:`jacobian_destinations` says where each goes; a sparse
+    Jacobian is gathered from them (:class:`anm.sparse.Pattern`) without the dense matrix."""
+    ncols = ops.P.shape[0] * ops.E.shape[1] + 1
+    _, replaced = _replaced_rows(ops, U, ncols)
+    return jnp.concatenate([b.reshape(-1) for b in _blocks(ops, U, _JACOBIAN_GROUPS)]
+                           + [ops.cy_val.astype(U.dtype), replaced.reshape(-1)])
+
+
+def jacobian_destinations(ops: Operators):
+    """(row, column, block) of each entry of :func:`jacobian_parts` (host arrays): where it goes
+    in dR/dU (row -1 for an entry that does not reach the matrix: the parameter's block beyond
+    its first column, the balances of the replaced rows), and which block it belongs to (the
+    entries of one multiplication operator share a number; every other entry has its own)."""
+    n, size = ops.P.shape[0], ops.E.shape[1]
+    ncols = n * size + 1
+    k = np.arange(size)
+    rows, cols = [], []
+    for _, dest, _ in _JACOBIAN_GROUPS:
+        e, u = np.asarray(getattr(ops, dest)).reshape(2, -1)
+        P = e.size
+        rows.append(np.broadcast_to((e[:, None] * size + k)[:, :, None], (P, size, size)).ravel())
+        cols.append(np.broadcast_to((u[:, None] * size + k)[:, None, :], (P, size, size)).ravel())
+    blocks = sum(r.size for r in rows) // (size * size)
+    replaced = np.r_[np.asarray(ops.ph_row).ravel(), np.asarray(ops.anc_row).ravel()]
+    rows += [np.asarray(ops.cy_row).ravel(), np.repeat(replaced, ncols)]
+    cols += [np.asarray(ops.cy_col).ravel(), np.tile(np.arange(ncols), replaced.size)]
+    rows, cols = np.concatenate(rows).astype(np.int64), np.concatenate(cols).astype(np.int64)
+    nb = blocks * size * size
+    lost = (cols >= ncols) | np.isin(rows, replaced)
+    lost[nb + ops.cy_row.shape[0]:] = False
+    rows[lost] = -1
+    block = np.r_[np.repeat(np.arange(blocks), size * size), blocks + np.arange(rows.size - nb)]
+    return rows, cols, block
 
 
 @jax.jit
@@ -583,8 +648,8 @@ def hill_matrices(ops: Operators, U):
     """
     n = ops.P.shape[0]
     size = ops.E.shape[1]
-    J = _assemble(ops, U, ((ops.Cv, ops.v_dest, 0), (ops.Cd, ops.d_dest, 2)))[:, : n * size]
-    B = _assemble(ops, U, ((ops.Cd, ops.d_dest, 0),))[:, : n * size]
+    J = _assemble(ops, U, _JACOBIAN_GROUPS)[:, : n * size]
+    B = _assemble(ops, U, (("Cd", "d_dest", 0),))[:, : n * size]
     A = ops.anc_row.shape[0]
     if A:
         # a transcendental auxiliary z = f(B) is, for perturbations, the algebraic relation

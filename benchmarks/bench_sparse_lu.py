@@ -53,7 +53,9 @@ def step_matrix(system, random_point=False):
         U = np.random.default_rng(1).normal(size=hb.size)
     else:
         U, _ = solve_start(hb, s, system.initial_guess, None)
-    J = np.asarray(hb.jacobian(U))
+    # J's structural nonzeros, as anm.sparse gathers them (the dense J also holds the
+    # projection's round-off, 1e-17 entries where a multiplier lacks harmonics)
+    J = hb.jacobian_pattern.matrix(hb.ops, U).toarray()
     # the border the step uses: the unit tangent there (J t = 0), a dense row
     e = np.zeros(hb.size)
     e[-1] = 1.0

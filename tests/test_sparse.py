@@ -8,7 +8,10 @@ import scipy.sparse
 import anm
 from anm import gears
 from anm.continuation import TRACES, harmonic_balance, linear_solver
-from anm.sparse import BorderedLU
+from anm.hbm import HarmonicBalance, jacobian_ad
+from anm.sparse import BorderedLU, Pattern
+
+from conftest import SYSTEMS
 
 
 def chain(n, harmonics=4):
@@ -23,6 +26,41 @@ def chain(n, harmonics=4):
          "links": [{"gears": ["g1", "motor"], "stiffness": 1e4, "damping": 1.0}],
          "torques": {f"g{n}": {"mean": 50 if n % 2 == 0 else -50}}}
     return gears.model(gears.train_from_dict(d)).system
+
+
+def _sparse_cases():
+    """Systems with every kind of Jacobian row and column: blocks of known multipliers (the
+    gear mesh), the parameter's column (lambda = F), the phase condition (autonomous), anchors
+    of transcendental auxiliaries, cyclic sums."""
+    tanh_log = anm.System(
+        name="tanh-log", parameters={"zeta": 0.05, "F": 0.1, "omega": 0.5},
+        equations={"x": "x'' = -2*zeta*x' - tanh(x) - 0.2*log(1 + x**2) + exp(x)*F*cos(omega*t)"},
+        continuation={"parameter": "omega", "start": 0.5, "end": 1.5})
+    cyclic = anm.System(
+        name="cyclic", parameters={"omega": 0.7, "a": 1.0, "b": -0.3, "c": 0.5},
+        equations={"x": "x' = -x - x**3 + a*cos(omega*t) + b*z", "z": "z' = -c*z + cyclic_sum(x, 3)"},
+        continuation={"parameter": "omega", "start": 0.7, "end": 2.0})
+    duffing_F = anm.load_system(SYSTEMS / "duffing.yaml").replace(
+        continuation={"parameter": "F", "start": 0.1, "end": 0.2})
+    return [("chain", chain(4), 4), ("duffing, lambda = F", duffing_F, 5),
+            ("vanderpol", anm.load_system(SYSTEMS / "vanderpol.yaml"), 6),
+            ("anchors", tanh_log, 7), ("cyclic", cyclic, 6)]
+
+
+@pytest.mark.parametrize("name, system, H", _sparse_cases(), ids=[c[0] for c in _sparse_cases()])
+def test_sparse_jacobian_is_the_automatic_derivative(name, system, H):
+    # the nonzeros gathered from the blocks (never a dense matrix) against forward-mode AD of
+    # the residual, at a point other than the two that found the pattern
+    hb = HarmonicBalance.build(anm.build(system, system.continuation.parameter), H)
+    pattern = Pattern(hb)
+    U = np.random.default_rng(11).normal(size=hb.size)
+    J = pattern.matrix(hb.ops, U)
+    J_ad = np.asarray(jacobian_ad(hb.ops, U))
+    assert J.shape == J_ad.shape
+    np.testing.assert_allclose(J.toarray(), J_ad, rtol=0, atol=1e-12 * np.abs(J_ad).max())
+    # the pattern is the structure: the entries nonzero at a random point, no more (AD's own
+    # round-off, where the samples cancel, is not structure)
+    assert J.nnz == np.count_nonzero(np.abs(J_ad) > 1e-12 * np.abs(J_ad).max())
 
 
 def test_bordered_lu_solves_the_bordered_system():
