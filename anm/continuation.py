@@ -37,7 +37,7 @@ from .hbm import (HarmonicBalance, Operators, anchor_function, anchor_values,
                   jacobian_matrix, lattice, relative_residual, residual, signals,
                   slot_harmonics)
 from .quadratic import build
-from .sparse import SPARSE_MAX_DENSITY, SPARSE_MIN_SIZE, block_density
+from .sparse import SPARSE_MIN_SIZE, sparse_pays
 from .system import ContinuationSettings, System
 
 #: Wall time one call of the step kernel aims at (it chains steps up to that; see continuation).
@@ -396,16 +396,14 @@ def _full_vector(qs, H: int, U, what: str) -> np.ndarray:
 
 def linear_solver(hb: HarmonicBalance, solver: str = "auto") -> str:
     """How the steps factor their matrix: "sparse" (anm.sparse: SuperLU on the host, bordered)
-    for `solver: sparse`, and for "auto" where the system has at least SPARSE_MIN_SIZE unknowns
-    and at most SPARSE_MAX_DENSITY of its Jacobian's entries are structurally nonzero; else
-    "dense" (the compiled kernel's LU).  The density is bounded first from the coupled blocks
-    (no evaluation), so a dense system is never evaluated for its pattern."""
+    for `solver: sparse`, and for "auto" where the size and the structural density of the
+    Jacobian make it pay (:func:`anm.sparse.sparse_pays`); else "dense" (the compiled
+    kernel's LU).  The pattern is found only from SPARSE_MIN_SIZE unknowns."""
     if solver == "sparse":
         return "sparse"
-    if solver != "auto" or hb.size < SPARSE_MIN_SIZE or \
-            block_density(hb.ops) > 2 * SPARSE_MAX_DENSITY:
+    if solver != "auto" or hb.size < SPARSE_MIN_SIZE:
         return "dense"
-    return "sparse" if hb.jacobian_pattern.density <= SPARSE_MAX_DENSITY else "dense"
+    return "sparse" if sparse_pays(hb.size, hb.jacobian_pattern.density) else "dense"
 
 
 def solver_summary(hb: HarmonicBalance, linear: str = "dense") -> str:

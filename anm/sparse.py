@@ -1,13 +1,18 @@
-"""Sparse LU of the step matrix [J; t^T], for large systems whose Jacobian is block-sparse.
+"""Sparse LU of the step matrix [J; t^T], for large systems whose Jacobian is sparse.
 
-A harmonic-balance Jacobian is dense inside each block (equation, unknown) that a term couples
-(a time-varying coefficient couples all harmonics) and zero elsewhere: a chain of gears or the
-pump's hose segments couple few pairs.  The step matrix [J; t^T] of the ANM has a dense last row
-(the tangent), which ruins a sparse LU's fill-in.  So it is solved by bordering: a sparse LU of
-J without the column c where the tangent is largest (regular at regular points and at simple
-folds, where the null vector t of J has t_c != 0), and one elimination of the tangent row
-(Keller's bordering algorithm).  `benchmarks/bench_sparse_lu.py` measures both against the
-dense LU.
+A harmonic-balance Jacobian is zero outside the blocks (equation, unknown) that a term couples,
+and inside a block it is the multiplication operator of that term's multiplier: dense where the
+multiplier is an unknown's signal (it has every harmonic), banded where it is a known function
+of a few harmonics (a mesh stiffness: harmonics k and l couple only where |k -+ l| is one of
+them).  Chains of gears and the pump's hose segments couple few blocks; a gear pair at a large H
+has few dense blocks.  :class:`Pattern` finds those nonzeros and gathers them from the blocks,
+never forming the dense matrix.
+
+The step matrix [J; t^T] of the ANM has a dense last row (the tangent), which ruins a sparse
+LU's fill-in.  So it is solved by bordering: a sparse LU of J without the column c where the
+tangent is largest (regular at regular points and at simple folds, where the null vector t of
+J has t_c != 0), and one elimination of the tangent row (Keller's bordering algorithm).
+`benchmarks/bench_sparse_lu.py` measures both against the dense LU.
 """
 
 from __future__ import annotations
@@ -21,10 +26,15 @@ import scipy.sparse.linalg
 
 from .hbm import Operators, jacobian_destinations, jacobian_parts
 
-#: Below this many unknowns, or above this fraction of nonzero Jacobian entries, `solver: auto`
-#: keeps the dense LU (bench_sparse_lu: SuperLU wins on chains of gears and the pump, loses on
-#: a gear pair, whose blocks cover 45 % of the Jacobian).
+#: Where `solver: auto` takes the sparse LU (see :func:`sparse_pays`).  Measured whole steps
+#: (benchmarks/bench_scaling.py, RESULTS.md "Scaling"): the host's order loop costs a few
+#: milliseconds a step, so the compiled dense kernel wins below about 500 unknowns, and up to
+#: about 1000 unless the Jacobian is very sparse (chains of gears: 3 % at 715 unknowns, 2x
+#: faster sparse; the gear pair: 10 % at 708, 0.9x); from 1000 unknowns the sparse LU wins at
+#: every density measured (up to 10 %: 1.5-4x).
 SPARSE_MIN_SIZE = 500
+SPARSE_SMALL_DENSITY = 0.05
+SPARSE_LARGE_SIZE = 1000
 SPARSE_MAX_DENSITY = 0.2
 
 #: An entry of a multiplication operator below this fraction of its block's largest, at random
@@ -32,13 +42,12 @@ SPARSE_MAX_DENSITY = 0.2
 STRUCTURAL_ZERO = 1e-12
 
 
-def block_density(ops: Operators) -> float:
-    """Fraction of the Jacobian covered by its coupled (equation, unknown) blocks: an upper
-    bound of its density, from the operators' structure alone (no evaluation)."""
-    n, w = ops.P.shape[0], ops.E.shape[1]
-    pairs = {(int(e), int(u)) for dest in (ops.v_dest, ops.d_dest)
-             for e, u in np.asarray(dest).T if u < n}
-    return (len(pairs) * w * w + n * w) / ((n * w) * (n * w + 1))
+def sparse_pays(size: int, density: float) -> bool:
+    """Whether `solver: auto` takes the sparse LU for `size` unknowns and that fraction of
+    structurally nonzero Jacobian entries (the constants above)."""
+    if size < SPARSE_MIN_SIZE:
+        return False
+    return density <= (SPARSE_SMALL_DENSITY if size < SPARSE_LARGE_SIZE else SPARSE_MAX_DENSITY)
 
 
 class Pattern:

@@ -59,8 +59,9 @@ class ContinuationSettings:
         g omega/period (g > 1, e.g. a gear mesh: g = number of teeth when omega is the shaft
         speed) and the start lies on that lattice, solve only the harmonics 0, g, 2g, ...
         (the others stay exactly zero on the branch; see :func:`anm.hbm.lattice`);
-        where that does not apply, a system of at least 500 unknowns whose Jacobian is at most
-        20 % nonzero (chains of gears, the pump) takes the sparse LU (see "sparse");
+        where that does not apply, a system whose size and Jacobian's density make it pay
+        (anm.sparse.sparse_pays: from 500 unknowns at most 5 % nonzero, from 1000 at most
+        20 %: chains of gears, the pump) takes the sparse LU (see "sparse");
         "full": always solve all harmonics 0..H (one dense LU of the whole Jacobian per step);
         "sparse": all harmonics, a sparse LU (SuperLU, on the host) of the Jacobian bordered
         by the tangent (:mod:`anm.sparse`).

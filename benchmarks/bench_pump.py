@@ -37,9 +37,11 @@ def main(argv=None):
     pm.steady_state(grid[0])
     t0 = time.perf_counter()
     branch = pm.branch()
+    t_branch = time.perf_counter() - t0
     anm_orders = np.array([pm.orders(branch.coefficients("pg", branch.at(float(pm.omega(v)))[0]))
                            for v in grid])
     t_anm = time.perf_counter() - t0
+    t_cont = branch.stats["wall_time"]          # the continuation itself, its start included
     t0 = time.perf_counter()
     rk4_orders, y = [], None
     periods = 0
@@ -55,6 +57,12 @@ def main(argv=None):
         "|---|---|---|",
         f"| ANM, H = {pm.harmonics} ({branch.points.shape[1]} unknowns) | {len(branch.steps)} "
         f"steps 1000-3000 rpm + RK4 start + {len(grid)} grid points | {t_anm:.1f} |",
+        f"| of which: the start (an RK4 steady state of the full model at 1000 rpm, the start vector) | | "
+        f"{t_branch - t_cont:.1f} |",
+        f"| of which: continuation ({branch.stats['solver']}) | start Newton + "
+        f"{len(branch.steps)} ANM steps | {t_cont:.1f} |",
+        f"| of which: the orders on the grid | {len(grid)} points of the branch | "
+        f"{t_anm - t_branch:.1f} |",
         f"| RK4, 9 chambers, dt = {pm.time_step() * 1e3:.2f} us | {len(grid)} steady states, "
         f"{periods} periods | {t_rk4:.1f} |",
     ])

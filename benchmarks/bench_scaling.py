@@ -6,7 +6,7 @@ Gear pair: thesis Table 1, torsional, mesh fundamental, H = 5 .. 400 mesh harmon
 shaft harmonics).  Chains: 2 .. 17 identical gears (Table 3's first gear data, ISO stiffness
 wave), gear 1 on a shaft to the motor, a load on the last, torsional, H = 8.  The time per step
 is that of a short warm continuation (compiled once before), from its first step's end to its
-last's; the branch time is a whole warm continuation over the model's speed range, start point
+last's, for `solver: auto` and, where auto takes the sparse LU, for the dense path beside it; the branch time is a whole warm continuation over the model's speed range, start point
 included (up to --branch-max unknowns: beyond, a branch takes minutes).
 
     python benchmarks/bench_scaling.py [--harmonics H ...] [--gears N ...] [--no-write]
@@ -26,6 +26,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import anm  # noqa: E402
 from _common import machine, time_per_step, write_section  # noqa: E402
 from anm import gears  # noqa: E402
+from anm.sparse import (SPARSE_LARGE_SIZE, SPARSE_MAX_DENSITY, SPARSE_MIN_SIZE,  # noqa: E402
+                        SPARSE_SMALL_DENSITY)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -84,56 +86,68 @@ def main(argv=None):
         br, steps = branch_time(system, **kw) if n <= args.branch_max else (None, None)
         return n, per, lu_time(n), br, steps, b.stats["solver"]
 
-    rows_h = []
+    def both(x, system, rows, dense):
+        """`auto`, and the dense path beside it where `auto` is sparse."""
+        rows.append((x, *measure(system)))
+        dense.append(measure(system, solver="full") if rows[-1][-1].startswith("sparse")
+                     else None)
+        print(rows[-1], dense[-1], flush=True)
+
+    rows_h, dense_h, rows_g, dense_g = [], [], [], []
     for H in args.harmonics:
-        rows_h.append((H, *measure(gears.model(tr, harmonics=H, fundamental="mesh").system)))
-        print(rows_h[-1], flush=True)
-    rows_g, dense_g = [], []
+        both(H, gears.model(tr, harmonics=H, fundamental="mesh").system, rows_h, dense_h)
     for n_g in args.gears:
-        rows_g.append((n_g, *measure(chain(n_g))))
-        dense_g.append(measure(chain(n_g), solver="full"))
-        print(rows_g[-1], dense_g[-1][1], flush=True)
+        both(n_g, chain(n_g), rows_g, dense_g)
 
     def br(b, steps):
-        return "-" if b is None else f"{b:.2f} | {steps}"
+        return "- | -" if b is None else f"{b:.2f} | {steps}"
 
     def fits(x, rows, col):
         pts = [(a, r[col]) for a, r in zip(x, rows) if r[col] is not None][-4:]
         return fit([p[0] for p in pts], [p[1] for p in pts])
 
-    head = "time per ANM step [s] | one dense LU [s] | step / LU | branch [s] | branch steps |"
-    t1 = [f"| mesh harmonics H | HBM unknowns | {head}", "|---|---|---|---|---|---|---|"]
-    t1 += [f"| {H} | {n} | {p:.4f} | {lu:.4f} | {p / lu:.1f} | {br(b, k)} |"
-           for H, n, p, lu, b, k, _ in rows_h]
-    t2 = [f"| gears | HBM unknowns | solver (`auto`) | {head} dense path (`solver: full`): "
-          "time per step [s] | branch [s] | dense / auto: step | branch |",
-          "|" + "---|" * 12]
-    t2 += [f"| {g} | {n} | {'sparse' if sol.startswith('sparse') else 'dense'} | {p:.4f} | "
-           f"{lu:.4f} | {p / lu:.1f} | {br(b, k)} | {d[1]:.4f} | "
-           f"{'-' if d[3] is None else f'{d[3]:.2f}'} | {d[1] / p:.1f} | "
-           f"{'-' if d[3] is None or b is None else f'{d[3] / b:.1f}'} |"
-           for (g, n, p, lu, b, k, sol), d in zip(rows_g, dense_g)]
+    head = ("solver (`auto`) | time per ANM step [s] | one dense LU [s] | step / LU | branch "
+            "[s] | branch steps | dense path (`solver: full`): time per step [s] | branch [s] | "
+            "dense / auto: step | branch |")
+
+    def table(first, rows, dense):
+        t = [f"| {first} | HBM unknowns | {head}", "|" + "---|" * 12]
+        for (x, n, p, lu, b, k, sol), d in zip(rows, dense):
+            if d is None:
+                rest = "= | = | = | ="
+            else:
+                rest = (f"{d[1]:.4f} | {'-' if d[3] is None else f'{d[3]:.2f}'} | "
+                        f"**{d[1] / p:.1f}** | "
+                        f"{'-' if d[3] is None or b is None else f'{d[3] / b:.1f}'}")
+            t.append(f"| {x} | {n} | {'dense' if d is None else 'sparse'} | {p:.4f} | "
+                     f"{lu:.4f} | {p / lu:.1f} | {br(b, k)} | {rest} |")
+        return "\n".join(t)
+
     size_h = [r[1] for r in rows_h]
     text = (
         "Gear pair (Table 1, torsional, mesh fundamental), against H (the shaft harmonics are "
-        "50 H):\n\n" + "\n".join(t1) + "\n\nFitted over the last four points: time per step ~ "
-        f"unknowns^{fits(size_h, rows_h, 2):.2f} (dense LU: unknowns^"
+        "50 H):\n\n" + table("mesh harmonics H", rows_h, dense_h)
+        + "\n\nFitted over the last four points: time per step ~ "
+        f"unknowns^{fits(size_h, rows_h, 2):.2f} (dense path: unknowns^"
+        f"{fits(size_h, [d or r[1:] for d, r in zip(dense_h, rows_h)], 1):.2f}; dense LU: unknowns^"
         f"{fits(size_h, rows_h, 3):.2f}); branch ~ unknowns^{fits(size_h, rows_h, 4):.2f}.\n\n"
-        "Chains of 2-17 gears (torsional, 8 mesh harmonics), against the number of gears; "
-        "`solver: auto` takes the sparse LU (anm.sparse) from 500 unknowns, as their Jacobian "
-        "is block tridiagonal, and the dense path is timed beside it:\n\n"
-        + "\n".join(t2) + "\n\nFitted over the last four points: time per step ~ gears^"
-        f"{fits([r[0] for r in rows_g], rows_g, 2):.2f}; branch ~ gears^"
+        "Chains of 2-17 gears (torsional, 8 mesh harmonics), against the number of gears:\n\n"
+        + table("gears", rows_g, dense_g) + "\n\nFitted over the last four points: time per "
+        f"step ~ gears^{fits([r[0] for r in rows_g], rows_g, 2):.2f}; branch ~ gears^"
         f"{fits([r[0] for r in rows_g], rows_g, 4):.2f}.")
     print(text)
     if not args.no_write:
         write_section("Scaling", f"""## Scaling in H and in the number of gears (`benchmarks/bench_scaling.py`)
 
 Machine: {machine()}.
-These systems have no harmonic lattice (mesh fundamental). The gear pair's Jacobian is 45 %
-nonzero, so its step takes the dense path: one LU of the full Jacobian, then the Taylor orders
-(compiled; where the step is cheap, one kernel call chains several steps). The chains' is
-block tridiagonal: from 500 unknowns their step takes the sparse LU on the host.
+These systems have no harmonic lattice (mesh fundamental). `solver: auto` takes the sparse LU
+(anm.sparse, on the host) where the size and the structural density of the Jacobian make it pay
+(`anm.sparse.sparse_pays`: from {SPARSE_MIN_SIZE} unknowns at most {100 * SPARSE_SMALL_DENSITY:.0f} % nonzero, from
+{SPARSE_LARGE_SIZE} at most {100 * SPARSE_MAX_DENSITY:.0f} %), else the dense path: one LU of the full Jacobian, then the
+Taylor orders, compiled (where the step is cheap, one kernel call chains several steps). The
+gear pair's Jacobian is 9-15 % nonzero (a few dense blocks: the backlash's auxiliaries), the
+chains' 2-10 % (block tridiagonal). Where `auto` is sparse, the dense path is timed beside it
+("=": `auto` is the dense path).
 
 {text}
 """)

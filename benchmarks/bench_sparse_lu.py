@@ -1,9 +1,10 @@
 """Where does a sparse LU beat the dense one?  SuperLU against the dense LU on our Jacobians.
 
-For the systems that take the dense path (no harmonic lattice): the pump, gear chains, the
+For the systems without a harmonic lattice: the pump, gear chains, the
 gear pair at the mesh fundamental.  The step matrix [J; t] at a branch point is factored by
-`scipy.linalg.lu_factor` (dense LAPACK) and by `scipy.sparse.linalg.splu` (SuperLU, COLAMD
-ordering), each then solving the order+1 systems a step of order 20 needs.  Measured side by
+`scipy.linalg.lu_factor` (dense LAPACK) and by `scipy.sparse.linalg.splu` (SuperLU: of [J; t]
+with COLAMD, and bordered as anm.sparse does, with COLAMD and with the column order anm
+chooses), each then solving the systems a step of order 20 needs.  Measured side by
 side in one process; the sparse times include neither the conversion to CSC nor a host round
 trip, so they favour the sparse path.
 
@@ -28,7 +29,8 @@ import anm  # noqa: E402
 from _common import machine, write_section  # noqa: E402
 from anm import gears, pump  # noqa: E402
 from anm.continuation import harmonic_balance, solve_start  # noqa: E402
-from anm.sparse import SPARSE_MAX_DENSITY, SPARSE_MIN_SIZE  # noqa: E402
+from anm.sparse import (SPARSE_LARGE_SIZE, SPARSE_MAX_DENSITY, SPARSE_MIN_SIZE,  # noqa: E402
+                        SPARSE_SMALL_DENSITY, BorderedLU)
 from bench_scaling import chain  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,7 +47,7 @@ def best(fn, repeat=3):
 
 
 def step_matrix(system, random_point=False):
-    """[J; t] at the start point of `system` (or at a random point)."""
+    """[J; t] at the start point of `system` (or at a random point), and J's pattern."""
     s = system.continuation
     hb = harmonic_balance(anm.build(system, s.parameter), system.harmonics, s.solver,
                           system.initial_guess)
@@ -60,10 +62,10 @@ def step_matrix(system, random_point=False):
     e = np.zeros(hb.size)
     e[-1] = 1.0
     t = np.linalg.solve(np.vstack([J, e[None]]), e)
-    return np.vstack([J, t[None] / np.linalg.norm(t)])
+    return np.vstack([J, t[None] / np.linalg.norm(t)]), hb.jacobian_pattern
 
 
-def measure(name, K):
+def measure(name, K, pattern):
     n = K.shape[0]
     b = np.random.default_rng(0).normal(size=n)
     t_dense = best(lambda: scipy.linalg.lu_factor(K, check_finite=False))
@@ -75,21 +77,26 @@ def measure(name, K):
     sf = scipy.sparse.linalg.splu(Ks, permc_spec="COLAMD")
     t_ssolve = best(lambda: [sf.solve(b) for _ in range(SOLVES)]) / SOLVES
     err = np.linalg.norm(K @ sf.solve(b) - b) / np.linalg.norm(b)
-    # bordering instead: the square J without the column c where the tangent is largest (regular
-    # at regular points and simple folds), its SuperLU, and one more solve (J_c^-1 J[:, c]) to
-    # eliminate the tangent row
-    c = int(np.argmax(np.abs(K[-1])))
-    Jc = scipy.sparse.csc_matrix(np.delete(K[:-1], c, axis=1))
-    t_border = best(lambda: scipy.sparse.linalg.splu(Jc, permc_spec="COLAMD"))
-    bf = scipy.sparse.linalg.splu(Jc, permc_spec="COLAMD")
-    t_bsolve = best(lambda: [bf.solve(b[:-1]) for _ in range(SOLVES)]) / SOLVES
+    # bordering instead (anm.sparse.BorderedLU): the square J without the column c where the
+    # tangent is largest (regular at regular points and simple folds), its SuperLU, and one
+    # more solve (J_c^-1 J[:, c]) to eliminate the tangent row; with SuperLU's COLAMD, and
+    # with the column order anm chooses (Pattern.factor: the least fill of its candidates)
+    J, t = scipy.sparse.csc_matrix(K[:-1]), K[-1]
+    pattern.ordering = None
+    x = pattern.factor(J, t).solve(b)
+    err = max(err, np.linalg.norm(K @ x - b) / np.linalg.norm(b))
+    out = {}
+    for key, (order, spec) in (("colamd", (None, "COLAMD")), ("anm", pattern.ordering[1:])):
+        t_border = best(lambda: BorderedLU(J, t, order, spec))
+        bf = BorderedLU(J, t, order, spec)
+        t_bsolve = best(lambda: [bf.solve(b) for _ in range(SOLVES)]) / SOLVES
+        out[key] = t_border + SOLVES * t_bsolve
+        out[key + "_fill"] = bf.fill / J.nnz
     dense = t_dense + SOLVES * t_dsolve
     sparse = t_sparse + SOLVES * t_ssolve
-    border = t_border + (SOLVES + 1) * t_bsolve
     return dict(name=name, n=n, density=Ks.nnz / n**2, fill=(sf.L.nnz + sf.U.nnz) / Ks.nnz,
-                bfill=(bf.L.nnz + bf.U.nnz) / Jc.nnz, t_dense=t_dense, t_sparse=t_sparse,
-                t_dsolve=t_dsolve, t_ssolve=t_ssolve, dense=dense, sparse=sparse,
-                border=border, err=err)
+                t_dense=t_dense, t_sparse=t_sparse, t_dsolve=t_dsolve, t_ssolve=t_ssolve,
+                dense=dense, sparse=sparse, ordering=pattern.ordering[0], err=err, **out)
 
 
 def cases():
@@ -112,47 +119,51 @@ def main(argv=None):
     for name, system, random_point in cases():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            K = step_matrix(system, random_point=random_point)
-        r = measure(name, K)
+            K, pattern = step_matrix(system, random_point=random_point)
+        r = measure(name, K, pattern)
         print(r, flush=True)
         rows.append(r)
-    lines = ["| system | unknowns | nonzeros | SuperLU fill (L + U) / nonzeros: [J; t] / J "
-             "bordered | dense LU [ms] | SuperLU [ms] | one dense solve [ms] | one SuperLU "
-             f"solve [ms] | LU + {SOLVES} solves: dense [ms] | SuperLU of [J; t] [ms] | "
-             "SuperLU bordered [ms] | dense / SuperLU of [J; t] | dense / SuperLU bordered |",
-             "|" + "---|" * 13]
+    lines = ["| system | unknowns | nonzeros | dense LU [ms] | one dense solve [ms] | dense: LU + "
+             f"{SOLVES} solves [ms] | SuperLU of [J; t], COLAMD: LU + {SOLVES} solves [ms] | fill "
+             "(L + U) / nonzeros | bordered, COLAMD [ms] | fill | bordered, anm's column order "
+             "[ms] | fill | anm's order | dense / SuperLU of [J; t] | dense / bordered COLAMD | "
+             "dense / anm |", "|" + "---|" * 16]
     for r in rows:
-        lines.append(f"| {r['name']} | {r['n']} | {100 * r['density']:.1f} % | {r['fill']:.1f} / "
-                     f"{r['bfill']:.1f} | {1e3 * r['t_dense']:.1f} | {1e3 * r['t_sparse']:.1f} | "
-                     f"{1e3 * r['t_dsolve']:.2f} | {1e3 * r['t_ssolve']:.2f} | "
-                     f"{1e3 * r['dense']:.1f} | {1e3 * r['sparse']:.1f} | "
-                     f"{1e3 * r['border']:.1f} | {r['dense'] / r['sparse']:.2f} | "
-                     f"{r['dense'] / r['border']:.2f} |")
+        lines.append(f"| {r['name']} | {r['n']} | {100 * r['density']:.1f} % | "
+                     f"{1e3 * r['t_dense']:.1f} | {1e3 * r['t_dsolve']:.2f} | "
+                     f"{1e3 * r['dense']:.1f} | {1e3 * r['sparse']:.1f} | {r['fill']:.1f} | "
+                     f"{1e3 * r['colamd']:.1f} | {r['colamd_fill']:.1f} | {1e3 * r['anm']:.1f} | "
+                     f"{r['anm_fill']:.1f} | {r['ordering']} | {r['dense'] / r['sparse']:.2f} | "
+                     f"{r['dense'] / r['colamd']:.2f} | **{r['dense'] / r['anm']:.2f}** |")
     table = "\n".join(lines)
     print(table)
     if args.no_write:
         return
-    gains = {r["name"]: r["dense"] / r["border"] for r in rows}
+    gains = [r["dense"] / r["anm"] for r in rows]
     write_section("Sparse LU", f"""## Sparse LU against the dense LU (`benchmarks/bench_sparse_lu.py`)
 
 The step matrix [J; t] of the systems without a harmonic lattice, at a branch point, factored
 and solved {SOLVES} times (a step of order {SOLVES}) by the dense LU and by SuperLU
-(`scipy.sparse.linalg.splu`, COLAMD), both on the host in one process, the sparse side not
-charged for the conversion to CSC. "Bordered" is what `anm.sparse` does: SuperLU of J without
-the column where the tangent is largest, then one elimination of the tangent row.
+(`scipy.sparse.linalg.splu`), both on the host in one process, the sparse side not charged for
+the conversion to CSC. "Bordered" is what `anm.sparse` does: SuperLU of J without the column
+where the tangent is largest, then one elimination of the tangent row; with SuperLU's COLAMD
+ordering, and with the column order `anm.sparse.Pattern` chooses at a balance's first
+factorisation (the least fill among the variables' own order, their reverse Cuthill-McKee order
+and COLAMD). Nonzeros: the structural ones, which anm gathers (not the projection's 1e-17
+round-off). Largest residual of the solves: {max(r['err'] for r in rows):.0e}.
 Machine: {machine()}.
 
 {table}
 
-Reading: the harmonic balance fills each coupled (equation, unknown) pair with a dense block of
-(2H+1)^2, and the tangent row of [J; t] is dense: with it, SuperLU's fill-in grows with the
-system (up to {max(r['fill'] for r in rows):.0f} times the nonzeros) and its gain fades (dense /
-SuperLU {min(r['dense'] / r['sparse'] for r in rows):.1f} to {max(r['dense'] / r['sparse'] for r in rows):.1f}). Bordered, it is
-{max(gains.values()):.1f} times faster at best (chains of gears, block tridiagonal; the pump
-{list(gains.values())[-1]:.1f} times) and slower on the gear pair, whose blocks cover 45 % of the
-Jacobian. Hence `solver: auto`: the sparse LU from {SPARSE_MIN_SIZE} unknowns with at most
-{100 * SPARSE_MAX_DENSITY:.0f} % of the entries nonzero, the dense path otherwise (whole steps
-and branches: "Scaling").
+Reading: each coupled (equation, unknown) block is dense where its multiplier is an unknown's
+signal and banded where it is a known function (a mesh stiffness), and the tangent row of
+[J; t] is dense: with it, SuperLU fills up to {max(r['fill'] for r in rows):.0f} times the
+nonzeros. Bordered, with the column order anm chooses, the factorisation and its {SOLVES} solves
+are {min(gains):.1f} to {max(gains):.1f} times faster than the dense ones; COLAMD breaks the dense blocks
+up and fills more. `solver: auto` takes the sparse path where whole steps gain (`anm.sparse.sparse_pays`:
+from {SPARSE_MIN_SIZE} unknowns at most {100 * SPARSE_SMALL_DENSITY:.0f} % nonzero, from {SPARSE_LARGE_SIZE} at most
+{100 * SPARSE_MAX_DENSITY:.0f} %), as measured on whole steps and branches in "Scaling": the step's
+order loop runs on the host there, a few milliseconds a step.
 """)
 
 

@@ -71,8 +71,11 @@ def test_bordered_lu_solves_the_bordered_system():
     t = rng.normal(size=n)
     K = np.vstack([J.toarray(), t[None]])
     b = rng.normal(size=n)
-    x = BorderedLU(J, t).solve(b)
-    np.testing.assert_allclose(x, np.linalg.solve(K, b), rtol=1e-10, atol=1e-12)
+    x_ref = np.linalg.solve(K, b)
+    for order in (None, rng.permutation(n)):          # the columns in any order, reordered
+        for spec in ("NATURAL", "COLAMD"):            # by SuperLU or not
+            x = BorderedLU(J, t, order, spec).solve(b)
+            np.testing.assert_allclose(x, x_ref, rtol=1e-10, atol=1e-12)
     # a singular J without the tangent's largest column: NaN, which the driver reports
     Js = J.tolil()
     Js[:, :] = 0
@@ -104,8 +107,10 @@ def test_auto_takes_the_sparse_lu_for_large_block_sparse_systems():
         qs = anm.build(system, system.continuation.parameter)
         return linear_solver(harmonic_balance(qs, system.harmonics), "auto")
 
-    assert choice(chain(9, harmonics=8)) == "sparse"       # 715 unknowns, 8 % nonzero
+    assert choice(chain(9, harmonics=8)) == "sparse"       # 715 unknowns, 3 % nonzero
     assert choice(chain(9, harmonics=4)) == "dense"        # 379 unknowns: below 500
     tr = gears.load_train("systems/trains/table1_pair.yaml")
     pair = gears.model(tr, level="torsional", harmonics=50).system
-    assert choice(pair) == "dense"                         # 708 unknowns, 45 % nonzero
+    assert choice(pair) == "dense"                         # 708 unknowns, 10 % nonzero
+    pair = gears.model(tr, level="torsional", harmonics=100).system
+    assert choice(pair) == "sparse"                        # 1408 unknowns, 9 % nonzero
