@@ -30,8 +30,8 @@ from .hbm import Operators, jacobian_destinations, jacobian_parts
 #: (benchmarks/bench_scaling.py, RESULTS.md "Scaling"): the host's order loop costs a few
 #: milliseconds a step, so the compiled dense kernel wins below about 500 unknowns, and up to
 #: about 1000 unless the Jacobian is very sparse (chains of gears: 3 % at 715 unknowns, 2x
-#: faster sparse; the gear pair: 10 % at 708, 0.9x); from 1000 unknowns the sparse LU wins at
-#: every density measured (up to 10 %: 1.5-4x).
+#: faster sparse; the gear pair: 10 % at 708, equal); from 1000 unknowns the sparse LU won at
+#: every density measured (up to 10 %: 1.3 to 5 times faster steps).
 SPARSE_MIN_SIZE = 500
 SPARSE_SMALL_DENSITY = 0.05
 SPARSE_LARGE_SIZE = 1000

@@ -86,18 +86,20 @@ def main(argv=None):
         br, steps = branch_time(system, **kw) if n <= args.branch_max else (None, None)
         return n, per, lu_time(n), br, steps, b.stats["solver"]
 
-    def both(x, system, rows, dense):
-        """`auto`, and the dense path beside it where `auto` is sparse."""
+    def both(x, system, rows, other):
+        """`auto`, and from SPARSE_MIN_SIZE unknowns the other path beside it (the dense one
+        where `auto` is sparse, the sparse one where it is dense)."""
         rows.append((x, *measure(system)))
-        dense.append(measure(system, solver="full") if rows[-1][-1].startswith("sparse")
-                     else None)
-        print(rows[-1], dense[-1], flush=True)
+        sparse = rows[-1][-1].startswith("sparse")
+        other.append(measure(system, solver="full" if sparse else "sparse")
+                     if rows[-1][1] >= SPARSE_MIN_SIZE else None)
+        print(rows[-1], other[-1], flush=True)
 
-    rows_h, dense_h, rows_g, dense_g = [], [], [], []
+    rows_h, other_h, rows_g, other_g = [], [], [], []
     for H in args.harmonics:
-        both(H, gears.model(tr, harmonics=H, fundamental="mesh").system, rows_h, dense_h)
+        both(H, gears.model(tr, harmonics=H, fundamental="mesh").system, rows_h, other_h)
     for n_g in args.gears:
-        both(n_g, chain(n_g), rows_g, dense_g)
+        both(n_g, chain(n_g), rows_g, other_g)
 
     def br(b, steps):
         return "- | -" if b is None else f"{b:.2f} | {steps}"
@@ -106,33 +108,40 @@ def main(argv=None):
         pts = [(a, r[col]) for a, r in zip(x, rows) if r[col] is not None][-4:]
         return fit([p[0] for p in pts], [p[1] for p in pts])
 
-    head = ("solver (`auto`) | time per ANM step [s] | one dense LU [s] | step / LU | branch "
-            "[s] | branch steps | dense path (`solver: full`): time per step [s] | branch [s] | "
-            "dense / auto: step | branch |")
+    def kind(solver):
+        return "sparse" if solver.startswith("sparse") else "dense"
 
-    def table(first, rows, dense):
-        t = [f"| {first} | HBM unknowns | {head}", "|" + "---|" * 12]
-        for (x, n, p, lu, b, k, sol), d in zip(rows, dense):
+    head = ("solver (`auto`) | time per ANM step [s] | one dense LU [s] | step / LU | branch "
+            "[s] | branch steps | the other path: solver | time per step [s] | branch [s] | "
+            "other / auto: step | branch |")
+
+    def table(first, rows, other):
+        t = [f"| {first} | HBM unknowns | {head}", "|" + "---|" * 13]
+        for (x, n, p, lu, b, k, sol), d in zip(rows, other):
             if d is None:
-                rest = "= | = | = | ="
+                rest = "- | - | - | - | -"
             else:
-                rest = (f"{d[1]:.4f} | {'-' if d[3] is None else f'{d[3]:.2f}'} | "
+                rest = (f"{kind(d[5])} | {d[1]:.4f} | {'-' if d[3] is None else f'{d[3]:.2f}'} | "
                         f"**{d[1] / p:.1f}** | "
                         f"{'-' if d[3] is None or b is None else f'{d[3] / b:.1f}'}")
-            t.append(f"| {x} | {n} | {'dense' if d is None else 'sparse'} | {p:.4f} | "
+            t.append(f"| {x} | {n} | {kind(sol)} | {p:.4f} | "
                      f"{lu:.4f} | {p / lu:.1f} | {br(b, k)} | {rest} |")
         return "\n".join(t)
+
+    def dense_of(rows, other):
+        """The dense path's rows (time per step in column 1)."""
+        return [r[1:] if kind(r[-1]) == "dense" else d for r, d in zip(rows, other)]
 
     size_h = [r[1] for r in rows_h]
     text = (
         "Gear pair (Table 1, torsional, mesh fundamental), against H (the shaft harmonics are "
-        "50 H):\n\n" + table("mesh harmonics H", rows_h, dense_h)
+        "50 H):\n\n" + table("mesh harmonics H", rows_h, other_h)
         + "\n\nFitted over the last four points: time per step ~ "
         f"unknowns^{fits(size_h, rows_h, 2):.2f} (dense path: unknowns^"
-        f"{fits(size_h, [d or r[1:] for d, r in zip(dense_h, rows_h)], 1):.2f}; dense LU: unknowns^"
+        f"{fits(size_h, dense_of(rows_h, other_h), 1):.2f}; dense LU: unknowns^"
         f"{fits(size_h, rows_h, 3):.2f}); branch ~ unknowns^{fits(size_h, rows_h, 4):.2f}.\n\n"
         "Chains of 2-17 gears (torsional, 8 mesh harmonics), against the number of gears:\n\n"
-        + table("gears", rows_g, dense_g) + "\n\nFitted over the last four points: time per "
+        + table("gears", rows_g, other_g) + "\n\nFitted over the last four points: time per "
         f"step ~ gears^{fits([r[0] for r in rows_g], rows_g, 2):.2f}; branch ~ gears^"
         f"{fits([r[0] for r in rows_g], rows_g, 4):.2f}.")
     print(text)
@@ -146,8 +155,9 @@ These systems have no harmonic lattice (mesh fundamental). `solver: auto` takes 
 {SPARSE_LARGE_SIZE} at most {100 * SPARSE_MAX_DENSITY:.0f} %), else the dense path: one LU of the full Jacobian, then the
 Taylor orders, compiled (where the step is cheap, one kernel call chains several steps). The
 gear pair's Jacobian is 9-15 % nonzero (a few dense blocks: the backlash's auxiliaries), the
-chains' 2-10 % (block tridiagonal). Where `auto` is sparse, the dense path is timed beside it
-("=": `auto` is the dense path).
+chains' 2-10 % (block tridiagonal). From {SPARSE_MIN_SIZE} unknowns the other path is timed
+beside `auto` (`solver: full` where `auto` is sparse, `solver: sparse` where it is dense): the
+measurements behind `sparse_pays`.
 
 {text}
 """)
