@@ -291,6 +291,32 @@ def newton(ops: Operators, U_guess, direction, tol, max_iter):
     return U, it, res
 
 
+def sparse_newton(hb: HarmonicBalance, U_guess, direction, tol, max_iter):
+    """:func:`newton` with the sparse LU on the host (anm.sparse, bordered by `direction`):
+    the same iteration and stops, for the balances whose steps take the sparse path, so that
+    no dense Jacobian is ever formed for them.  Returns numpy (U, iterations, residual)."""
+    ops, pattern = hb.ops, hb.jacobian_pattern
+    U_guess = np.asarray(U_guess, dtype=float)
+    direction = np.asarray(direction, dtype=float)
+    U, it, step = U_guess.copy(), 0, np.inf
+    res = float(_relative_residual(ops, jnp.asarray(U)))
+    while it < max_iter and res > tol and np.isfinite(res) and step > 0.0:
+        rhs = np.r_[-np.asarray(residual(ops, jnp.asarray(U))), direction @ (U_guess - U)]
+        dU = pattern.factor(pattern.matrix(ops, U), direction).solve(rhs)
+        U = U + dU
+        it += 1
+        res = float(_relative_residual(ops, jnp.asarray(U)))
+        step = float(np.linalg.norm(dU))
+    return U, it, res
+
+
+def _newton(hb: HarmonicBalance, linear: str, U_guess, direction, tol, max_iter):
+    """Newton with the linear solver of the steps ("dense": compiled, "sparse": on the host)."""
+    if linear == "sparse":
+        return sparse_newton(hb, U_guess, direction, tol, max_iter)
+    return newton(hb.ops, jnp.asarray(U_guess), jnp.asarray(direction), tol, max_iter)
+
+
 # --------------------------------------------------------------------------------------------
 
 
@@ -425,9 +451,10 @@ def solver_summary(hb: HarmonicBalance, linear: str = "dense") -> str:
 
 
 def solve_start(hb: HarmonicBalance, settings: ContinuationSettings, guess=None,
-                U_guess=None) -> tuple[np.ndarray, int]:
+                U_guess=None, linear: str = "dense") -> tuple[np.ndarray, int]:
     """Newton at lambda = start from a guess (default: zero, so the first step is the linear
-    response).  Raises :class:`ConvergenceError` with the residual and what to try."""
+    response), with the steps' linear solver `linear`.  Raises :class:`ConvergenceError` with
+    the residual and what to try."""
     if U_guess is None:
         U = initial_vector(hb, guess, settings.start)
     else:
@@ -438,8 +465,8 @@ def solve_start(hb: HarmonicBalance, settings: ContinuationSettings, guess=None,
         U[-1] = settings.start
     e_lam = np.zeros(hb.size)
     e_lam[-1] = 1.0
-    Uc, it, res = newton(hb.ops, jnp.asarray(U), jnp.asarray(e_lam), settings.newton_tol,
-                         max(50, settings.max_newton))
+    Uc, it, res = _newton(hb, linear, U, e_lam, settings.newton_tol,
+                          max(50, settings.max_newton))
     res, it = float(res), int(it)
     accept = max(settings.newton_tol * 10, 1e-10)
     if not np.isfinite(res) or res > accept:
@@ -558,7 +585,7 @@ def continuation(system: System, *, progress: bool = False,
                       stacklevel=2)
     wall0 = time.perf_counter()
     linear = linear_solver(hb, settings.solver)
-    U0, start_iters = solve_start(hb, settings, system.initial_guess, U_start)
+    U0, start_iters = solve_start(hb, settings, system.initial_guess, U_start, linear)
 
     lo, hi = sorted((settings.start, settings.end))
     span = hi - lo
@@ -587,7 +614,8 @@ def continuation(system: System, *, progress: bool = False,
         if cut is not None:
             a_max, res, U_a = cut, None, None
         step, U_end, ok, iters = _finish_step(hb, series, a_max, s0, settings, res,
-                                              fixed_lambda=cut is not None, U_end=U_a)
+                                              fixed_lambda=cut is not None, U_end=U_a,
+                                              linear=linear)
         if not ok:
             return "correction_failed", (
                 f"Newton could not correct the step end near {settings.parameter} = "
@@ -715,11 +743,12 @@ def _returned(steps, starts, U_end) -> bool:
     return bool(cos > 0.99)
 
 
-def _finish_step(hb, series, a_max, s0, settings, res=None, fixed_lambda=False, U_end=None):
+def _finish_step(hb, series, a_max, s0, settings, res=None, fixed_lambda=False, U_end=None,
+                 linear="dense"):
     """End point of a step: evaluate, correct only if needed; halve the step if Newton fails.
     `res`, `U_end`: the relative residual and the series at `a_max` if already known;
     `fixed_lambda`: correct at the end's parameter value (the last step, cut at the range
-    boundary) instead of orthogonally."""
+    boundary) instead of orthogonally; `linear`: the steps' linear solver, Newton's too."""
     for _ in range(6):
         if U_end is None:
             U_end = horner(series, a_max)
@@ -734,8 +763,8 @@ def _finish_step(hb, series, a_max, s0, settings, res=None, fixed_lambda=False, 
         else:
             tangent = horner(series_derivative(series), a_max)
             direction = tangent / np.linalg.norm(tangent)
-        Uc, it, rc = newton(hb.ops, jnp.asarray(U_end), jnp.asarray(direction),
-                            settings.newton_tol, settings.max_newton)
+        Uc, it, rc = _newton(hb, linear, U_end, direction, settings.newton_tol,
+                             settings.max_newton)
         rc = float(rc)
         if np.isfinite(rc) and rc <= max(settings.newton_tol * 10, 1e-10):
             Uc = np.asarray(Uc)

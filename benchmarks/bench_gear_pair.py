@@ -77,7 +77,7 @@ def case(level, full_steps):
     Kf = np.vstack([np.asarray(jax.jit(jacobian_matrix)(full.ops, jnp.asarray(b.points[k]))),
                     np.asarray(b.steps[k].derivative(0.0))[None]])
     t_dense = best_of(lambda: scipy.linalg.lu_factor(Kf, check_finite=False), 2)
-    del Kf
+    Kf = None                  # frees the dense matrix (hundreds of MB) before the dense steps
     bf, t_full_step, _ = time_per_step(system, solver="full", max_steps=full_steps)
     return dict(level=level, n=hb.n, lattice=hb.size, full=full.size, steps=len(b.steps),
                 branch=t_branch, step=t_step, lu=t_lu, asm_lu=t_asm_lu, solves=t_solves,

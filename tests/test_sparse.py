@@ -114,3 +114,25 @@ def test_auto_takes_the_sparse_lu_for_large_block_sparse_systems():
     assert choice(pair) == "dense"                         # 708 unknowns, 10 % nonzero
     pair = gears.model(tr, level="torsional", harmonics=100).system
     assert choice(pair) == "sparse"                        # 1408 unknowns, 9 % nonzero
+
+
+def test_sparse_newton_is_the_dense_newton():
+    # the start point (direction e_lambda), and a correction along a random direction from a
+    # perturbed point: the same iterations and the same solution as the compiled dense Newton
+    from anm.continuation import newton, solve_start, sparse_newton
+
+    system = chain(6)
+    s = system.continuation
+    hb = harmonic_balance(anm.build(system, s.parameter), system.harmonics, "sparse")
+    U0, _ = solve_start(hb, s, system.initial_guess, None, "sparse")
+    U_dense, _ = solve_start(hb, s, system.initial_guess, None, "dense")
+    np.testing.assert_allclose(U0, U_dense, rtol=1e-10, atol=1e-12 * np.abs(U0).max())
+    assert np.abs(np.asarray(hb.residual(U0))).max() < 1e-9 * np.abs(U0).max()
+    direction = np.random.default_rng(5).normal(size=hb.size)
+    direction /= np.linalg.norm(direction)
+    guess = U0 + 1e-3 * np.abs(U0).max() * direction
+    Us, its, rs = sparse_newton(hb, guess, direction, 1e-12, 20)
+    Ud, itd, rd = newton(hb.ops, guess, direction, 1e-12, 20)
+    assert its == int(itd) and rs <= 1e-11 and float(rd) <= 1e-11
+    np.testing.assert_allclose(Us, np.asarray(Ud), rtol=1e-9, atol=1e-11 * np.abs(U0).max())
+    assert abs(direction @ (Us - guess)) < 1e-12 * np.abs(U0).max()
