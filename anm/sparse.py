@@ -92,8 +92,8 @@ class Pattern:
 
         Measured on our Jacobians (benchmarks/bench_sparse_lu.py), SuperLU's COLAMD fills far
         more than the unknowns' own order on chains of gears and the pump, whose variables are
-        listed along the chain or the line: each (equation, unknown) block is dense and
-        COLAMD breaks the blocks up.  So the candidates are the variables' own order, their
+        listed along the chain or the line: COLAMD breaks up the (equation, unknown) blocks,
+        dense or banded, that the unknowns' own order keeps together.  So the candidates are the variables' own order, their
         reverse Cuthill-McKee order on the graph of coupled (equation, unknown) blocks (for
         systems listed out of order) and COLAMD; the first factorisation keeps the one whose
         factors fill least."""
