@@ -501,7 +501,8 @@ def periodic_solution(system: System, U_guess=None, **overrides) -> np.ndarray:
                           system.initial_guess, U_guess)
     if U_guess is not None:
         U_guess = hb.compress(U_guess)
-    return hb.expand(solve_start(hb, system.continuation, system.initial_guess, U_guess)[0])
+    return hb.expand(solve_start(hb, system.continuation, system.initial_guess, U_guess,
+                                 linear_solver(hb, system.continuation.solver))[0])
 
 
 def _with_overrides(system: System, overrides: dict) -> System:

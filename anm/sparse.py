@@ -59,15 +59,22 @@ class Pattern:
 
     def __init__(self, hb):
         rows, cols, block = jacobian_destinations(hb.ops)
+        # every term's weight scaled to 1: at random points of size 1 each term then adds O(1)
+        # where it has harmonics, whatever its coefficient (a term of 1e-14 x^3 beside x is
+        # small there, not at a solution where x is 1e5)
+        W = np.asarray(hb.ops.W)
+        peak = np.abs(W).max(axis=1, keepdims=True)
+        ops = hb.ops._replace(W=jnp.asarray(W / np.where(peak > 0, peak, 1.0)))
         rng = np.random.default_rng(0)
         nonzero = np.zeros(rows.size, dtype=bool)
         for _ in range(2):       # two random points: no entry vanishes at both by accident
-            parts = np.abs(np.asarray(_parts(hb.ops, jnp.asarray(rng.normal(size=hb.size)))))
+            parts = np.abs(np.asarray(_parts(ops, jnp.asarray(rng.normal(size=hb.size)))))
             scale = np.zeros(block[-1] + 1 if block.size else 0)
-            np.maximum.at(scale, block, parts)
+            np.fmax.at(scale, block, parts)
             # a block's entries from harmonics its multiplier lacks are round-off of the
-            # projection from samples (1e-17 where the block is 1): not structure
-            nonzero |= parts > STRUCTURAL_ZERO * scale[block]
+            # projection from samples (1e-17 where the block is 1): not structure.  A NaN
+            # (a real power of a negative random B) counts as nonzero.
+            nonzero |= ~(parts <= STRUCTURAL_ZERO * scale[block])
         src = np.flatnonzero(nonzero & (rows >= 0))
         self.shape = (hb.size - 1, hb.size)
         key = cols[src] * self.shape[0] + rows[src]     # column-major: CSC order

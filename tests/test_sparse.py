@@ -63,6 +63,30 @@ def test_sparse_jacobian_is_the_automatic_derivative(name, system, H):
     assert J.nnz == np.count_nonzero(np.abs(J_ad) > 1e-12 * np.abs(J_ad).max())
 
 
+def test_sparse_pattern_keeps_entries_small_or_undefined_at_its_random_points():
+    # the pattern is found at random points of size 1: a term with a tiny coefficient (1e-14
+    # x^3, large where x is 1e5) and a real power of a negative random base (NaN there) must
+    # not lose their entries
+    from anm.continuation import solve_start
+
+    cubic = anm.System(name="scaled", parameters={"zeta": 0.05, "F": 1e5, "omega": 1.0},
+                       equations={"x": "x'' = -2*zeta*x' - x - 1e-14*x**3 + F*cos(omega*t)"},
+                       continuation={"parameter": "omega", "start": 1.0, "end": 1.5})
+    powers = anm.System(
+        name="pow", parameters={"F": 0.1, "omega": 0.5},
+        equations={"x": "x'' = -0.1*x' - x - 0.01*(2 + x)**1.3 + F*cos(omega*t)",
+                   "y": "y'' = -0.1*y' - y + 0.01*(3 + y)**0.3 + 0.01*(3 + y)**1.7"},
+        continuation={"parameter": "omega", "start": 0.5, "end": 1.5})
+    hb = HarmonicBalance.build(anm.build(cubic, "omega"), 7)
+    U, _ = solve_start(hb, cubic.continuation)                 # |x| about 1e5 here
+    hb_p = HarmonicBalance.build(anm.build(powers, "omega"), 4)
+    U_p = np.abs(np.random.default_rng(11).normal(size=hb_p.size)) + 3   # the bases > 0
+    for hb, U in ((hb, U), (hb_p, U_p)):
+        J = Pattern(hb).matrix(hb.ops, U).toarray()
+        J_ad = np.asarray(jacobian_ad(hb.ops, U))
+        np.testing.assert_allclose(J, J_ad, rtol=0, atol=1e-12 * np.abs(J_ad).max())
+
+
 def test_bordered_lu_solves_the_bordered_system():
     rng = np.random.default_rng(3)
     n = 60
