@@ -120,9 +120,11 @@ class Pattern:
         call chooses: the candidate of :meth:`orderings` whose factors fill least there."""
         if self.ordering is not None:
             return BorderedLU(J, t, *self.ordering[1:])
-        tried = [(BorderedLU(J, t, order, spec), (name, order, spec))
-                 for name, order, spec in self.orderings()]
-        lu, ordering = min(tried, key=lambda x: x[0].fill)
+        lu = ordering = None
+        for name, order, spec in self.orderings():      # at most two factorisations held
+            candidate = BorderedLU(J, t, order, spec)
+            if lu is None or candidate.fill < lu.fill:
+                lu, ordering = candidate, (name, order, spec)
         if lu.lu is not None:
             self.ordering = ordering
         return lu
