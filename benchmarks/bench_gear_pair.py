@@ -10,7 +10,9 @@ line-of-action displacement of each gear):
 - one factorisation of the Jacobian as the step assembles it (`[J; t]` of the lattice, the
   kernel's own `jax.scipy.linalg.lu_factor`, and assembly + factorisation);
 - the dense path (`solver: full`): its time per step over a few steps, and one dense LU
-  (`scipy.linalg.lu_factor`) of the full HBM Jacobian at a branch point.
+  (`scipy.linalg.lu_factor`) of the full HBM Jacobian at a branch point;
+- the sparse path on the full balance (`solver: sparse`): its time per step, and its own
+  factorisation (the bordered SuperLU in the column order it chooses) at that point.
 
     python benchmarks/bench_gear_pair.py [--no-write] [--full-steps N]
 """
@@ -34,6 +36,7 @@ from _common import machine, time_per_step, write_section  # noqa: E402
 from anm import gears  # noqa: E402
 from anm.continuation import harmonic_balance  # noqa: E402
 from anm.hbm import HarmonicBalance, jacobian_matrix  # noqa: E402
+from anm.sparse import BorderedLU  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -79,10 +82,22 @@ def case(level, full_steps):
     t_dense = best_of(lambda: scipy.linalg.lu_factor(Kf, check_finite=False), 2)
     Kf = None                  # frees the dense matrix (hundreds of MB) before the dense steps
     bf, t_full_step, _ = time_per_step(system, solver="full", max_steps=full_steps)
+    # the sparse path on the same full balance (`solver: sparse`): its step, and its own
+    # factorisation (the bordered SuperLU in the column order it chooses) at the branch point
+    _, t_sparse_step, _ = time_per_step(system, solver="sparse", max_steps=full_steps + 1)
+    hbs = harmonic_balance(qs, 400, "sparse")
+    Uf = np.asarray(b.points[k])
+    tf = np.asarray(b.steps[k].derivative(0.0))
+    tf = tf / np.linalg.norm(tf)
+    Js = hbs.jacobian_pattern.matrix(hbs.ops, Uf)
+    hbs.jacobian_pattern.factor(Js, tf)
+    t_sparse_lu = best_of(lambda: BorderedLU(Js, tf, *hbs.jacobian_pattern.ordering[1:]), 2)
     return dict(level=level, n=hb.n, lattice=hb.size, full=full.size, steps=len(b.steps),
                 branch=t_branch, step=t_step, lu=t_lu, asm_lu=t_asm_lu, solves=t_solves,
                 order=order, dense=t_dense,
-                full_step=t_full_step, solver=b.stats["solver"], status=b.status,
+                full_step=t_full_step, sparse_step=t_sparse_step, sparse_lu=t_sparse_lu,
+                density=hbs.jacobian_pattern.density, ordering=hbs.jacobian_pattern.ordering[0],
+                solver=b.stats["solver"], status=b.status,
                 folds=[round(float(m.rpm(f["param"]))) for f in b.folds()])
 
 
@@ -102,8 +117,10 @@ def main(argv=None):
             f"LU | step / (assembly + LU) | the step's {rows[0]['order']} back-substitutions [ms] | "
             "step / "
             "(assembly + LU + back-substitutions) | dense path: per step [s] | one dense LU of "
-            "the full Jacobian [s] | dense LU / step | dense step / step |")
-    lines = [head, "|" + "---|" * 16]
+            "the full Jacobian [s] | dense LU / step | dense step / step | sparse path on the "
+            "full balance: per step [s] | its factorisation [s] | step / factorisation | dense "
+            "LU / sparse step |")
+    lines = [head, "|" + "---|" * 20]
     for r in rows:
         name = {"torsional": "torsional (1 DOF)", "lateral": "4-DOF (eq. 34)"}[r["level"]]
         lines.append(
@@ -112,7 +129,9 @@ def main(argv=None):
             f"{1e3 * r['asm_lu']:.3f} | {r['step'] / r['lu']:.1f} | "
             f"{r['step'] / r['asm_lu']:.1f} | {1e3 * r['solves']:.3f} | "
             f"{r['step'] / (r['asm_lu'] + r['solves']):.2f} | {r['full_step']:.2f} | {r['dense']:.2f} | "
-            f"**{r['dense'] / r['step']:.0f}** | {r['full_step'] / r['step']:.0f} |")
+            f"**{r['dense'] / r['step']:.0f}** | {r['full_step'] / r['step']:.0f} | "
+            f"{r['sparse_step']:.2f} | {r['sparse_lu']:.2f} | "
+            f"{r['sparse_step'] / r['sparse_lu']:.2f} | {r['dense'] / r['sparse_step']:.1f} |")
     table = "\n".join(lines)
     print(table)
     folds = "; ".join(f"{r['level']}: {r['folds']}" for r in rows)
@@ -147,7 +166,11 @@ of reach at this size: one back-substitution takes {1e6 * r['solves'] / r['order
 against {1e6 * r['lu']:.0f} us for the LU (LAPACK's triangular solves with one right-hand side
 run far below their flop rate), so the {r['order']} of them and the assembly alone exceed one
 LU. It would take triangular solves several times faster, or a much lower order (more steps
-per branch). On the dense path the step is {r['full_step'] / r['dense']:.2f} dense LUs.
+per branch). On the dense path the step is {r['full_step'] / r['dense']:.2f} dense LUs. Off the
+lattice, on the sparse path (`solver: sparse`: the full balance's structural nonzeros,
+{100 * r['density']:.1f} % of the 4-DOF Jacobian, columns in {r['ordering']} order), the step is
+{r['sparse_step'] / r['sparse_lu']:.2f} times its own factorisation and {r['dense'] / r['sparse_step']:.1f} times below a dense LU of the
+full Jacobian; the lattice step is still {r['sparse_step'] / r['step']:.0f} times faster than that.
 Folds [rpm]: {folds}.
 """)
 
