@@ -595,7 +595,7 @@ def continuation(system: System, *, progress: bool = False,
     t_prev[-1] = direction
     steps: list[Step] = []
     stats = {"newton_corrections": 0, "newton_iterations": 0, "start_newton_iterations":
-             start_iters, "solver": solver_summary(hb, linear), "stride": hb.stride}
+             start_iters, "stride": hb.stride}
     status, message = "max_steps", f"stopped after max_steps = {settings.max_steps} steps"
     bar = _progress_bar(progress, settings)
     s0 = 0.0
@@ -713,7 +713,7 @@ def continuation(system: System, *, progress: bool = False,
         if bar is not None:
             bar.close()
     stats["steps"] = len(steps)
-    stats["solver"] = solver_summary(hb, linear)         # the sparse LU's ordering, now known
+    stats["solver"] = solver_summary(hb, linear)   # after the steps: the sparse LU's ordering
     stats["wall_time"] = time.perf_counter() - wall0
     return Branch.from_steps(system=system, variables=qs.variables, H=hb.H_full,
                              parameter=settings.parameter, steps=steps,

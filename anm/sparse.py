@@ -100,10 +100,10 @@ class Pattern:
         Measured on our Jacobians (benchmarks/bench_sparse_lu.py), SuperLU's COLAMD fills far
         more than the unknowns' own order on chains of gears and the pump, whose variables are
         listed along the chain or the line: COLAMD breaks up the (equation, unknown) blocks,
-        dense or banded, that the unknowns' own order keeps together.  So the candidates are the variables' own order, their
-        reverse Cuthill-McKee order on the graph of coupled (equation, unknown) blocks (for
-        systems listed out of order) and COLAMD; the first factorisation keeps the one whose
-        factors fill least."""
+        dense or banded, that the unknowns' own order keeps together.  So the candidates are
+        the variables' own order, their reverse Cuthill-McKee order on the graph of coupled
+        (equation, unknown) blocks (for systems listed out of order) and COLAMD; the first
+        factorisation keeps the one whose factors fill least."""
         w, n = self.width, self.n
         var_col = np.minimum(np.repeat(np.arange(self.shape[1]), np.diff(self.indptr)) // w, n)
         B = scipy.sparse.csr_matrix((np.ones(self.indices.size), (self.indices // w, var_col)),
