@@ -116,25 +116,33 @@ def _rows(X, t, deriv):
     return val + (X[:, 0] if deriv == 0 else 0.0)
 
 
-def max_abs(X: np.ndarray) -> np.ndarray:
+def max_abs(X: np.ndarray, start=None) -> np.ndarray:
     """max over one period of |x(tau)| for Fourier series ``X[..., 2H+1]``, accurate to round-off
-    (dense sampling, then Newton on x'(tau) = 0 from the best sample)."""
+    (dense sampling, then Newton on x'(tau) = 0 from the best sample).  `start`: the phases to
+    refine from instead (one per series), where the caller already has dense samples."""
     X = np.atleast_2d(np.asarray(X, dtype=float))
     H = (X.shape[-1] - 1) // 2
-    m = max(64, 16 * H)
-    tau = 2 * np.pi * np.arange(m) / m
-    # samples by a zero-padded inverse FFT: O(m log m) time and O(m) memory per series
-    spec = np.zeros(X.shape[:-1] + (m // 2 + 1,), dtype=complex)
-    spec[..., 0] = X[..., 0] * m
-    spec[..., 1:H + 1] = (X[..., 1::2] - 1j * X[..., 2::2]) * (m / 2)
-    vals = np.fft.irfft(spec, n=m, axis=-1)
-    j = np.argmax(np.abs(vals), axis=-1)
-    t = tau[j]
-    best = np.abs(np.take_along_axis(vals, j[..., None], -1)[..., 0])
+    if start is None:
+        m = max(64, 16 * H)
+        tau = 2 * np.pi * np.arange(m) / m
+        # samples by a zero-padded inverse FFT: O(m log m) time and O(m) memory per series
+        spec = np.zeros(X.shape[:-1] + (m // 2 + 1,), dtype=complex)
+        spec[..., 0] = X[..., 0] * m
+        spec[..., 1:H + 1] = (X[..., 1::2] - 1j * X[..., 2::2]) * (m / 2)
+        vals = np.fft.irfft(spec, n=m, axis=-1)
+        j = np.argmax(np.abs(vals), axis=-1)
+        t = tau[j]
+        best = np.abs(np.take_along_axis(vals, j[..., None], -1)[..., 0])
+    else:
+        t = np.broadcast_to(np.asarray(start, dtype=float), X.shape[:-1]).copy()
+        best = np.abs(_rows(X, t, 0))
     for _ in range(8):
         d2 = _rows(X, t, 2)
         ok = np.abs(d2) > 1e-300
-        t = t - np.where(ok, _rows(X, t, 1) / np.where(ok, d2, 1.0), 0.0)
+        dt = np.where(ok, _rows(X, t, 1) / np.where(ok, d2, 1.0), 0.0)
+        t = t - dt
+        if np.all(np.abs(dt) <= 1e-15):            # converged (quadratically) to round-off
+            break
     refined = np.abs(_rows(X, t, 0))
     return np.maximum(best, refined)
 

@@ -44,7 +44,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .branch import synthesize
-from .errors import InputError
+from .errors import ConvergenceError, InputError
 from .system import System
 
 jax.config.update("jax_enable_x64", True)
@@ -505,7 +505,14 @@ class PumpModel:
     def ode(self, exact: bool = False):
         """The full pump (all chambers) as an :class:`anm.timeint.ODE` for RK4:
         ``exact=False`` is the smoothed model that :attr:`system` reduces, ``exact=True`` the
-        piecewise-linear valve plate (the same orifice law)."""
+        piecewise-linear valve plate (the same orifice law).  Built once per model and valve
+        plate: the integrator compiles once per ODE, not once per steady state."""
+        built = self.__dict__.setdefault("_odes", {})
+        if exact not in built:
+            built[exact] = self._build_ode(bool(exact))
+        return built[exact]
+
+    def _build_ode(self, exact: bool):
         from .timeint import ODE
 
         N, n = self.N, self.pump.hose_segments
@@ -619,14 +626,23 @@ class PumpModel:
                             chunk=chunk, **kw)
 
     def branch(self, **kw):
-        """ANM branch of the smoothed pump over :attr:`speeds`, started from the RK4 steady
-        state at the first speed (keyword arguments go to :func:`anm.continuation`)."""
+        """ANM branch of the smoothed pump over :attr:`speeds` (keyword arguments go to
+        :func:`anm.continuation`), started by Newton from one RK4 period at the first speed.
+
+        A chamber relaxes through an open port in about 0.1 ms, so one period from
+        :meth:`initial_state` is past the transient that a constant guess is not, and Newton
+        converges from it in a few iterations (a constant guess does not converge).  Should
+        Newton fail from there, the start is the full RK4 steady state."""
         from .continuation import continuation
 
-        state = self.steady_state(self.speeds[0])
+        state = self.steady_state(self.speeds[0], max_periods=1, chunk=1)
         with warnings.catch_warnings():     # the squared areas reach 2K > H harmonics: intended
             warnings.filterwarnings("ignore", message="a known time function reaches")
-            return continuation(self.system, U_start=self.start_vector(state), **kw)
+            try:
+                return continuation(self.system, U_start=self.start_vector(state), **kw)
+            except ConvergenceError:
+                state = self.steady_state(self.speeds[0], y0=state.y_end)
+                return continuation(self.system, U_start=self.start_vector(state), **kw)
 
     def run_up(self, start_rpm: float, end_rpm: float, duration: float, exact: bool = True,
                orders=(1, 2, 3), samples_per_period: int = 512, y0=None, progress=False):

@@ -245,6 +245,31 @@ def _vmapped(g):
     return jax.jit(jax.vmap(g, in_axes=(0, 0, None)))
 
 
+#: A period's samples locate its peak (:func:`_peak`) where they are 16 times as fine as the
+#: harmonics that carry all but this fraction of its largest sample.
+PEAK_BANDWIDTH = 1e-8
+
+
+def _peak(samples: np.ndarray, c: np.ndarray) -> float:
+    """max |x(t)| over one period, between the samples too: the peak of the trigonometric
+    interpolant c of the period's samples (``_fourier(samples, H)``, H harmonics).
+
+    Newton on x'(t) = 0 with all H harmonics (anm.branch.max_abs), from the best sample where
+    the samples are 16 times as fine as the signal's harmonics above PEAK_BANDWIDTH (as fine
+    as max_abs's own search grid), else from max_abs's 16-times oversampled grid.  A stiff
+    model sampled at 1e5 steps a period has a few hundred harmonics above round-off, and the
+    oversampled grid of all 1e5 would cost seconds per signal."""
+    from .branch import max_abs
+
+    j = int(np.argmax(np.abs(samples)))
+    top = abs(float(samples[j]))
+    amp = np.hypot(c[1::2], c[2::2])
+    tail = np.cumsum(amp[::-1])[::-1]           # tail[k]: sum of the amplitudes from k + 1 on
+    bandwidth = int(np.count_nonzero(tail > PEAK_BANDWIDTH * top))
+    start = 2 * np.pi * j / samples.size if samples.size >= 16 * bandwidth else None
+    return float(max(top, max_abs(c, start)[0]))
+
+
 def _fourier(samples: np.ndarray, H: int) -> np.ndarray:
     m = samples.shape[-1]
     Y = np.fft.rfft(samples) / m
@@ -313,14 +338,11 @@ def steady_state(system: System | ODE, value: float | None = None, y0=None, *,
     signals = {n: Y[:, i] for i, n in enumerate(o.names)}
     for name, g in o.eliminated.items():
         signals[name] = np.asarray(_vmapped(g)(jnp.asarray(ts), jnp.asarray(Y), p))[:, 0]
-    coefficients = {n: _fourier(v, H) for n, v in signals.items()}
-    rms = {n: float(np.sqrt(np.mean(v**2))) for n, v in signals.items()}
-    # peak between the samples: the trigonometric interpolant of the whole period
-    from .branch import max_abs
-
     full = (Y.shape[0] - 1) // 2
-    peak = {n: float(max(np.max(np.abs(v)), max_abs(_fourier(v, full))[0]))
-            for n, v in signals.items()}
+    spectra = {n: _fourier(v, full) for n, v in signals.items()}   # every harmonic sampled
+    coefficients = {n: c[:2 * min(H, full) + 1].copy() for n, c in spectra.items()}
+    rms = {n: float(np.sqrt(np.mean(v**2))) for n, v in signals.items()}
+    peak = {n: _peak(v, spectra[n]) for n, v in signals.items()}
     msg = (f"periodic after {periods} periods (stroboscopic mismatch {mismatch:.2g})" if periodic
            else f"no periodic state within {periods} periods (mismatch {mismatch:.2g}): "
                 "quasi-periodic, chaotic or slowly converging; the last period is returned")

@@ -160,3 +160,26 @@ def test_steady_state_peak_and_orbit_match_shooting():
     assert st.peak["x"] == pytest.approx(S.orbit_max(rhs, y0, 2 * np.pi / 0.7, t0=st.t[0])[0],
                                          rel=1e-8)
     np.testing.assert_allclose(st.Y[0], y0, atol=1e-8)
+
+
+@pytest.mark.parametrize("m", [20000, 101])
+def test_peak_of_a_sampled_period_between_the_samples(m):
+    """The peak of a period's samples (timeint._peak: Newton on the interpolant from the best
+    sample where they are dense, as a stiff model's are, else from an oversampled grid)
+    against the exact signal's maximum, found by bounded scalar search on a dense grid (the
+    interpolant of m > 80 samples is the signal itself)."""
+    from scipy.optimize import minimize_scalar
+
+    def x(t):
+        return (0.3 + np.cos(t) - 0.7 * np.sin(3 * t + 0.4) + 0.2 * np.cos(17 * t - 1.0)
+                + 1e-3 * np.sin(40 * t))
+
+    samples = x(2 * np.pi * np.arange(m) / m)
+    fine = np.linspace(0, 2 * np.pi, 200001)
+    k = int(np.argmax(np.abs(x(fine))))
+    h = fine[1] - fine[0]
+    best = minimize_scalar(lambda t: -abs(x(t)), bounds=(fine[k] - h, fine[k] + h),
+                           method="bounded", options={"xatol": 1e-13})
+    peak = ti._peak(samples, ti._fourier(samples, (m - 1) // 2))
+    assert peak == pytest.approx(abs(x(best.x)), rel=1e-12)
+    assert peak > np.max(np.abs(samples))              # the peak lies between two samples
