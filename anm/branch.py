@@ -84,15 +84,41 @@ class Step:
         return self.expand(horner(series_derivative(self.series), a))
 
 
+def _period_grid(tau: np.ndarray) -> bool:
+    """Whether the phases are m uniform samples of one period, tau_0 + 2 pi j / m (to the
+    rounding of phases computed as omega t)."""
+    m = tau.size
+    ideal = tau[0] + (2 * np.pi / m) * np.arange(m)
+    return bool(np.max(np.abs(tau - ideal)) <= 1e-13 * max(1.0, float(np.max(np.abs(tau)))))
+
+
+def _synthesize_grid(X: np.ndarray, tau0: float, m: int, deriv: int) -> np.ndarray:
+    """:func:`synthesize` at tau_0 + 2 pi j / m, j < m (m >= 2H + 1), by one inverse FFT."""
+    H = (X.shape[-1] - 1) // 2
+    k = np.arange(1, H + 1)
+    # x(tau_0 + s) = sum Re[(c_k - i s_k) e^{i k tau_0} (i k)^deriv e^{i k s}] (+ c_0)
+    spec = np.zeros(X.shape[:-1] + (m // 2 + 1,), dtype=complex)
+    spec[..., 1:H + 1] = ((X[..., 1::2] - 1j * X[..., 2::2]) * np.exp(1j * k * tau0)
+                          * (1j * k) ** deriv * (m / 2))
+    if deriv == 0:
+        spec[..., 0] = X[..., 0] * m
+    return np.fft.irfft(spec, n=m, axis=-1)
+
+
 def synthesize(X: np.ndarray, tau: np.ndarray, deriv: int = 0) -> np.ndarray:
     """Values (or `deriv`-th tau-derivatives) of Fourier series ``X[..., 2H+1]`` at phases `tau`.
 
-    Returns an array of shape ``X.shape[:-1] + tau.shape``.
+    Returns an array of shape ``X.shape[:-1] + tau.shape``.  Phases that sample one period
+    uniformly (at least 2H + 1 and 64 of them) are done by one inverse FFT, the others term by
+    term.
     """
     X = np.asarray(X, dtype=float)
     H = (X.shape[-1] - 1) // 2
+    tau = np.asarray(tau, dtype=float)
+    if tau.ndim == 1 and tau.size >= max(64, 2 * H + 1) and _period_grid(tau):
+        return _synthesize_grid(X, tau[0], tau.size, deriv)
     k = np.arange(1, H + 1)
-    ang = np.multiply.outer(np.asarray(tau, dtype=float), k)       # (..tau, H)
+    ang = np.multiply.outer(tau, k)       # (..tau, H)
     c, s = X[..., 1::2], X[..., 2::2]
     # d^j/dtau^j of cos(k tau) = k^j cos(k tau + j pi/2)
     kj = k ** deriv

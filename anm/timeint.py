@@ -245,29 +245,24 @@ def _vmapped(g):
     return jax.jit(jax.vmap(g, in_axes=(0, 0, None)))
 
 
-#: A period's samples locate its peak (:func:`_peak`) where they are 16 times as fine as the
-#: harmonics that carry all but this fraction of its largest sample.
-PEAK_BANDWIDTH = 1e-8
+#: Above this many samples a period (a stiff model's time step), :func:`_peak` searches from
+#: the best sample instead of an oversampled grid of every sampled harmonic.
+PEAK_SAMPLES = 4096
 
 
 def _peak(samples: np.ndarray, c: np.ndarray) -> float:
     """max |x(t)| over one period, between the samples too: the peak of the trigonometric
-    interpolant c of the period's samples (``_fourier(samples, H)``, H harmonics).
+    interpolant c of the period's samples (``_fourier(samples, H)``, H harmonics), by Newton
+    on x'(t) = 0 with all H harmonics (anm.branch.max_abs).
 
-    Newton on x'(t) = 0 with all H harmonics (anm.branch.max_abs), from the best sample where
-    the samples are 16 times as fine as the signal's harmonics above PEAK_BANDWIDTH (as fine
-    as max_abs's own search grid), else from max_abs's 16-times oversampled grid.  A stiff
-    model sampled at 1e5 steps a period has a few hundred harmonics above round-off, and the
-    oversampled grid of all 1e5 would cost seconds per signal."""
+    It starts from max_abs's 16 times oversampled grid, or, above PEAK_SAMPLES samples, from
+    the best sample: a time step that fine locates the peak by itself, and the oversampled
+    grid of 1e5 harmonics would cost seconds per signal."""
     from .branch import max_abs
 
     j = int(np.argmax(np.abs(samples)))
-    top = abs(float(samples[j]))
-    amp = np.hypot(c[1::2], c[2::2])
-    tail = np.cumsum(amp[::-1])[::-1]           # tail[k]: sum of the amplitudes from k + 1 on
-    bandwidth = int(np.count_nonzero(tail > PEAK_BANDWIDTH * top))
-    start = 2 * np.pi * j / samples.size if samples.size >= 16 * bandwidth else None
-    return float(max(top, max_abs(c, start)[0]))
+    start = 2 * np.pi * j / samples.size if samples.size > PEAK_SAMPLES else None
+    return float(max(abs(float(samples[j])), max_abs(c, start)[0]))
 
 
 def _fourier(samples: np.ndarray, H: int) -> np.ndarray:

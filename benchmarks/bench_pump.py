@@ -1,6 +1,6 @@
 """The axial piston pump: ANM branch in speed against an RK4 sweep, same smoothed pump.
 
-ANM: `PumpModel.branch()` from 1000 to 3000 rpm (its RK4 start state included), then the
+ANM: `PumpModel.branch()` from 1000 to 3000 rpm (its start included: one RK4 period), then the
 pumping orders at every speed of a grid from the continuous branch.  RK4: a quasi-static sweep
 over the same grid, all nine chambers, each steady state started from the one before and
 converged to 1e-12 (stroboscopic).  Agreement = the largest relative difference of pumping
@@ -56,8 +56,8 @@ def main(argv=None):
         "| method | what | time [s] |",
         "|---|---|---|",
         f"| ANM, H = {pm.harmonics} ({branch.points.shape[1]} unknowns) | {len(branch.steps)} "
-        f"steps 1000-3000 rpm + RK4 start + {len(grid)} grid points | {t_anm:.1f} |",
-        f"| of which: the start (an RK4 steady state of the full model at 1000 rpm, the start vector) | | "
+        f"steps 1000-3000 rpm + start + {len(grid)} grid points | {t_anm:.1f} |",
+        f"| of which: the start (one RK4 period of the full model at 1000 rpm from a constant state, the start vector) | | "
         f"{t_branch - t_cont:.1f} |",
         f"| of which: continuation ({branch.stats['solver']}) | start Newton + "
         f"{len(branch.steps)} ANM steps | {t_cont:.1f} |",

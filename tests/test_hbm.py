@@ -134,3 +134,24 @@ def test_layout_index():
     assert hb.size == 3 * 9 + 1
     assert hb.index("x", "c0") == 0 and hb.index("x", "c1") == 1 and hb.index("x", "s1") == 2
     assert hb.index("v", "s4") == 9 + 8
+
+
+@pytest.mark.parametrize("H, m, tau0", [(3, 64, 0.0), (40, 257, 0.7), (122, 1000, 16 * np.pi)])
+def test_synthesize_on_a_period_grid_equals_term_by_term(H, m, tau0):
+    """anm.branch.synthesize on phases that sample one period uniformly (one inverse FFT)
+    against the series summed term by term with numpy's cos and sin, derivatives too."""
+    from anm.branch import synthesize
+
+    X = np.random.default_rng(H).normal(size=(2, 2 * H + 1))
+    tau = tau0 + 2 * np.pi * np.arange(m) / m
+    k = np.arange(1, H + 1)
+    for d in (0, 1, 2):
+        ang = np.multiply.outer(tau, k) + d * np.pi / 2
+        ref = X[:, 1::2] @ (np.cos(ang) * k ** d).T + X[:, 2::2] @ (np.sin(ang) * k ** d).T
+        ref = ref + (X[:, :1] if d == 0 else 0.0)
+        np.testing.assert_allclose(synthesize(X, tau, d), ref, rtol=0, atol=1e-12 * abs(ref).max())
+    # a grid that is not one period uniformly is summed term by term
+    part = tau[:-1]
+    ref = (X[:, 1::2] @ np.cos(np.multiply.outer(part, k)).T
+           + X[:, 2::2] @ np.sin(np.multiply.outer(part, k)).T + X[:, :1])
+    np.testing.assert_allclose(synthesize(X, part, 0), ref, rtol=0, atol=1e-12 * abs(ref).max())

@@ -165,7 +165,7 @@ def test_steady_state_peak_and_orbit_match_shooting():
 @pytest.mark.parametrize("m", [20000, 101])
 def test_peak_of_a_sampled_period_between_the_samples(m):
     """The peak of a period's samples (timeint._peak: Newton on the interpolant from the best
-    sample where they are dense, as a stiff model's are, else from an oversampled grid)
+    of many samples, as a stiff model's are, else from an oversampled grid)
     against the exact signal's maximum, found by bounded scalar search on a dense grid (the
     interpolant of m > 80 samples is the signal itself)."""
     from scipy.optimize import minimize_scalar
