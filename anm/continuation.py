@@ -437,10 +437,8 @@ def solver_summary(hb: HarmonicBalance, linear: str = "dense") -> str:
     full = hb.full_size
     if linear == "sparse":
         pattern = hb.jacobian_pattern
-        lu = (f"sparse LU (SuperLU, bordered) of {hb.size} unknowns, "
-              f"{100 * pattern.density:.1f} % of the Jacobian nonzero")
-        if pattern.ordering is not None:        # chosen at the first factorisation
-            lu += f", columns in {pattern.ordering[0]} order"
+        lu = (f"sparse LU of {hb.size} unknowns, {100 * pattern.density:.1f} % of the "
+              f"Jacobian nonzero, {pattern.describe()}")
     else:
         lu = f"dense LU of {hb.size} unknowns"
     if hb.stride == 1:

@@ -13,13 +13,21 @@ LU's fill-in.  So it is solved by bordering: a sparse LU of J without the column
 tangent is largest (regular at regular points and at simple folds, where the null vector t of
 J has t_c != 0), and one elimination of the tangent row (Keller's bordering algorithm).
 `benchmarks/bench_sparse_lu.py` measures both against the dense LU.
+
+Where dense blocks hold most of the nonzeros (a gear pair's backlash auxiliaries at a large H),
+SuperLU eliminates them at a fraction of LAPACK's speed.  There :class:`CondensedLU` condenses
+the other unknowns onto the dense blocks' (a Schur complement, factored by LAPACK) and keeps
+SuperLU for the rest, which couples few harmonics.
 """
 
 from __future__ import annotations
 
+import time
+
 import jax
 import jax.numpy as jnp
 import numpy as np
+import scipy.linalg
 import scipy.sparse
 import scipy.sparse.csgraph
 import scipy.sparse.linalg
@@ -40,6 +48,25 @@ SPARSE_MAX_DENSITY = 0.2
 #: An entry of a multiplication operator below this fraction of its block's largest, at random
 #: points, is the projection's round-off, not a nonzero (anm.sparse.Pattern).
 STRUCTURAL_ZERO = 1e-12
+
+#: A block (equation, unknown) with more than this fraction of its entries nonzero is dense;
+#: where dense blocks hold more than CONDENSE_SHARE of the nonzeros, the steps condense onto
+#: their unknowns (:class:`CondensedLU`; measured in benchmarks/bench_sparse_lu.py).
+DENSE_BLOCK = 0.5
+CONDENSE_SHARE = 0.5
+
+#: ... provided the rest falls apart into independent blocks of at most this many unknowns
+#: (a harmonic of the linear, constant-coefficient unknowns is one), inverted one by one.
+COMPONENT_MAX = 256
+
+#: The solves a step makes with one factorisation (its tangent and orders 2-20 at order 20),
+#: by which Pattern.factor weighs a solve against a factorisation.
+STEP_SOLVES = 20
+
+#: A condensed factorisation whose backward error (one solve of a random right side) exceeds
+#: this is not used: the part it eliminates block by block is near singular there (see
+#: CondensedLU; a sound one's is below 1e-16 on our Jacobians).
+CONDENSED_BACKWARD_ERROR = 1e-13
 
 
 def sparse_pays(size: int, density: float) -> bool:
@@ -93,6 +120,9 @@ class Pattern:
         self.indptr = np.searchsorted(cols_nz, np.arange(self.shape[1] + 1)).astype(np.int32)
         self.n, self.width = hb.n, 2 * hb.H + 1
         self.ordering = None        # (name, column order, SuperLU's permc_spec), see factor
+        self.factorisations = {"condensed": 0, "bordered": 0}     # done so far, by kind
+        self.condense = None        # whether the steps condense (measured by factor)
+        self._partition = None      # the CondensedLU's partition, see partition()
 
     def orderings(self):
         """Candidate column orders of J for SuperLU: (name, order of J's columns, permc_spec).
@@ -115,14 +145,121 @@ class Pattern:
         return [("the variables' own", own, "NATURAL"), ("reverse Cuthill-McKee", rcm, "NATURAL"),
                 ("COLAMD", own, "COLAMD")]
 
-    def factor(self, J: scipy.sparse.csc_matrix, t: np.ndarray) -> "BorderedLU":
+    def _variables(self):
+        """(row variable, column variable) of each nonzero (n: the parameter's column)."""
+        w, n = self.width, self.n
+        cols = np.repeat(np.arange(self.shape[1]), np.diff(self.indptr))
+        return self.indices // w, np.minimum(cols // w, n)
+
+    def partition(self):
+        """The partition of [J; t^T] that :class:`CondensedLU` condenses by, or None where
+        dense blocks (more than DENSE_BLOCK of their entries nonzero) hold no more than
+        CONDENSE_SHARE of the nonzeros.  Computed once per balance.
+
+        D: the equations and unknowns of every variable with a dense block, the tangent's row
+        and the parameter's column; S: the others, less a maximum structural matching's
+        unmatched rows and columns (a rigid-body rotation has no stiffness of its own: its
+        mean is held only through a dense block's equations), which go to D.  None too where
+        S does not fall apart into independent blocks of at most COMPONENT_MAX unknowns."""
+        if self._partition is None:
+            self._partition = self._find_partition() or False
+        return self._partition or None
+
+    def _find_partition(self):
+        w, n = self.width, self.n
+        vr, vc = self._variables()
+        count = np.zeros((n, n + 1))
+        np.add.at(count, (vr, vc), 1)
+        dense = count > DENSE_BLOCK * w * w
+        if count[dense].sum() <= CONDENSE_SHARE * self.indices.size:
+            return None
+        dvars = np.zeros(n + 1, dtype=bool)
+        dvars[np.flatnonzero(dense.any(axis=1))] = True
+        dvars[np.flatnonzero(dense.any(axis=0))] = True
+        dvars[n] = True
+        N = self.shape[1]
+        var = np.minimum(np.arange(N) // w, n)        # of K's rows and columns alike
+        S = np.flatnonzero(~dvars[var])
+        if S.size == 0:
+            return None
+        J = self._probe()
+        A = J[S][:, S]
+        match = scipy.sparse.csgraph.maximum_bipartite_matching(A.tocsr(), perm_type="column")
+        matched = np.zeros(S.size, dtype=bool)
+        matched[match[match >= 0]] = True
+        Sr, Sc = S[match >= 0], S[matched]
+        A = J[Sr][:, Sc]
+        # A's independent blocks: the connected components of its bipartite graph
+        graph = scipy.sparse.bmat([[None, A], [A.T, None]])
+        _, label = scipy.sparse.csgraph.connected_components(graph, directed=False)
+        _, label = np.unique(label, return_inverse=True)
+        if np.bincount(label[:Sr.size]).max(initial=0) > COMPONENT_MAX:
+            return None
+        Dr = np.setdiff1d(np.arange(N), Sr)           # the tangent's row N - 1 last
+        Dc = np.setdiff1d(np.arange(N), Sc)
+        return Partition(J, Sr, Sc, Dr[:-1], Dc, label[:Sr.size], label[Sr.size:])
+
+    def _probe(self) -> scipy.sparse.csr_matrix:
+        """J's pattern with each nonzero's index + 1 as its value: slices of it say where
+        their entries lie in J.data."""
+        return scipy.sparse.csc_matrix((np.arange(1.0, self.indices.size + 1), self.indices,
+                                        self.indptr), shape=self.shape).tocsr()
+
+    def describe(self) -> str:
+        """How the factorisations so far were done (for the solver summary)."""
+        done = self.factorisations
+        bordered = "SuperLU, bordered" + (f", columns in {self.ordering[0]} order"
+                                          if self.ordering is not None else "")
+        if not done["condensed"]:
+            return bordered
+        p = self._partition
+        text = (f"condensed onto the {p.Dc.size} unknowns of its dense blocks (LAPACK), the "
+                f"other {p.Sc.size} eliminated in independent blocks of at most {p.largest}")
+        if done["bordered"]:
+            text += (f"; {bordered} at {done['bordered']} of "
+                     f"{done['bordered'] + done['condensed']} factorisations (the condensed "
+                     "one's backward error too large there)")
+        return text
+
+    def factor(self, J: scipy.sparse.csc_matrix, t: np.ndarray):
+        """A factorisation of [J; t^T] (with a ``solve(b)``): the bordered LU
+        (:meth:`bordered`) or, where :meth:`partition` applies, the condensed one
+        (:class:`CondensedLU`), whichever the first call measured faster for a step (its
+        factorisation and STEP_SOLVES solves).  The two differ in kind (level-3 dense against
+        sparse elimination), which fill does not compare.  A condensed factorisation whose
+        backward error is too large is replaced by the bordered one.  :meth:`describe` says
+        which were used."""
+        partition = self.partition() if J.data.size == self.indices.size else None
+        if partition is not None and self.condense is not False:
+            t0 = time.perf_counter()
+            lu = CondensedLU(J, t, partition)
+            if lu.backward_error <= CONDENSED_BACKWARD_ERROR:
+                if self.condense is None:       # the first call: measure the bordered one
+                    condensed = _step_time(lu, time.perf_counter() - t0)
+                    other = self.bordered(J, t)
+                    self.condense = condensed < _step_time(other, other.time)
+                    if not self.condense:
+                        self.factorisations["bordered"] += 1
+                        return other
+                self.factorisations["condensed"] += 1
+                return lu
+        self.factorisations["bordered"] += 1
+        return self.bordered(J, t)
+
+    def bordered(self, J: scipy.sparse.csc_matrix, t: np.ndarray) -> "BorderedLU":
         """The bordered LU of [J; t^T] in the column order of :attr:`ordering`, which the first
-        call chooses: the candidate of :meth:`orderings` whose factors fill least there."""
+        call chooses: the candidate of :meth:`orderings` whose factors fill least there (its
+        ``time``: how long it took)."""
         if self.ordering is not None:
-            return BorderedLU(J, t, *self.ordering[1:])
+            t0 = time.perf_counter()
+            lu = BorderedLU(J, t, *self.ordering[1:])
+            lu.time = time.perf_counter() - t0
+            return lu
         lu = ordering = None
         for name, order, spec in self.orderings():      # at most two factorisations held
+            t0 = time.perf_counter()
             candidate = BorderedLU(J, t, order, spec)
+            candidate.time = time.perf_counter() - t0
             if lu is None or candidate.fill < lu.fill:
                 lu, ordering = candidate, (name, order, spec)
         if lu.lu is not None:
@@ -137,6 +274,14 @@ class Pattern:
         """J(U) as a sparse matrix (its nonzeros gathered on the device, only they transferred)."""
         data = np.asarray(_values(ops, jnp.asarray(U), self.sources))
         return scipy.sparse.csc_matrix((data, self.indices, self.indptr), shape=self.shape)
+
+
+def _step_time(lu, factor_time: float) -> float:
+    """A factorisation's time and STEP_SOLVES of its solves (one timed)."""
+    b = np.ones(lu.size)
+    t0 = time.perf_counter()
+    lu.solve(b)
+    return factor_time + STEP_SOLVES * (time.perf_counter() - t0)
 
 
 _parts = jax.jit(jacobian_parts)
@@ -161,6 +306,7 @@ class BorderedLU:
     def __init__(self, J: scipy.sparse.csc_matrix, t: np.ndarray, order=None,
                  permc_spec: str = "NATURAL"):
         t = np.asarray(t, dtype=float)
+        self.size = t.size
         self.c = c = int(np.argmax(np.abs(t)))
         order = np.arange(t.size) if order is None else np.asarray(order)
         self.keep = order[order != c]
@@ -187,4 +333,151 @@ class BorderedLU:
         xc = (b[-1] - self.t_r @ y) / self.denom
         x[self.keep] = y - xc * self.w
         x[self.c] = xc
+        return x
+
+
+class Partition:
+    """Rows and columns of K = [J; t^T] (N x N) for :class:`CondensedLU`: Sr, Sc (the part
+    eliminated, square), Dr (J's other rows; the tangent's row N - 1 follows them), Dc (the
+    other columns); the blocks A, B, C, D of J in them; and A's independent diagonal blocks
+    (the connected components of its graph, grouped by size), by which it is inverted.
+
+    `probe`: J's pattern holding each nonzero's index + 1 (entries of a slice of it say where
+    they lie in J.data)."""
+
+    def __init__(self, probe: scipy.sparse.csr_matrix, Sr, Sc, Dr, Dc, row_label, col_label):
+        self.Sr, self.Sc, self.Dr, self.Dc = Sr, Sc, Dr, Dc
+        self.B = _Block(probe[Sr][:, Dc])
+        self.C = _Block(probe[Dr][:, Sc])
+        self.D = _Block(probe[Dr][:, Dc])
+        # A's components (row_label, col_label: the component of each row and column; as many
+        # rows as columns in each, A being structurally regular), grouped by their size m:
+        # per group, the rows R and columns Cc of each (k x m, positions in Sr and Sc) and
+        # where the entries of its m x m block lie in J.data (-1: zero)
+        size = np.bincount(row_label)
+        pos_r, pos_c = _rank_within(row_label), _rank_within(col_label)
+        A = probe[Sr][:, Sc].tocoo()
+        self.groups = []
+        rows, cols = [], []
+        for m in np.unique(size):
+            comps = np.flatnonzero(size == m)
+            k = np.full(size.size, -1)
+            k[comps] = np.arange(comps.size)
+            R = np.empty((comps.size, m), dtype=np.int64)
+            Cc = np.empty((comps.size, m), dtype=np.int64)
+            r, c = np.flatnonzero(k[row_label] >= 0), np.flatnonzero(k[col_label] >= 0)
+            R[k[row_label[r]], pos_r[r]] = r
+            Cc[k[col_label[c]], pos_c[c]] = c
+            src = np.full((comps.size, m, m), -1, dtype=np.int64)
+            e = np.flatnonzero(k[row_label[A.row]] >= 0)
+            src[k[row_label[A.row[e]]], pos_r[A.row[e]], pos_c[A.col[e]]] = (
+                A.data[e].astype(np.int64) - 1)
+            self.groups.append(src)
+            # A^-1 (Sc x Sr): entry (i, j) of a block's inverse at row Cc[i], column R[j]
+            rows.append(np.repeat(Cc, m, axis=1).ravel())
+            cols.append(np.tile(R, (1, m)).ravel())
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        self.inv_order = np.lexsort((cols, rows))
+        self.inv_indices = cols[self.inv_order].astype(np.int32)
+        self.inv_indptr = np.searchsorted(rows[self.inv_order],
+                                          np.arange(Sc.size + 1)).astype(np.int32)
+        self.largest = int(size.max())
+
+    def inverse(self, data) -> scipy.sparse.csr_matrix:
+        """A^-1 from J.data, block by block (LinAlgError where a block is singular)."""
+        vals = np.concatenate([np.linalg.inv(np.where(src >= 0, data[src], 0.0)).ravel()
+                               for src in self.groups])
+        return scipy.sparse.csr_matrix((vals[self.inv_order], self.inv_indices,
+                                        self.inv_indptr), shape=(self.Sc.size, self.Sr.size))
+
+
+def _rank_within(label: np.ndarray) -> np.ndarray:
+    """Position of each element among those with its label (in index order)."""
+    order = np.argsort(label, kind="stable")
+    first = np.searchsorted(label[order], label[order])
+    rank = np.empty(label.size, dtype=np.int64)
+    rank[order] = np.arange(label.size) - first
+    return rank
+
+
+class _Block:
+    """A block of J as a CSR pattern and the positions of its entries in J.data."""
+
+    def __init__(self, probe_block: scipy.sparse.csr_matrix):
+        probe_block.sort_indices()
+        self.src = probe_block.data.astype(np.int64) - 1
+        self.indices, self.indptr = probe_block.indices, probe_block.indptr
+        self.shape = probe_block.shape
+
+    def matrix(self, data) -> scipy.sparse.csr_matrix:
+        return scipy.sparse.csr_matrix((data[self.src], self.indices, self.indptr),
+                                       shape=self.shape)
+
+
+class CondensedLU:
+    """Solves K x = b, K = [J; t^T] = [[A, B], [C, D]] in a :class:`Partition` (S: the part
+    without dense blocks, D: the dense blocks' equations and unknowns, the tangent's row and
+    the parameter's column), by condensation onto D:
+
+        (D - C A^-1 B) x_D = b_D - C A^-1 b_S,   x_S = A^-1 (b_S - B x_D).
+
+    A has no dense block and falls apart into small independent blocks (each harmonic of
+    linear, constant-coefficient unknowns is one), so A^-1 is formed block by block, sparse;
+    the Schur complement is dense and factored by LAPACK, at level-3 speed where SuperLU would
+    eliminate the dense blocks at level 2.  The partition keeps A structurally regular;
+    numerically A can still be near singular where K is not (a resonance of the part S alone,
+    undamped), which the backward error of one solve of a random right side detects
+    (:attr:`backward_error`: inf where A or the complement is singular); the caller then
+    factors K otherwise.
+    """
+
+    def __init__(self, J: scipy.sparse.csc_matrix, t: np.ndarray, p: Partition):
+        self.p = p
+        data = J.data
+        t = np.asarray(t, dtype=float)
+        self.t_S, self.size = t[p.Sc], t.size
+        self.B, self.C = p.B.matrix(data), p.C.matrix(data)
+        self.backward_error = np.inf
+        try:
+            self.Ainv = p.inverse(data)
+        except np.linalg.LinAlgError:       # a block of A exactly singular
+            self.Ainv = None
+            return
+        W = (self.Ainv @ self.B).tocsr()              # A^-1 B, sparse: few harmonics each
+        schur = np.vstack([p.D.matrix(data).toarray(), t[p.Dc][None]])
+        CW = (self.C @ W).tocoo()
+        schur[CW.row, CW.col] -= CW.data
+        schur[-1] -= W.T @ self.t_S
+        with np.errstate(all="ignore"):
+            self.schur = scipy.linalg.lu_factor(schur, check_finite=False)
+        if not np.all(np.isfinite(self.schur[0])) or np.any(np.diag(self.schur[0]) == 0):
+            return
+        b = np.random.default_rng(0).normal(size=self.size)
+        x = self.solve(b)
+        r = np.r_[J @ x, t @ x] - b
+        norm_K = max(float(abs(J).sum(axis=1).max()), float(np.abs(t).sum()))
+        self.backward_error = float(np.max(np.abs(r))
+                                    / (norm_K * np.max(np.abs(x)) + np.max(np.abs(b))))
+
+    @property
+    def fill(self) -> float:
+        """Nonzeros of the factors: A^-1's and the dense complement's."""
+        if self.Ainv is None:
+            return np.inf
+        return float(self.Ainv.nnz + self.schur[0].size)
+
+    def solve(self, b) -> np.ndarray:
+        p = self.p
+        b = np.asarray(b, dtype=float)
+        x = np.empty(self.size)
+        if self.Ainv is None:
+            x.fill(np.nan)
+            return x
+        b_S = b[p.Sr]
+        y = self.Ainv @ b_S
+        rhs = np.r_[b[p.Dr] - self.C @ y, b[-1] - self.t_S @ y]
+        with np.errstate(all="ignore"):
+            z = scipy.linalg.lu_solve(self.schur, rhs, check_finite=False)
+        x[p.Dc] = z
+        x[p.Sc] = self.Ainv @ (b_S - self.B @ z)
         return x

@@ -1,15 +1,16 @@
 """The sparse solver (anm.sparse): its bordered LU against a dense solve, its branch against the
 dense path's, and the automatic choice."""
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 import scipy.sparse
 
 import anm
 from anm import gears
-from anm.continuation import TRACES, harmonic_balance, linear_solver
+from anm.continuation import TRACES, harmonic_balance, linear_solver, solve_start
 from anm.hbm import HarmonicBalance, jacobian_ad
-from anm.sparse import BorderedLU, Pattern
+from anm.sparse import BorderedLU, CondensedLU, Pattern
 
 from conftest import SYSTEMS
 
@@ -110,7 +111,7 @@ def test_sparse_branch_is_the_dense_branch():
     system = chain(6)
     dense = anm.continuation(system, solver="full")
     sparse = anm.continuation(system, solver="sparse")
-    assert sparse.stats["solver"].startswith("sparse LU (SuperLU, bordered) of ")
+    assert sparse.stats["solver"].startswith("sparse LU of ")
     assert dense.stats["solver"].startswith("dense LU")
     assert sparse.status == dense.status == "end"
     assert len(sparse.steps) == len(dense.steps)
@@ -160,3 +161,96 @@ def test_sparse_newton_is_the_dense_newton():
     assert its == int(itd) and rs <= 1e-11 and float(rd) <= 1e-11
     np.testing.assert_allclose(Us, np.asarray(Ud), rtol=1e-9, atol=1e-11 * np.abs(U0).max())
     assert abs(direction @ (Us - guess)) < 1e-12 * np.abs(U0).max()
+
+
+def _pair_start(level="torsional", harmonics=16):
+    """The Table 1 pair at the mesh fundamental: dense blocks (the backlash's auxiliaries),
+    and a rigid-body rotation (gear 2 is held only through the mesh)."""
+    tr = gears.load_train("systems/trains/table1_pair.yaml")
+    system = gears.model(tr, level=level, harmonics=harmonics).system
+    s = system.continuation
+    hb = harmonic_balance(anm.build(system, s.parameter), system.harmonics, "sparse")
+    U0, _ = solve_start(hb, s, system.initial_guess, None, "sparse")
+    return system, hb, U0
+
+
+@pytest.mark.parametrize("level, harmonics", [("torsional", 16), ("lateral", 8)])
+def test_condensed_lu_solves_the_step_matrix(level, harmonics):
+    # CondensedLU (Schur complement onto the dense blocks' unknowns, the rest inverted block
+    # by block) against a dense solve of [J; t], for a tangent-like border and for the start
+    # Newton's e_lambda
+    _, hb, U0 = _pair_start(level, harmonics)
+    pattern = hb.jacobian_pattern
+    p = pattern.partition()
+    assert p is not None and p.largest <= 16
+    w = 2 * hb.H + 1
+    assert p.Dc.size > 3 * w + 1        # 3 dense variables, lambda, and the rigid-body mean
+    J = pattern.matrix(hb.ops, U0)
+    rng = np.random.default_rng(7)
+    e = np.zeros(hb.size)
+    e[-1] = 1.0
+    for t in (rng.normal(size=hb.size), e):
+        K = np.vstack([J.toarray(), t[None]])
+        b = rng.normal(size=hb.size)
+        lu = CondensedLU(J, t, p)
+        assert lu.backward_error < 1e-15
+        x = np.linalg.solve(K, b)
+        np.testing.assert_allclose(lu.solve(b), x, rtol=0, atol=1e-10 * np.abs(x).max())
+
+
+def test_condensed_lu_detects_a_singular_part_and_factor_falls_back():
+    # one entry of one of A's blocks set so that the block is singular (its determinant is
+    # affine in the entry) while [J; t] stays regular: the condensed solve is wrong there,
+    # its backward error says so, and Pattern.factor takes the bordered LU instead
+    _, hb, U0 = _pair_start()
+    pattern = hb.jacobian_pattern
+    p = pattern.partition()
+    J = pattern.matrix(hb.ops, U0).copy()
+    src = p.groups[-1][0]
+    block = np.where(src >= 0, J.data[src], 0.0)
+    d0 = np.linalg.det(block)
+
+    def cofactor(ij):                   # d det / d entry ij
+        shifted = block.copy()
+        shifted[tuple(ij)] += 1.0
+        return np.linalg.det(shifted) - d0
+
+    i, j = max(np.argwhere(src >= 0), key=lambda ij: abs(cofactor(ij)))
+    J.data[src[i, j]] = block[i, j] - d0 / cofactor((i, j))
+    t = np.random.default_rng(8).normal(size=hb.size)
+    K = np.vstack([J.toarray(), t[None]])
+    assert np.linalg.cond(K) < 1e8
+    b = np.random.default_rng(9).normal(size=hb.size)
+    x = np.linalg.solve(K, b)
+    lu = CondensedLU(J, t, p)
+    assert lu.backward_error > 1e-8
+    pattern.condense = True
+    pattern.factorisations.update(condensed=5, bordered=0)      # as if 5 condensed so far
+    solved = pattern.factor(J, t)
+    assert isinstance(solved, BorderedLU)
+    assert pattern.factorisations == {"condensed": 5, "bordered": 1}
+    np.testing.assert_allclose(solved.solve(b), x, rtol=0, atol=1e-9 * np.abs(x).max())
+    assert pattern.describe().startswith("condensed onto the ")
+    assert "SuperLU, bordered, columns in" in pattern.describe() and "1 of 6" in pattern.describe()
+
+
+@pytest.mark.parametrize("condense", [True, False])
+def test_sparse_step_is_the_dense_step(condense):
+    # one ANM step of the pair by the host's sparse step (condensed or bordered) and by the
+    # compiled dense kernel, from the same point and direction
+    from anm.continuation import anm_series, sparse_series
+
+    system, hb, U0 = _pair_start()
+    s = system.continuation
+    hb.jacobian_pattern.condense = condense
+    hb.jacobian_pattern.factorisations.update(condensed=0, bordered=0)
+    t = np.zeros(hb.size)
+    t[-1] = 1.0
+    series, a, ok, res, _, _ = sparse_series(hb, U0, t, s.tolerance, s.max_step, s.order)
+    ref, a_ref, *_ = anm_series(hb.ops, jnp.asarray(U0), jnp.asarray(t), s.tolerance,
+                                s.max_step, order=s.order)
+    assert hb.jacobian_pattern.factorisations["condensed" if condense else "bordered"] == 1
+    ref = np.asarray(ref)
+    assert ok and float(a) == pytest.approx(float(a_ref), rel=1e-8)
+    err = np.abs(series - ref).max(axis=1) / np.abs(ref).max(axis=1)
+    assert err.max() < 1e-10, err
