@@ -12,7 +12,7 @@ line-of-action displacement of each gear):
 - the dense path (`solver: full`): its time per step over a few steps, and one dense LU
   (`scipy.linalg.lu_factor`) of the full HBM Jacobian at a branch point;
 - the sparse path on the full balance (`solver: sparse`): its time per step, and its own
-  factorisation (the bordered SuperLU in the column order it chooses) at that point.
+  factorisation (the condensed or the bordered LU, as `Pattern.factor` chooses) at that point.
 
     python benchmarks/bench_gear_pair.py [--no-write] [--full-steps N]
 """
@@ -36,7 +36,7 @@ from _common import machine, time_per_step, write_section  # noqa: E402
 from anm import gears  # noqa: E402
 from anm.continuation import harmonic_balance  # noqa: E402
 from anm.hbm import HarmonicBalance, jacobian_matrix  # noqa: E402
-from anm.sparse import BorderedLU  # noqa: E402
+from anm.sparse import BorderedLU, CondensedLU  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -83,20 +83,25 @@ def case(level, full_steps):
     Kf = None                  # frees the dense matrix (hundreds of MB) before the dense steps
     bf, t_full_step, _ = time_per_step(system, solver="full", max_steps=full_steps)
     # the sparse path on the same full balance (`solver: sparse`): its step, and its own
-    # factorisation (the bordered SuperLU in the column order it chooses) at the branch point
+    # factorisation (condensed or bordered, as Pattern.factor chooses) at the branch point
     _, t_sparse_step, _ = time_per_step(system, solver="sparse", max_steps=full_steps + 1)
     hbs = harmonic_balance(qs, 400, "sparse")
     Uf = np.asarray(b.points[k])
     tf = np.asarray(b.steps[k].derivative(0.0))
     tf = tf / np.linalg.norm(tf)
-    Js = hbs.jacobian_pattern.matrix(hbs.ops, Uf)
-    hbs.jacobian_pattern.factor(Js, tf)
-    t_sparse_lu = best_of(lambda: BorderedLU(Js, tf, *hbs.jacobian_pattern.ordering[1:]), 2)
+    pattern = hbs.jacobian_pattern
+    Js = pattern.matrix(hbs.ops, Uf)
+    pattern.factor(Js, tf)              # chooses the condensed or the bordered LU, as a branch does
+    if pattern.condense:
+        t_sparse_lu = best_of(lambda: CondensedLU(Js, tf, pattern.partition()), 2)
+    else:
+        pattern.bordered(Js, tf)
+        t_sparse_lu = best_of(lambda: BorderedLU(Js, tf, *pattern.ordering[1:]), 2)
     return dict(level=level, n=hb.n, lattice=hb.size, full=full.size, steps=len(b.steps),
                 branch=t_branch, step=t_step, lu=t_lu, asm_lu=t_asm_lu, solves=t_solves,
                 order=order, dense=t_dense,
                 full_step=t_full_step, sparse_step=t_sparse_step, sparse_lu=t_sparse_lu,
-                density=hbs.jacobian_pattern.density, ordering=hbs.jacobian_pattern.ordering[0],
+                density=pattern.density, factorisation=pattern.describe(),
                 solver=b.stats["solver"], status=b.status,
                 folds=[round(float(m.rpm(f["param"]))) for f in b.folds()])
 
@@ -168,7 +173,7 @@ run far below their flop rate), so the {r['order']} of them and the assembly alo
 LU. It would take triangular solves several times faster, or a much lower order (more steps
 per branch). On the dense path the step is {r['full_step'] / r['dense']:.2f} dense LUs. Off the
 lattice, on the sparse path (`solver: sparse`: the full balance's structural nonzeros,
-{100 * r['density']:.1f} % of the 4-DOF Jacobian, columns in {r['ordering']} order), the step is
+{100 * r['density']:.1f} % of the 4-DOF Jacobian, {r['factorisation']}), the step is
 {r['sparse_step'] / r['sparse_lu']:.2f} times its own factorisation and {r['dense'] / r['sparse_step']:.1f} times below a dense LU of the
 full Jacobian; the lattice step is still {r['sparse_step'] / r['step']:.0f} times faster than that.
 Folds [rpm]: {folds}.
