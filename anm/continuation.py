@@ -35,6 +35,7 @@ from .branch import Branch, Step, horner, series_derivative
 from .errors import ConvergenceError, InputError
 from .hbm import (HarmonicBalance, Operators, anchor_function, anchor_values,
                   jacobian_matrix, lattice, relative_residual, residual, signals,
+                  to_coefficients,
                   slot_harmonics)
 from .quadratic import build
 from .sparse import SPARSE_MIN_SIZE, sparse_pays
@@ -152,7 +153,7 @@ def _order_rhs(ops: Operators, state, p, order: int):
     partner = jax.lax.dynamic_slice_in_dim(Sb, order + 1 - p, order + 1, 2)
     # (a matrix-vector product: faster than a sum over the last axis in XLA on CPU)
     prod = ((Sa * partner).reshape(-1, order + 1) @ jnp.ones(order + 1)).reshape(Wq.shape)
-    rhs = -(Pq @ (Wq * prod) @ ops.A.T).reshape(-1)
+    rhs = -to_coefficients(ops, Pq @ (Wq * prod)).reshape(-1)
     rem = jnp.zeros(0)
     if ops.anc_row.shape[0]:                           # static: no anchor work without them
         ks = jnp.arange(order + 1)

@@ -499,13 +499,48 @@ def _multiplication_gathers(H: int, M: int):
 # -- jitted kernels ------------------------------------------------------------------------
 
 
+#: From this many harmonics on, samples and coefficients are transformed by FFTs instead of
+#: products with the matrices E, Ed and A (benchmarks/bench_fft.py: the FFT is 0.6-1x as fast
+#: at 64 harmonics, 1.2-2x at 128, 2-11x at 400).
+FFT_MIN_HARMONICS = 100
+
+
+def _fft(ops: Operators) -> bool:
+    return (ops.E.shape[1] - 1) // 2 >= FFT_MIN_HARMONICS       # static: a shape
+
+
+def to_samples(ops: Operators, X, derivative: bool = False):
+    """Samples (r, M) of the series X (r, 2H+1): X @ E.T (X @ Ed.T for d/dtau)."""
+    if not _fft(ops):
+        return X @ (ops.Ed if derivative else ops.E).T
+    M, H = ops.E.shape[0], (ops.E.shape[1] - 1) // 2
+    Z = (X[:, 1::2] - 1j * X[:, 2::2]) * (M / 2)
+    if derivative:             # d/dtau: i k per harmonic, times the lattice's stride g
+        Z = Z * (1j * jnp.arange(1, H + 1) * ops.Ed[0, 2])     # Ed[0, 2] = g
+        Z0 = jnp.zeros_like(X[:, :1], dtype=Z.dtype)
+    else:
+        Z0 = X[:, :1] * M + 0j
+    pad = jnp.zeros((X.shape[0], M // 2 + 1 - (H + 1)), dtype=Z.dtype)
+    return jnp.fft.irfft(jnp.concatenate([Z0, Z, pad], axis=1), n=M, axis=1)
+
+
+def to_coefficients(ops: Operators, r):
+    """Harmonics 0..H (r, 2H+1) of samples r (r, M): r @ A.T."""
+    if not _fft(ops):
+        return r @ ops.A.T
+    M, H = ops.E.shape[0], (ops.E.shape[1] - 1) // 2
+    R = jnp.fft.rfft(r, axis=1)[:, :H + 1] * (2.0 / M)
+    cs = jnp.stack([R[:, 1:].real, -R[:, 1:].imag], axis=2).reshape(r.shape[0], 2 * H)
+    return jnp.concatenate([R[:, :1].real / 2, cs], axis=1)
+
+
 def signals(ops: Operators, U, h):
     """Signal samples (nsig, M): [h, unknowns, derivatives of differential unknowns, lambda]."""
     n = ops.P.shape[0]
     M = ops.E.shape[0]
     X = U[:-1].reshape(n, -1)
-    x = X @ ops.E.T
-    xd = X[ops.diff] @ ops.Ed.T
+    x = to_samples(ops, X)
+    xd = to_samples(ops, X[ops.diff], derivative=True)
     one = jnp.ones((1, M))
     return jnp.concatenate([h * one, x, xd, U[-1] * one], axis=0)
 
@@ -513,7 +548,7 @@ def signals(ops: Operators, U, h):
 def bilinear(ops: Operators, Sa, Sb):
     """B(Sa, Sb): harmonics 0..H of every equation, flattened like U[:-1]."""
     r = ops.W * Sa[ops.ia] * Sb[ops.ib]          # (T, M)
-    return (ops.P @ r @ ops.A.T).reshape(-1)      # (n, 2H+1) -> flat
+    return to_coefficients(ops, ops.P @ r).reshape(-1)      # (n, 2H+1) -> flat
 
 
 @jax.jit

@@ -155,3 +155,40 @@ def test_synthesize_on_a_period_grid_equals_term_by_term(H, m, tau0):
     ref = (X[:, 1::2] @ np.cos(np.multiply.outer(part, k)).T
            + X[:, 2::2] @ np.sin(np.multiply.outer(part, k)).T + X[:, :1])
     np.testing.assert_allclose(synthesize(X, part, 0), ref, rtol=0, atol=1e-12 * abs(ref).max())
+
+
+def test_residual_matches_numpy_fft_at_many_harmonics():
+    # from hbm.FFT_MIN_HARMONICS on, samples and coefficients go through FFTs
+    from anm import hbm
+
+    system = anm.load_system(SYSTEMS / "duffing.yaml")
+    H = 120
+    hb = HarmonicBalance.build(anm.build(system), H)
+    assert hbm._fft(hb.ops)
+    rng = np.random.default_rng(0)
+    U = rng.normal(size=hb.size) / np.arange(1, hb.size + 1) ** 0.5
+    U[-1] = 1.3
+    np.testing.assert_allclose(np.asarray(hb.residual(U)), natural_residual(system, U, H),
+                               atol=1e-12, rtol=0)
+
+
+def test_fft_transforms_equal_the_matrix_products(monkeypatch):
+    # to_samples (values, derivatives) and to_coefficients by FFT against E, Ed and A, on a
+    # harmonic lattice (stride 50: the derivative carries the stride)
+    import jax
+    from anm import gears, hbm
+
+    tr = gears.load_train("systems/trains/table1_pair.yaml")
+    system = gears.model(tr, level="torsional", harmonics=400, fundamental="shaft").system
+    hb = HarmonicBalance.build(anm.build(system), 400, stride=50)
+    ops = hb.ops
+    rng = np.random.default_rng(2)
+    X = jax.numpy.asarray(rng.normal(size=(3, 2 * hb.H + 1)))
+    r = jax.numpy.asarray(rng.normal(size=(3, hb.M)))
+    monkeypatch.setattr(hbm, "FFT_MIN_HARMONICS", 1)
+    assert hbm._fft(ops)
+    for got, ref in ((hbm.to_samples(ops, X), X @ ops.E.T),
+                     (hbm.to_samples(ops, X, derivative=True), X @ ops.Ed.T),
+                     (hbm.to_coefficients(ops, r), r @ ops.A.T)):
+        np.testing.assert_allclose(np.asarray(got), np.asarray(ref), rtol=0,
+                                   atol=1e-13 * float(np.abs(ref).max()))
