@@ -455,7 +455,8 @@ class CondensedLU:
         b = np.random.default_rng(0).normal(size=self.size)
         x = self.solve(b)
         r = np.r_[J @ x, t @ x] - b
-        norm_K = max(float(abs(J).sum(axis=1).max()), float(np.abs(t).sum()))
+        rows = np.bincount(J.indices, weights=np.abs(data), minlength=J.shape[0])
+        norm_K = max(float(rows.max()), float(np.abs(t).sum()))      # infinity norm
         self.backward_error = float(np.max(np.abs(r))
                                     / (norm_K * np.max(np.abs(x)) + np.max(np.abs(b))))
 
