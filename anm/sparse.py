@@ -188,6 +188,8 @@ class Pattern:
         matched = np.zeros(S.size, dtype=bool)
         matched[match[match >= 0]] = True
         Sr, Sc = S[match >= 0], S[matched]
+        if Sr.size == 0:
+            return None
         A = J[Sr][:, Sc]
         # A's independent blocks: the connected components of its bipartite graph
         graph = scipy.sparse.bmat([[None, A], [A.T, None]])
@@ -227,7 +229,8 @@ class Pattern:
         (:class:`CondensedLU`), whichever the first call measured faster for a step (its
         factorisation and STEP_SOLVES solves).  The two differ in kind (level-3 dense against
         sparse elimination), which fill does not compare.  A condensed factorisation whose
-        backward error is too large is replaced by the bordered one.  :meth:`describe` says
+        backward error is too large is replaced by the bordered one (for the balance if that
+        happens at the first call, else for that step).  :meth:`describe` says
         which were used."""
         partition = self.partition() if J.data.size == self.indices.size else None
         if partition is not None and self.condense is not False:
@@ -243,6 +246,8 @@ class Pattern:
                         return other
                 self.factorisations["condensed"] += 1
                 return lu
+            if self.condense is None:           # unsound at the first call: not for this
+                self.condense = False           # balance (later, only for that step)
         self.factorisations["bordered"] += 1
         return self.bordered(J, t)
 
