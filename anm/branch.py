@@ -152,10 +152,7 @@ def max_abs(X: np.ndarray, start=None) -> np.ndarray:
         m = max(64, 16 * H)
         tau = 2 * np.pi * np.arange(m) / m
         # samples by a zero-padded inverse FFT: O(m log m) time and O(m) memory per series
-        spec = np.zeros(X.shape[:-1] + (m // 2 + 1,), dtype=complex)
-        spec[..., 0] = X[..., 0] * m
-        spec[..., 1:H + 1] = (X[..., 1::2] - 1j * X[..., 2::2]) * (m / 2)
-        vals = np.fft.irfft(spec, n=m, axis=-1)
+        vals = _synthesize_grid(X, 0.0, m, 0)
         j = np.argmax(np.abs(vals), axis=-1)
         t = tau[j]
         best = np.abs(np.take_along_axis(vals, j[..., None], -1)[..., 0])

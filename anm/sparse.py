@@ -16,8 +16,8 @@ J has t_c != 0), and one elimination of the tangent row (Keller's bordering algo
 
 Where dense blocks hold most of the nonzeros (a gear pair's backlash auxiliaries at a large H),
 SuperLU eliminates them at a fraction of LAPACK's speed.  There :class:`CondensedLU` condenses
-the other unknowns onto the dense blocks' (a Schur complement, factored by LAPACK) and keeps
-SuperLU for the rest, which couples few harmonics.
+the other unknowns onto the dense blocks' (a Schur complement, factored by LAPACK); the rest
+falls apart into small independent blocks (harmonics of linear unknowns), inverted one by one.
 """
 
 from __future__ import annotations
@@ -135,8 +135,8 @@ class Pattern:
         (equation, unknown) blocks (for systems listed out of order) and COLAMD; the first
         factorisation keeps the one whose factors fill least."""
         w, n = self.width, self.n
-        var_col = np.minimum(np.repeat(np.arange(self.shape[1]), np.diff(self.indptr)) // w, n)
-        B = scipy.sparse.csr_matrix((np.ones(self.indices.size), (self.indices // w, var_col)),
+        var_row, var_col = self._variables()
+        B = scipy.sparse.csr_matrix((np.ones(self.indices.size), (var_row, var_col)),
                                     shape=(n + 1, n + 1))
         perm = scipy.sparse.csgraph.reverse_cuthill_mckee((B + B.T).tocsr(),
                                                           symmetric_mode=True)
@@ -199,7 +199,7 @@ class Pattern:
             return None
         Dr = np.setdiff1d(np.arange(N), Sr)           # the tangent's row N - 1 last
         Dc = np.setdiff1d(np.arange(N), Sc)
-        return Partition(J, Sr, Sc, Dr[:-1], Dc, label[:Sr.size], label[Sr.size:])
+        return Partition(J, A, Sr, Sc, Dr[:-1], Dc, label[:Sr.size], label[Sr.size:])
 
     def _probe(self) -> scipy.sparse.csr_matrix:
         """J's pattern with each nonzero's index + 1 as its value: slices of it say where
@@ -348,9 +348,10 @@ class Partition:
     (the connected components of its graph, grouped by size), by which it is inverted.
 
     `probe`: J's pattern holding each nonzero's index + 1 (entries of a slice of it say where
-    they lie in J.data)."""
+    they lie in J.data); `A`: its block (Sr, Sc)."""
 
-    def __init__(self, probe: scipy.sparse.csr_matrix, Sr, Sc, Dr, Dc, row_label, col_label):
+    def __init__(self, probe: scipy.sparse.csr_matrix, A: scipy.sparse.csr_matrix, Sr, Sc, Dr,
+                 Dc, row_label, col_label):
         self.Sr, self.Sc, self.Dr, self.Dc = Sr, Sc, Dr, Dc
         self.B = _Block(probe[Sr][:, Dc])
         self.C = _Block(probe[Dr][:, Sc])
@@ -361,7 +362,7 @@ class Partition:
         # where the entries of its m x m block lie in J.data (-1: zero)
         size = np.bincount(row_label)
         pos_r, pos_c = _rank_within(row_label), _rank_within(col_label)
-        A = probe[Sr][:, Sc].tocoo()
+        A = A.tocoo()
         self.groups = []
         rows, cols = [], []
         for m in np.unique(size):
