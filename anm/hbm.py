@@ -600,24 +600,41 @@ def jacobian_matrix(ops: Operators, U):
 _JACOBIAN_GROUPS = (("Cv", "v_dest", 0), ("Cd", "d_dest", 2))
 
 
-def _blocks(ops: Operators, U, groups):
-    """The multiplication-operator blocks (P, 2H+1, 2H+1) of each pair group at U.  A group is
-    (pairs, destinations, k), named by their Operators fields: k = 0 gathers the operator of a
-    value, k = 2 that of a derivative (operator times D)."""
-    size = ops.E.shape[1]
+def _multipliers(ops: Operators, U, groups):
+    """The coefficients gamma (P, 2(4H+1)) = [alpha_-2H..2H, beta_-2H..2H] of the multipliers
+    of each pair group at U: what its multiplication-operator blocks are gathered from (see
+    `_blocks`)."""
     S = signals(ops, U, 1.0)
     # contributions of each term through factor a (times s_b) and through factor b (times s_a)
     Wa, Wb = ops.W * S[ops.ib], ops.W * S[ops.ia]
     out = []
-    for C, _, k in groups:
+    for C, _, _ in groups:
         C = getattr(ops, C)
         if C.shape[1] == 0:
-            out.append(jnp.zeros((0, size, size), dtype=U.dtype))
+            out.append(jnp.zeros((0, ops.Ag.shape[0]), dtype=U.dtype))
             continue
-        g = C[0] @ Wa + C[1] @ Wb                       # (P, M) multipliers
-        gam = g @ ops.Ag.T                              # (P, 2(4H+1))
-        out.append(gam[:, ops.T_idx[k]] * ops.T_sgn[k] + gam[:, ops.T_idx[k + 1]] * ops.T_sgn[k + 1])
+        out.append(_gamma(ops, C[0] @ Wa + C[1] @ Wb))       # (P, M) multipliers
     return out
+
+
+def _gamma(ops: Operators, g):
+    """gamma (P, 2(4H+1)) of samples g (P, M): g @ Ag.T (by FFT from FFT_MIN_HARMONICS)."""
+    if not _fft(ops):
+        return g @ ops.Ag.T
+    M, L = g.shape[1], ops.Ag.shape[0] // 2
+    H2 = (L - 1) // 2
+    F = jnp.fft.fft(g, axis=1)[:, np.arange(H2 + 1) % M] * (1.0 / M)  # F_m = F_(m mod M)
+    a, b = F[:, 1:].real, -F[:, 1:].imag                              # a_m / 2, b_m / 2
+    zero = jnp.zeros_like(a[:, :1])
+    return jnp.concatenate([a[:, ::-1], F[:, :1].real, a, -b[:, ::-1], zero, b], axis=1)
+
+
+def _blocks(ops: Operators, U, groups):
+    """The multiplication-operator blocks (P, 2H+1, 2H+1) of each pair group at U.  A group is
+    (pairs, destinations, k), named by their Operators fields: k = 0 gathers the operator of a
+    value, k = 2 that of a derivative (operator times D)."""
+    return [gam[:, ops.T_idx[k]] * ops.T_sgn[k] + gam[:, ops.T_idx[k + 1]] * ops.T_sgn[k + 1]
+            for gam, (_, _, k) in zip(_multipliers(ops, U, groups), groups)]
 
 
 def _assemble(ops: Operators, U, groups):
@@ -669,6 +686,46 @@ def jacobian_destinations(ops: Operators):
     rows[lost] = -1
     block = np.r_[np.repeat(np.arange(blocks), size * size), blocks + np.arange(rows.size - nb)]
     return rows, cols, block
+
+
+def jacobian_table(ops: Operators, U):
+    """The numbers every entry of :func:`jacobian_parts` is made of, as one vector: the pair
+    groups' multiplier coefficients (`_multipliers`, a few per harmonic), the cyclic sums'
+    entries, the replaced rows and a zero.  Entry i of the parts is
+    ``table[i1] * s1 + table[i2] * s2`` with (i1, s1, i2, s2) from :func:`jacobian_gathers`,
+    so a sparse Jacobian is gathered from this short table, not from the (P, 2H+1, 2H+1)
+    blocks."""
+    ncols = ops.P.shape[0] * ops.E.shape[1] + 1
+    _, replaced = _replaced_rows(ops, U, ncols)
+    return jnp.concatenate([g.reshape(-1) for g in _multipliers(ops, U, _JACOBIAN_GROUPS)]
+                           + [ops.cy_val.astype(U.dtype), replaced.reshape(-1),
+                              jnp.zeros(1, dtype=U.dtype)])
+
+
+def jacobian_gathers(ops: Operators, idx):
+    """(i1, s1, i2, s2), host arrays shaped like `idx` (indices of entries of
+    :func:`jacobian_parts`; its length: a zero): where in :func:`jacobian_table` each entry is
+    gathered from, and with which signs (a block's entries are two of its multiplier's
+    coefficients, `_blocks`; the other entries are copied)."""
+    idx = np.asarray(idx, dtype=np.int64)
+    size, L2 = ops.E.shape[1], ops.Ag.shape[0]
+    T_idx, T_sgn = np.asarray(ops.T_idx), np.asarray(ops.T_sgn)
+    i1, i2 = np.empty(idx.shape, dtype=np.int64), np.empty(idx.shape, dtype=np.int64)
+    s1, s2 = np.ones(idx.shape), np.zeros(idx.shape)
+    part = table = 0                    # where the current group starts in the parts, the table
+    for C, _, k in _JACOBIAN_GROUPS:
+        P = getattr(ops, C).shape[1]
+        sel = (idx >= part) & (idx < part + P * size * size)
+        p, r, c = np.unravel_index(idx[sel] - part, (P, size, size))
+        i1[sel], s1[sel] = table + p * L2 + T_idx[k][r, c], T_sgn[k][r, c]
+        i2[sel], s2[sel] = table + p * L2 + T_idx[k + 1][r, c], T_sgn[k + 1][r, c]
+        part, table = part + P * size * size, table + P * L2
+    rest = idx >= part                  # the cyclic sums, replaced rows and the zero: copied
+    i1[rest] = table + idx[rest] - part
+    ncols = ops.P.shape[0] * size + 1
+    replaced = np.asarray(ops.ph_row).size + np.asarray(ops.anc_row).size
+    i2[rest] = table + ops.cy_val.shape[0] + replaced * ncols     # the table's zero (last)
+    return i1, s1, i2, s2
 
 
 @jax.jit

@@ -32,7 +32,7 @@ import scipy.sparse
 import scipy.sparse.csgraph
 import scipy.sparse.linalg
 
-from .hbm import Operators, jacobian_destinations, jacobian_parts
+from .hbm import Operators, jacobian_destinations, jacobian_gathers, jacobian_parts, jacobian_table
 
 #: Where `solver: auto` takes the sparse LU (see :func:`sparse_pays`).  Measured whole steps
 #: (benchmarks/bench_scaling.py, RESULTS.md "Scaling"): the host's order loop costs a few
@@ -81,8 +81,10 @@ class Pattern:
     """Structural nonzeros of the Jacobian J (n(2H+1) x n(2H+1)+1) of a harmonic balance, in
     compressed-column order, and how to gather them: :meth:`matrix` computes the entries that
     the dense assembly would sum (:func:`anm.hbm.jacobian_parts`: the blocks, cyclic sums and
-    replaced rows) and sums each nonzero's few contributions by one gather, so neither the
-    device nor the host ever holds the dense J."""
+    replaced rows) and sums each nonzero's few contributions, each gathered from the short
+    :func:`anm.hbm.jacobian_table` (a block's entries are two of its multiplier's Fourier
+    coefficients), so the steps never form the dense J or its blocks (the probe of the
+    structure does, once, at two random points)."""
 
     def __init__(self, hb):
         rows, cols, block = jacobian_destinations(hb.ops)
@@ -109,12 +111,16 @@ class Pattern:
         key, src = key[order], src[order]
         keys, first, count = np.unique(key, return_index=True, return_counts=True)
         # sources[r, j]: the r-th contribution to nonzero j (the appended zero where it has
-        # fewer): value and derivative pairs of one (equation, unknown), a cyclic sum
-        self.sources = np.full((max(count.max(initial=0), 1), keys.size), rows.size)
-        self.sources[np.arange(key.size) - np.repeat(first, count),
-                     np.repeat(np.arange(keys.size), count)] = src
-        self.sources = jnp.asarray(self.sources, dtype=jnp.int32 if rows.size < 2**31
-                                   else jnp.int64)
+        # fewer): value and derivative pairs of one (equation, unknown), a cyclic sum; each
+        # gathered from two entries of the short jacobian_table (signs exact in float32: halves
+        # of harmonic numbers)
+        sources = np.full((max(count.max(initial=0), 1), keys.size), rows.size)
+        sources[np.arange(key.size) - np.repeat(first, count),
+                np.repeat(np.arange(keys.size), count)] = src
+        i1, s1, i2, s2 = jacobian_gathers(hb.ops, sources)
+        sign = np.float32 if np.array_equal(np.float32(np.r_[s1, s2]), np.r_[s1, s2]) else float
+        self.gathers = (jnp.asarray(i1, dtype=jnp.int32), jnp.asarray(s1, dtype=sign),
+                        jnp.asarray(i2, dtype=jnp.int32), jnp.asarray(s2, dtype=sign))
         cols_nz = keys // self.shape[0]
         self.indices = (keys % self.shape[0]).astype(np.int32)
         self.indptr = np.searchsorted(cols_nz, np.arange(self.shape[1] + 1)).astype(np.int32)
@@ -277,7 +283,7 @@ class Pattern:
 
     def matrix(self, ops: Operators, U) -> scipy.sparse.csc_matrix:
         """J(U) as a sparse matrix (its nonzeros gathered on the device, only they transferred)."""
-        data = np.asarray(_values(ops, jnp.asarray(U), self.sources))
+        data = np.asarray(_values(ops, jnp.asarray(U), self.gathers))
         return scipy.sparse.csc_matrix((data, self.indices, self.indptr), shape=self.shape)
 
 
@@ -293,9 +299,10 @@ _parts = jax.jit(jacobian_parts)
 
 
 @jax.jit
-def _values(ops: Operators, U, sources):
-    parts = jacobian_parts(ops, U)
-    return jnp.concatenate([parts, jnp.zeros(1, dtype=parts.dtype)])[sources].sum(axis=0)
+def _values(ops: Operators, U, gathers):
+    i1, s1, i2, s2 = gathers
+    table = jacobian_table(ops, U)
+    return (table[i1] * s1.astype(U.dtype) + table[i2] * s2.astype(U.dtype)).sum(axis=0)
 
 
 class BorderedLU:
@@ -355,7 +362,12 @@ class Partition:
         self.Sr, self.Sc, self.Dr, self.Dc = Sr, Sc, Dr, Dc
         self.B = _Block(probe[Sr][:, Dc])
         self.C = _Block(probe[Dr][:, Sc])
-        self.D = _Block(probe[Dr][:, Dc])
+        D = _Block(probe[Dr][:, Dc])
+        # D's entries: where in J.data, and where in the dense complement (flat; its last row
+        # is the tangent's)
+        self.D_src = D.src
+        self.D_flat = (np.repeat(np.arange(Dr.size), np.diff(D.indptr)) * Dc.size
+                       + D.indices).astype(np.int64)
         # A's components (row_label, col_label: the component of each row and column; as many
         # rows as columns in each, A being structurally regular), grouped by their size m:
         # per group, the rows R and columns Cc of each (k x m, positions in Sr and Sc) and
@@ -450,18 +462,21 @@ class CondensedLU:
             self.Ainv = None
             return
         W = (self.Ainv @ self.B).tocsr()              # A^-1 B, sparse: few harmonics each
-        schur = np.vstack([p.D.matrix(data).toarray(), t[p.Dc][None]])
+        schur = np.zeros((p.Dr.size + 1, p.Dc.size))
+        schur.ravel()[p.D_flat] = data[p.D_src]
+        schur[-1] = t[p.Dc]
         CW = (self.C @ W).tocoo()
         schur[CW.row, CW.col] -= CW.data
         schur[-1] -= W.T @ self.t_S
         with np.errstate(all="ignore"):
-            self.schur = scipy.linalg.lu_factor(schur, check_finite=False)
+            self.schur = scipy.linalg.lu_factor(schur, overwrite_a=True, check_finite=False)
         if not np.all(np.isfinite(self.schur[0])) or np.any(np.diag(self.schur[0]) == 0):
             return
         b = np.random.default_rng(0).normal(size=self.size)
         x = self.solve(b)
         r = np.r_[J @ x, t @ x] - b
-        rows = np.bincount(J.indices, weights=np.abs(data), minlength=J.shape[0])
+        rows = scipy.sparse.csc_matrix((np.abs(data), J.indices, J.indptr), shape=J.shape) @ (
+            np.ones(J.shape[1]))
         norm_K = max(float(rows.max()), float(np.abs(t).sum()))      # infinity norm
         self.backward_error = float(np.max(np.abs(r))
                                     / (norm_K * np.max(np.abs(x)) + np.max(np.abs(b))))

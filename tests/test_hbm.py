@@ -173,7 +173,8 @@ def test_residual_matches_numpy_fft_at_many_harmonics():
 
 
 def test_fft_transforms_equal_the_matrix_products(monkeypatch):
-    # to_samples (values, derivatives) and to_coefficients by FFT against E, Ed and A, on a
+    # to_samples (values, derivatives), to_coefficients and the multipliers' coefficients
+    # gamma (harmonics 0..2H, aliased where M < 4H + 1) by FFT against E, Ed, A and Ag, on a
     # harmonic lattice (stride 50: the derivative carries the stride)
     import jax
     from anm import gears, hbm
@@ -189,6 +190,14 @@ def test_fft_transforms_equal_the_matrix_products(monkeypatch):
     assert hbm._fft(ops)
     for got, ref in ((hbm.to_samples(ops, X), X @ ops.E.T),
                      (hbm.to_samples(ops, X, derivative=True), X @ ops.Ed.T),
-                     (hbm.to_coefficients(ops, r), r @ ops.A.T)):
+                     (hbm.to_coefficients(ops, r), r @ ops.A.T),
+                     (hbm._gamma(ops, r), r @ ops.Ag.T)):
         np.testing.assert_allclose(np.asarray(got), np.asarray(ref), rtol=0,
                                    atol=1e-13 * float(np.abs(ref).max()))
+    # and where gamma's harmonics above M / 2 alias (Duffing, H = 120: 362 samples)
+    duffing = HarmonicBalance.build(anm.build(anm.load_system(SYSTEMS / "duffing.yaml")), 120)
+    assert duffing.M < 4 * duffing.H + 1
+    g = jax.numpy.asarray(rng.normal(size=(3, duffing.M)))
+    ref = g @ duffing.ops.Ag.T
+    np.testing.assert_allclose(np.asarray(hbm._gamma(duffing.ops, g)), np.asarray(ref), rtol=0,
+                               atol=1e-13 * float(np.abs(ref).max()))
