@@ -661,31 +661,38 @@ def jacobian_parts(ops: Operators, U):
                            + [ops.cy_val.astype(U.dtype), replaced.reshape(-1)])
 
 
-def jacobian_destinations(ops: Operators):
-    """(row, column, block) of each entry of :func:`jacobian_parts` (host arrays): where it goes
-    in dR/dU (row -1 for an entry that does not reach the matrix: the parameter's block beyond
-    its first column, the balances of the replaced rows), and which block it belongs to (the
-    entries of one multiplication operator share a number; every other entry has its own)."""
+def jacobian_blocks(ops: Operators) -> int:
+    """How many multiplication-operator blocks ((2H+1) x (2H+1) entries each) lead
+    :func:`jacobian_parts`; every entry after them is on its own."""
+    return sum(getattr(ops, C).shape[1] for C, _, _ in _JACOBIAN_GROUPS)
+
+
+def jacobian_destinations(ops: Operators, idx):
+    """(row, column), host arrays shaped like `idx` (indices of entries of
+    :func:`jacobian_parts`): where each entry goes in dR/dU (row -1 for an entry that does not
+    reach the matrix: the parameter's block beyond its first column, the balances of the
+    replaced rows)."""
+    idx = np.asarray(idx, dtype=np.int64)
     n, size = ops.P.shape[0], ops.E.shape[1]
     ncols = n * size + 1
-    k = np.arange(size)
-    rows, cols = [], []
-    for _, dest, _ in _JACOBIAN_GROUPS:
+    rows, cols = np.full(idx.shape, -1, dtype=np.int64), np.empty(idx.shape, dtype=np.int64)
+    part = 0
+    for C, dest, _ in _JACOBIAN_GROUPS:
         e, u = np.asarray(getattr(ops, dest)).reshape(2, -1)
-        P = e.size
-        rows.append(np.broadcast_to((e[:, None] * size + k)[:, :, None], (P, size, size)).ravel())
-        cols.append(np.broadcast_to((u[:, None] * size + k)[:, None, :], (P, size, size)).ravel())
-    blocks = sum(r.size for r in rows) // (size * size)
+        sel = (idx >= part) & (idx < part + e.size * size * size)
+        p, r, c = np.unravel_index(idx[sel] - part, (e.size, size, size))
+        rows[sel], cols[sel] = e[p] * size + r, u[p] * size + c
+        part += e.size * size * size
+    cy = (idx >= part) & (idx < part + ops.cy_row.shape[0])
+    rows[cy] = np.asarray(ops.cy_row)[idx[cy] - part]
+    cols[cy] = np.asarray(ops.cy_col)[idx[cy] - part]
     replaced = np.r_[np.asarray(ops.ph_row).ravel(), np.asarray(ops.anc_row).ravel()]
-    rows += [np.asarray(ops.cy_row).ravel(), np.repeat(replaced, ncols)]
-    cols += [np.asarray(ops.cy_col).ravel(), np.tile(np.arange(ncols), replaced.size)]
-    rows, cols = np.concatenate(rows).astype(np.int64), np.concatenate(cols).astype(np.int64)
-    nb = blocks * size * size
-    lost = (cols >= ncols) | np.isin(rows, replaced)
-    lost[nb + ops.cy_row.shape[0]:] = False
+    lost = (rows >= 0) & ((cols >= ncols) | np.isin(rows, replaced))
+    rest = idx >= part + ops.cy_row.shape[0]
+    k, cols[rest] = np.divmod(idx[rest] - part - ops.cy_row.shape[0], ncols)
+    rows[rest] = replaced[k]
     rows[lost] = -1
-    block = np.r_[np.repeat(np.arange(blocks), size * size), blocks + np.arange(rows.size - nb)]
-    return rows, cols, block
+    return rows, cols
 
 
 def jacobian_table(ops: Operators, U):

@@ -32,7 +32,8 @@ import scipy.sparse
 import scipy.sparse.csgraph
 import scipy.sparse.linalg
 
-from .hbm import Operators, jacobian_destinations, jacobian_gathers, jacobian_parts, jacobian_table
+from .hbm import (Operators, jacobian_blocks, jacobian_destinations, jacobian_gathers,
+                  jacobian_parts, jacobian_table)
 
 #: Where `solver: auto` takes the sparse LU (see :func:`sparse_pays`).  Measured whole steps
 #: (benchmarks/bench_scaling.py, RESULTS.md "Scaling"): the host's order loop costs a few
@@ -87,7 +88,6 @@ class Pattern:
     structure does, once, at two random points)."""
 
     def __init__(self, hb):
-        rows, cols, block = jacobian_destinations(hb.ops)
         # every term's weight scaled to 1: at random points of size 1 each term then adds O(1)
         # where it has harmonics, whatever its coefficient (a term of 1e-14 x^3 beside x is
         # small there, not at a solution where x is 1e5)
@@ -95,18 +95,14 @@ class Pattern:
         peak = np.abs(W).max(axis=1, keepdims=True)
         ops = hb.ops._replace(W=jnp.asarray(W / np.where(peak > 0, peak, 1.0)))
         rng = np.random.default_rng(0)
-        nonzero = np.zeros(rows.size, dtype=bool)
+        nonzero = False
         for _ in range(2):       # two random points: no entry vanishes at both by accident
-            parts = np.abs(np.asarray(_parts(ops, jnp.asarray(rng.normal(size=hb.size)))))
-            scale = np.zeros(block[-1] + 1 if block.size else 0)
-            np.fmax.at(scale, block, parts)
-            # a block's entries from harmonics its multiplier lacks are round-off of the
-            # projection from samples (1e-17 where the block is 1): not structure.  A NaN
-            # (a real power of a negative random B) counts as nonzero.
-            nonzero |= ~(parts <= STRUCTURAL_ZERO * scale[block])
-        src = np.flatnonzero(nonzero & (rows >= 0))
+            nonzero = nonzero | np.asarray(_nonzero(ops, jnp.asarray(rng.normal(size=hb.size))))
+        src = np.flatnonzero(nonzero)
+        rows, cols = jacobian_destinations(hb.ops, src)
+        src, rows, cols = src[rows >= 0], rows[rows >= 0], cols[rows >= 0]
         self.shape = (hb.size - 1, hb.size)
-        key = cols[src] * self.shape[0] + rows[src]     # column-major: CSC order
+        key = cols * self.shape[0] + rows               # column-major: CSC order
         order = np.argsort(key, kind="stable")
         key, src = key[order], src[order]
         keys, first, count = np.unique(key, return_index=True, return_counts=True)
@@ -114,7 +110,7 @@ class Pattern:
         # fewer): value and derivative pairs of one (equation, unknown), a cyclic sum; each
         # gathered from two entries of the short jacobian_table (signs exact in float32: halves
         # of harmonic numbers)
-        sources = np.full((max(count.max(initial=0), 1), keys.size), rows.size)
+        sources = np.full((max(count.max(initial=0), 1), keys.size), nonzero.size)
         sources[np.arange(key.size) - np.repeat(first, count),
                 np.repeat(np.arange(keys.size), count)] = src
         i1, s1, i2, s2 = jacobian_gathers(hb.ops, sources)
@@ -295,7 +291,20 @@ def _step_time(lu, factor_time: float) -> float:
     return factor_time + STEP_SOLVES * (time.perf_counter() - t0)
 
 
-_parts = jax.jit(jacobian_parts)
+@jax.jit
+def _nonzero(ops: Operators, U):
+    """Which entries of :func:`anm.hbm.jacobian_parts` are structurally nonzero at U: in a
+    block, those above STRUCTURAL_ZERO of its largest (the others are round-off of the
+    projection from samples, 1e-17 where the block is 1: harmonics its multiplier lacks); any
+    other entry not zero.  A NaN (a real power of a negative random B) counts as nonzero."""
+    parts = jnp.abs(jacobian_parts(ops, U))
+    size = ops.E.shape[1]
+    nb = jacobian_blocks(ops) * size * size
+    blocks = parts[:nb].reshape(-1, size * size)
+    scale = jnp.nanmax(blocks, axis=1, keepdims=True, initial=0.0)
+    return jnp.concatenate([~(blocks <= STRUCTURAL_ZERO * scale).reshape(-1),
+                            ~(parts[nb:] <= STRUCTURAL_ZERO * parts[nb:])])
+
 
 
 @jax.jit
