@@ -422,15 +422,16 @@ def _full_vector(qs, H: int, U, what: str) -> np.ndarray:
 
 
 def linear_solver(hb: HarmonicBalance, solver: str = "auto") -> str:
-    """How the steps factor their matrix: "sparse" (anm.sparse: SuperLU on the host, bordered)
-    for `solver: sparse`, and for "auto" where the size and the structural density of the
-    Jacobian make it pay (:func:`anm.sparse.sparse_pays`); else "dense" (the compiled
+    """How the steps factor their matrix: "sparse" (anm.sparse: on the host, bordered or
+    condensed) for `solver: sparse`, and for "auto" where the size and the structural density
+    of the Jacobian, or its condensation, make it pay (:func:`anm.sparse.sparse_pays`); else "dense" (the compiled
     kernel's LU).  The pattern is found only from SPARSE_MIN_SIZE unknowns."""
     if solver == "sparse":
         return "sparse"
     if solver != "auto" or hb.size < SPARSE_MIN_SIZE:
         return "dense"
-    return "sparse" if sparse_pays(hb.size, hb.jacobian_pattern.density) else "dense"
+    pattern = hb.jacobian_pattern
+    return "sparse" if sparse_pays(hb.size, pattern.density, pattern.condensed_share()) else "dense"
 
 
 def solver_summary(hb: HarmonicBalance, linear: str = "dense") -> str:

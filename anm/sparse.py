@@ -39,10 +39,14 @@ from .hbm import (Operators, jacobian_blocks, jacobian_destinations, jacobian_ga
 #: (benchmarks/bench_scaling.py, RESULTS.md "Scaling"): the host's order loop costs a few
 #: milliseconds a step, so the compiled dense kernel wins below about 500 unknowns, and up to
 #: about 1000 unless the Jacobian is very sparse (chains of gears: 3 % at 715 unknowns, 2x
-#: faster sparse; the gear pair: 10 % at 708, equal); from 1000 unknowns the sparse LU won at
-#: every density measured (up to 10 %: 1.3 to 5 times faster steps).
+#: faster sparse), or where the condensed LU keeps at most SPARSE_CONDENSED_SHARE of the unknowns
+#: (the gear pair: 10 % nonzero at 708 unknowns, condensed onto 305: 2x faster steps, 1.5x
+#: faster branches; at 358 unknowns the dense path's branch was 1.5x faster, at 498 the sparse
+#: one's 1.2x); from 1000 unknowns the sparse LU won at every density measured (up to 10 %:
+#: 1.3 to 5 times faster steps).
 SPARSE_MIN_SIZE = 500
 SPARSE_SMALL_DENSITY = 0.05
+SPARSE_CONDENSED_SHARE = 0.5
 SPARSE_LARGE_SIZE = 1000
 SPARSE_MAX_DENSITY = 0.2
 
@@ -70,11 +74,14 @@ STEP_SOLVES = 20
 CONDENSED_BACKWARD_ERROR = 1e-13
 
 
-def sparse_pays(size: int, density: float) -> bool:
-    """Whether `solver: auto` takes the sparse LU for `size` unknowns and that fraction of
-    structurally nonzero Jacobian entries (the constants above)."""
+def sparse_pays(size: int, density: float, condensed: float | None = None) -> bool:
+    """Whether `solver: auto` takes the sparse LU for `size` unknowns, that fraction of
+    structurally nonzero Jacobian entries and, where the condensed LU applies, that fraction of
+    the unknowns kept in its Schur complement (`condensed`; the constants above)."""
     if size < SPARSE_MIN_SIZE:
         return False
+    if condensed is not None and condensed <= SPARSE_CONDENSED_SHARE:
+        return True
     return density <= (SPARSE_SMALL_DENSITY if size < SPARSE_LARGE_SIZE else SPARSE_MAX_DENSITY)
 
 
@@ -272,6 +279,12 @@ class Pattern:
         if lu.lu is not None:
             self.ordering = ordering
         return lu
+
+    def condensed_share(self) -> float | None:
+        """The fraction of the unknowns the condensed LU keeps in its Schur complement (None
+        where :meth:`partition` does not apply)."""
+        p = self.partition()
+        return None if p is None else p.Dc.size / self.shape[1]
 
     @property
     def density(self) -> float:

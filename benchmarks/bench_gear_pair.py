@@ -11,8 +11,9 @@ line-of-action displacement of each gear):
   kernel's own `jax.scipy.linalg.lu_factor`, and assembly + factorisation);
 - the dense path (`solver: full`): its time per step over a few steps, and one dense LU
   (`scipy.linalg.lu_factor`) of the full HBM Jacobian at a branch point;
-- the sparse path on the full balance (`solver: sparse`): its time per step, and its own
-  factorisation (the condensed or the bordered LU, as `Pattern.factor` chooses) at that point.
+- the sparse path on the full balance (`solver: sparse`): its time per step (7 steps), and its
+  own factorisation (the condensed or the bordered LU, as `Pattern.factor` chooses) at that
+  point (median of 5).
 
     python benchmarks/bench_gear_pair.py [--no-write] [--full-steps N]
 """
@@ -39,6 +40,7 @@ from anm.hbm import HarmonicBalance, jacobian_matrix  # noqa: E402
 from anm.sparse import BorderedLU, CondensedLU  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
+SPARSE_STEPS = 8        # steps of the sparse path timed (the first one's end to the last's)
 
 
 def best_of(fn, repeat):
@@ -84,7 +86,7 @@ def case(level, full_steps):
     bf, t_full_step, _ = time_per_step(system, solver="full", max_steps=full_steps)
     # the sparse path on the same full balance (`solver: sparse`): its step, and its own
     # factorisation (condensed or bordered, as Pattern.factor chooses) at the branch point
-    _, t_sparse_step, _ = time_per_step(system, solver="sparse", max_steps=full_steps + 1)
+    _, t_sparse_step, _ = time_per_step(system, solver="sparse", max_steps=SPARSE_STEPS)
     hbs = harmonic_balance(qs, 400, "sparse")
     Uf = np.asarray(b.points[k])
     tf = np.asarray(b.steps[k].derivative(0.0))
@@ -93,10 +95,10 @@ def case(level, full_steps):
     Js = pattern.matrix(hbs.ops, Uf)
     pattern.factor(Js, tf)              # chooses the condensed or the bordered LU, as a branch does
     if pattern.condense:
-        t_sparse_lu = best_of(lambda: CondensedLU(Js, tf, pattern.partition()), 2)
+        t_sparse_lu = best_of(lambda: CondensedLU(Js, tf, pattern.partition()), 5)
     else:
         pattern.bordered(Js, tf)
-        t_sparse_lu = best_of(lambda: BorderedLU(Js, tf, *pattern.ordering[1:]), 2)
+        t_sparse_lu = best_of(lambda: BorderedLU(Js, tf, *pattern.ordering[1:]), 5)
     return dict(level=level, n=hb.n, lattice=hb.size, full=full.size, steps=len(b.steps),
                 branch=t_branch, step=t_step, lu=t_lu, asm_lu=t_asm_lu, solves=t_solves,
                 order=order, dense=t_dense,

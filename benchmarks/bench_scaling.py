@@ -26,8 +26,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import anm  # noqa: E402
 from _common import machine, time_per_step, write_section  # noqa: E402
 from anm import gears  # noqa: E402
-from anm.sparse import (SPARSE_LARGE_SIZE, SPARSE_MAX_DENSITY, SPARSE_MIN_SIZE,  # noqa: E402
-                        SPARSE_SMALL_DENSITY)
+from anm.sparse import (SPARSE_CONDENSED_SHARE, SPARSE_LARGE_SIZE,  # noqa: E402
+                        SPARSE_MAX_DENSITY, SPARSE_MIN_SIZE, SPARSE_SMALL_DENSITY)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -151,8 +151,9 @@ def main(argv=None):
 Machine: {machine()}.
 These systems have no harmonic lattice (mesh fundamental). `solver: auto` takes the sparse LU
 (anm.sparse, on the host) where the size and the structural density of the Jacobian make it pay
-(`anm.sparse.sparse_pays`: from {SPARSE_MIN_SIZE} unknowns at most {100 * SPARSE_SMALL_DENSITY:.0f} % nonzero, from
-{SPARSE_LARGE_SIZE} at most {100 * SPARSE_MAX_DENSITY:.0f} %), else the dense path: one LU of the full Jacobian, then the
+(`anm.sparse.sparse_pays`: from {SPARSE_MIN_SIZE} unknowns at most {100 * SPARSE_SMALL_DENSITY:.0f} % nonzero or
+condensed onto at most {100 * SPARSE_CONDENSED_SHARE:.0f} % of the unknowns, from {SPARSE_LARGE_SIZE} at most
+{100 * SPARSE_MAX_DENSITY:.0f} % nonzero), else the dense path: one LU of the full Jacobian, then the
 Taylor orders, compiled (where the step is cheap, one kernel call chains several steps). The
 gear pair's Jacobian is 9-15 % nonzero (a few dense blocks: the backlash's auxiliaries), the
 chains' 2-10 % (block tridiagonal). From {SPARSE_MIN_SIZE} unknowns the other path is timed

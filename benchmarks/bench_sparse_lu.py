@@ -31,7 +31,8 @@ from _common import machine, write_section  # noqa: E402
 from anm import gears, pump  # noqa: E402
 from anm.continuation import harmonic_balance, solve_start  # noqa: E402
 from anm.sparse import (SPARSE_LARGE_SIZE, SPARSE_MAX_DENSITY, SPARSE_MIN_SIZE,  # noqa: E402
-                        SPARSE_SMALL_DENSITY, BorderedLU, CondensedLU)
+                        SPARSE_SMALL_DENSITY, SPARSE_CONDENSED_SHARE, BorderedLU,
+                        CondensedLU)
 from bench_scaling import chain  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -193,8 +194,9 @@ backlash auxiliaries' blocks are most of the nonzeros); it wins where the dense 
 (the gear pair: dense LU / condensed {", ".join(f"{r['dense'] / r['condensed']:.1f}" for r in cond if "pair" in r["name"])}), and loses on
 the chains, whose Schur complement is block tridiagonal, not dense. `solver: auto` takes the
 sparse path where whole steps gain (`anm.sparse.sparse_pays`: from {SPARSE_MIN_SIZE} unknowns at
-most {100 * SPARSE_SMALL_DENSITY:.0f} % nonzero, from {SPARSE_LARGE_SIZE} at most
-{100 * SPARSE_MAX_DENSITY:.0f} %), as measured on whole steps and branches in "Scaling": the step's
+most {100 * SPARSE_SMALL_DENSITY:.0f} % nonzero or condensed onto at most
+{100 * SPARSE_CONDENSED_SHARE:.0f} % of the unknowns, from {SPARSE_LARGE_SIZE} at most
+{100 * SPARSE_MAX_DENSITY:.0f} % nonzero), as measured on whole steps and branches in "Scaling": the step's
 order loop runs on the host there, a few milliseconds a step.
 """)
 

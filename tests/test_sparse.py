@@ -135,8 +135,10 @@ def test_auto_takes_the_sparse_lu_for_large_block_sparse_systems():
     assert choice(chain(9, harmonics=8)) == "sparse"       # 715 unknowns, 3 % nonzero
     assert choice(chain(9, harmonics=4)) == "dense"        # 379 unknowns: below 500
     tr = gears.load_train("systems/trains/table1_pair.yaml")
+    pair = gears.model(tr, level="torsional", harmonics=25).system
+    assert choice(pair) == "dense"                         # 358 unknowns: below 500
     pair = gears.model(tr, level="torsional", harmonics=50).system
-    assert choice(pair) == "dense"                         # 708 unknowns, 10 % nonzero
+    assert choice(pair) == "sparse"                        # 708, 10 %, condensed onto 305
     pair = gears.model(tr, level="torsional", harmonics=100).system
     assert choice(pair) == "sparse"                        # 1408 unknowns, 9 % nonzero
 
