@@ -236,8 +236,9 @@ class Pattern:
         """A factorisation of [J; t^T] (with a ``solve(b)``): the bordered LU
         (:meth:`bordered`) or, where :meth:`partition` applies, the condensed one
         (:class:`CondensedLU`), whichever the first call measured faster for a step (its
-        factorisation and STEP_SOLVES solves).  The two differ in kind (level-3 dense against
-        sparse elimination), which fill does not compare.  A condensed factorisation whose
+        factorisation, the condensed one's timed twice, and STEP_SOLVES solves).  The two
+        differ in kind (level-3 dense against sparse elimination), which fill does not
+        compare.  A condensed factorisation whose
         backward error is too large is replaced by the bordered one (for the balance if that
         happens at the first call, else for that step).  :meth:`describe` says
         which were used."""
@@ -247,7 +248,10 @@ class Pattern:
             lu = CondensedLU(J, t, partition)
             if lu.backward_error <= CONDENSED_BACKWARD_ERROR:
                 if self.condense is None:       # the first call: measure the bordered one
-                    condensed = _step_time(lu, time.perf_counter() - t0)
+                    first = time.perf_counter() - t0
+                    t0 = time.perf_counter()    # and the condensed once more (the first one
+                    lu = CondensedLU(J, t, partition)     # pays one-time costs), the faster
+                    condensed = _step_time(lu, min(first, time.perf_counter() - t0))
                     other = self.bordered(J, t)
                     self.condense = condensed < _step_time(other, other.time)
                     if not self.condense:
@@ -297,11 +301,15 @@ class Pattern:
 
 
 def _step_time(lu, factor_time: float) -> float:
-    """A factorisation's time and STEP_SOLVES of its solves (one timed)."""
+    """A factorisation's time and STEP_SOLVES of its solves (the fastest of three timed: one
+    hiccup of the machine, times STEP_SOLVES, would decide the choice)."""
     b = np.ones(lu.size)
-    t0 = time.perf_counter()
-    lu.solve(b)
-    return factor_time + STEP_SOLVES * (time.perf_counter() - t0)
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        lu.solve(b)
+        times.append(time.perf_counter() - t0)
+    return factor_time + STEP_SOLVES * min(times)
 
 
 @jax.jit

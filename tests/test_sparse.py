@@ -32,7 +32,8 @@ def chain(n, harmonics=4):
 def _sparse_cases():
     """Systems with every kind of Jacobian row and column: blocks of known multipliers (the
     gear mesh), the parameter's column (lambda = F), the phase condition (autonomous), anchors
-    of transcendental auxiliaries, cyclic sums."""
+    of transcendental auxiliaries, cyclic sums; and a balance of FFT size (the multipliers'
+    coefficients by FFT, hbm.FFT_MIN_HARMONICS)."""
     tanh_log = anm.System(
         name="tanh-log", parameters={"zeta": 0.05, "F": 0.1, "omega": 0.5},
         equations={"x": "x'' = -2*zeta*x' - tanh(x) - 0.2*log(1 + x**2) + exp(x)*F*cos(omega*t)"},
@@ -45,7 +46,8 @@ def _sparse_cases():
         continuation={"parameter": "F", "start": 0.1, "end": 0.2})
     return [("chain", chain(4), 4), ("duffing, lambda = F", duffing_F, 5),
             ("vanderpol", anm.load_system(SYSTEMS / "vanderpol.yaml"), 6),
-            ("anchors", tanh_log, 7), ("cyclic", cyclic, 6)]
+            ("anchors", tanh_log, 7), ("cyclic", cyclic, 6),
+            ("vanderpol, H = 100", anm.load_system(SYSTEMS / "vanderpol.yaml"), 100)]
 
 
 @pytest.mark.parametrize("name, system, H", _sparse_cases(), ids=[c[0] for c in _sparse_cases()])
