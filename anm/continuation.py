@@ -424,8 +424,8 @@ def _full_vector(qs, H: int, U, what: str) -> np.ndarray:
 def linear_solver(hb: HarmonicBalance, solver: str = "auto") -> str:
     """How the steps factor their matrix: "sparse" (anm.sparse: on the host, bordered or
     condensed) for `solver: sparse`, and for "auto" where the size and the structural density
-    of the Jacobian, or its condensation, make it pay (:func:`anm.sparse.sparse_pays`); else "dense" (the compiled
-    kernel's LU).  The pattern is found only from SPARSE_MIN_SIZE unknowns."""
+    of the Jacobian, or its condensation, make it pay (:func:`anm.sparse.sparse_pays`); else
+    "dense" (the compiled kernel's LU).  The pattern is found only from SPARSE_MIN_SIZE unknowns."""
     if solver == "sparse":
         return "sparse"
     if solver != "auto" or hb.size < SPARSE_MIN_SIZE:

@@ -22,7 +22,8 @@ unknowns and lambda.  Then::
     c         = B(S(0, 1), S(0, 1))       (constant part);  L(U) = R(U) - c - Q(U, U)
 
 The Jacobian is assembled densely from multiplication operators (:func:`jacobian_matrix`), or
-its nonzeros alone from the same blocks (:func:`jacobian_parts`, gathered by anm.sparse);
+its nonzeros alone from the multipliers' coefficients the blocks are made of
+(:func:`jacobian_table`, gathered by anm.sparse; :func:`jacobian_parts`: the blocks unsummed);
 ``jacobian_ad`` (forward-mode ``jax.jacfwd`` of R) is kept as their reference.
 
 The jitted functions take an :class:`Operators` pytree of arrays, so they are compiled once per

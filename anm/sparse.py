@@ -39,10 +39,10 @@ from .hbm import (Operators, jacobian_blocks, jacobian_destinations, jacobian_ga
 #: (benchmarks/bench_scaling.py, RESULTS.md "Scaling"): the host's order loop costs a few
 #: milliseconds a step, so the compiled dense kernel wins below about 500 unknowns, and up to
 #: about 1000 unless the Jacobian is very sparse (chains of gears: 3 % at 715 unknowns, 2x
-#: faster sparse), or where the condensed LU keeps at most SPARSE_CONDENSED_SHARE of the unknowns
-#: (the gear pair: 10 % nonzero at 708 unknowns, condensed onto 305: 2x faster steps, 1.5x
-#: faster branches; at 358 unknowns the dense path's branch was 1.5x faster, at 498 the sparse
-#: one's 1.2x); from 1000 unknowns the sparse LU won at every density measured (up to 10 %:
+#: faster sparse), or where the condensed LU keeps at most SPARSE_CONDENSED_SHARE of the
+#: unknowns (the gear pair: 10 % nonzero at 708 unknowns, condensed onto 305: 2x faster steps,
+#: 1.5x faster branches; at 358 unknowns the dense path's branch was 1.5x faster, at 498 the
+#: sparse one's 1.2x); from 1000 unknowns the sparse LU won at every density measured (up to 10 %:
 #: 1.3 to 5 times faster steps).
 SPARSE_MIN_SIZE = 500
 SPARSE_SMALL_DENSITY = 0.05
@@ -238,10 +238,9 @@ class Pattern:
         (:class:`CondensedLU`), whichever the first call measured faster for a step (its
         factorisation, the condensed one's timed twice, and STEP_SOLVES solves).  The two
         differ in kind (level-3 dense against sparse elimination), which fill does not
-        compare.  A condensed factorisation whose
-        backward error is too large is replaced by the bordered one (for the balance if that
-        happens at the first call, else for that step).  :meth:`describe` says
-        which were used."""
+        compare.  A condensed factorisation whose backward error is too large is replaced by
+        the bordered one (for the balance if that happens at the first call, else for that
+        step).  :meth:`describe` says which were used."""
         partition = self.partition() if J.data.size == self.indices.size else None
         if partition is not None and self.condense is not False:
             t0 = time.perf_counter()
@@ -325,7 +324,6 @@ def _nonzero(ops: Operators, U):
     scale = jnp.nanmax(blocks, axis=1, keepdims=True, initial=0.0)
     return jnp.concatenate([~(blocks <= STRUCTURAL_ZERO * scale).reshape(-1),
                             ~(parts[nb:] <= STRUCTURAL_ZERO * parts[nb:])])
-
 
 
 @jax.jit
