@@ -623,8 +623,8 @@ def _gamma(ops: Operators, g):
     if not _fft(ops):
         return g @ ops.Ag.T
     M, L = g.shape[1], ops.Ag.shape[0] // 2
-    H2 = (L - 1) // 2
-    F = jnp.fft.fft(g, axis=1)[:, np.arange(H2 + 1) % M] * (1.0 / M)  # F_m = F_(m mod M)
+    H2 = (L - 1) // 2               # 2H < M: the full FFT has them all (those above M / 2 are
+    F = jnp.fft.fft(g, axis=1)[:, :H2 + 1] * (1.0 / M)     # the conjugates an rfft drops)
     a, b = F[:, 1:].real, -F[:, 1:].imag                              # a_m / 2, b_m / 2
     zero = jnp.zeros_like(a[:, :1])
     return jnp.concatenate([a[:, ::-1], F[:, :1].real, a, -b[:, ::-1], zero, b], axis=1)

@@ -62,7 +62,7 @@ class ContinuationSettings:
         where that does not apply, a system whose size and Jacobian's density make it pay
         (anm.sparse.sparse_pays: from 500 unknowns at most 5 % nonzero or condensed onto at
         most half its unknowns, from 1000 at most 20 % nonzero: chains of gears, the pump, a
-        gear pair from 50 mesh harmonics) takes the sparse LU (see "sparse");
+        gear pair from about 36 mesh harmonics) takes the sparse LU (see "sparse");
         "full": always solve all harmonics 0..H (one dense LU of the whole Jacobian per step);
         "sparse": all harmonics, a sparse LU (SuperLU, on the host) of the Jacobian bordered
         by the tangent (:mod:`anm.sparse`).

@@ -174,7 +174,7 @@ def test_residual_matches_numpy_fft_at_many_harmonics():
 
 def test_fft_transforms_equal_the_matrix_products(monkeypatch):
     # to_samples (values, derivatives), to_coefficients and the multipliers' coefficients
-    # gamma (harmonics 0..2H, aliased where M < 4H + 1) by FFT against E, Ed, A and Ag, on a
+    # gamma (harmonics 0..2H, above M / 2 where M < 4H + 1) by FFT against E, Ed, A and Ag, on a
     # harmonic lattice (stride 50: the derivative carries the stride)
     import jax
     from anm import gears, hbm
@@ -194,7 +194,7 @@ def test_fft_transforms_equal_the_matrix_products(monkeypatch):
                      (hbm._gamma(ops, r), r @ ops.Ag.T)):
         np.testing.assert_allclose(np.asarray(got), np.asarray(ref), rtol=0,
                                    atol=1e-13 * float(np.abs(ref).max()))
-    # and where gamma's harmonics above M / 2 alias (Duffing, H = 120: 362 samples)
+    # and where gamma's harmonics reach above M / 2 (Duffing, H = 120: 362 samples)
     duffing = HarmonicBalance.build(anm.build(anm.load_system(SYSTEMS / "duffing.yaml")), 120)
     assert duffing.M < 4 * duffing.H + 1
     g = jax.numpy.asarray(rng.normal(size=(3, duffing.M)))
