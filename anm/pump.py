@@ -635,13 +635,13 @@ class PumpModel:
         Newton fail from there, the start is the full RK4 steady state."""
         from .continuation import continuation
 
-        state = self.steady_state(self.speeds[0], max_periods=1, chunk=1)
+        state = self.steady_state(self.speeds[0], max_periods=1, chunk=1, peaks=False)
         with warnings.catch_warnings():     # the squared areas reach 2K > H harmonics: intended
             warnings.filterwarnings("ignore", message="a known time function reaches")
             try:
                 return continuation(self.system, U_start=self.start_vector(state), **kw)
             except ConvergenceError:
-                state = self.steady_state(self.speeds[0], y0=state.y_end)
+                state = self.steady_state(self.speeds[0], y0=state.y_end, peaks=False)
                 return continuation(self.system, U_start=self.start_vector(state), **kw)
 
     def run_up(self, start_rpm: float, end_rpm: float, duration: float, exact: bool = True,

@@ -203,7 +203,8 @@ class SteadyState:
 
     t, Y: one period, ``steps_per_period`` samples (state columns in ``names``);
     coefficients: name -> Fourier coefficients [c0, c1, s1, ...] (HBM layout) of every natural
-    unknown, eliminated algebraic ones included; rms, peak: name -> value;
+    unknown, eliminated algebraic ones included; rms, peak: name -> value (peak empty where
+    :func:`steady_state` was told ``peaks=False``);
     periods: periods integrated; mismatch: final stroboscopic mismatch (relative).
     """
 
@@ -279,13 +280,16 @@ def _fourier(samples: np.ndarray, H: int) -> np.ndarray:
 def steady_state(system: System | ODE, value: float | None = None, y0=None, *,
                  steps_per_period: int = 512, tol: float = 1e-10, max_periods: int = 5000,
                  chunk: int = 25, harmonics: int | None = None, exact: bool = False,
-                 t0: float = 0.0) -> SteadyState:
+                 t0: float = 0.0, peaks: bool = True) -> SteadyState:
     """The steady state at ``parameter = value`` (default: the system's value), from `y0`
     (default zero, or the initial guess' mean values).
 
     Converged when the stroboscopic map moves less than `tol` (relative to the state's size)
     over three consecutive periods.  Time starts at `t0` (a multiple of the period keeps the
     phase of the forcing, so coefficients compare directly with harmonic balance).
+    `peaks`: find each signal's peak between the samples too (``SteadyState.peak``: a Newton
+    search per signal, tenths of a second each for a stiff model's 1e5 samples a period); False
+    leaves ``peak`` empty, for callers that need the coefficients only.
     """
     o, system = _as_ode(system, exact)
     parameter = system.continuation.parameter if system.continuation else "omega"
@@ -337,7 +341,7 @@ def steady_state(system: System | ODE, value: float | None = None, y0=None, *,
     spectra = {n: _fourier(v, full) for n, v in signals.items()}   # every harmonic sampled
     coefficients = {n: c[:2 * min(H, full) + 1].copy() for n, c in spectra.items()}
     rms = {n: float(np.sqrt(np.mean(v**2))) for n, v in signals.items()}
-    peak = {n: _peak(v, spectra[n]) for n, v in signals.items()}
+    peak = {n: _peak(v, spectra[n]) for n, v in signals.items()} if peaks else {}
     msg = (f"periodic after {periods} periods (stroboscopic mismatch {mismatch:.2g})" if periodic
            else f"no periodic state within {periods} periods (mismatch {mismatch:.2g}): "
                 "quasi-periodic, chaotic or slowly converging; the last period is returned")

@@ -46,7 +46,7 @@ def main(argv=None):
     rk4_orders, y = [], None
     periods = 0
     for v in grid:
-        st = pm.steady_state(v, y0=y)
+        st = pm.steady_state(v, y0=y, peaks=False)     # the orders need no peaks
         y = st.y_end
         periods += st.periods
         rk4_orders.append(pm.orders(st.coefficients["pg"]))
@@ -78,6 +78,8 @@ The smoothed pump of `systems/pump/axial_piston_9.yaml` at 100 bar: the ANM bran
 
 {text}
 
+Both sides compute what the comparison needs, the coefficients: the RK4 steady states skip
+their peak search (`peaks=False`; a Newton search per signal at 1e5 samples a period).
 The ANM branch is continuous: every speed, not only the grid, and unstable parts if any.
 RK4 is stiff here (a chamber relaxes through an open port in about 0.1 ms), hence the step.
 """)

@@ -160,6 +160,10 @@ def test_steady_state_peak_and_orbit_match_shooting():
     assert st.peak["x"] == pytest.approx(S.orbit_max(rhs, y0, 2 * np.pi / 0.7, t0=st.t[0])[0],
                                          rel=1e-8)
     np.testing.assert_allclose(st.Y[0], y0, atol=1e-8)
+    # without the peaks (callers that need the coefficients only): the same state, no peaks
+    bare = ti.steady_state(s, 0.7, peaks=False)
+    assert bare.peak == {} and bare.periods == st.periods
+    np.testing.assert_array_equal(bare.coefficients["x"], st.coefficients["x"])
 
 
 @pytest.mark.parametrize("m", [20000, 101])
