@@ -288,8 +288,8 @@ def steady_state(system: System | ODE, value: float | None = None, y0=None, *,
     over three consecutive periods.  Time starts at `t0` (a multiple of the period keeps the
     phase of the forcing, so coefficients compare directly with harmonic balance).
     `peaks`: find each signal's peak between the samples too (``SteadyState.peak``: a Newton
-    search per signal, tenths of a second each for a stiff model's 1e5 samples a period); False
-    leaves ``peak`` empty, for callers that need the coefficients only.
+    search per signal, 0.6 s for the pump's 26 signals at 1e5 samples a period); False leaves
+    ``peak`` empty, for callers that need the coefficients only.
     """
     o, system = _as_ode(system, exact)
     parameter = system.continuation.parameter if system.continuation else "omega"
