@@ -35,8 +35,7 @@ from .branch import Branch, Step, horner, series_derivative
 from .errors import ConvergenceError, InputError
 from .hbm import (HarmonicBalance, Operators, anchor_function, anchor_values,
                   jacobian_matrix, lattice, relative_residual, residual, signals,
-                  to_coefficients,
-                  slot_harmonics)
+                  slot_harmonics, to_coefficients)
 from .quadratic import build
 from .sparse import SPARSE_MIN_SIZE, sparse_pays
 from .system import ContinuationSettings, System
@@ -425,13 +424,15 @@ def linear_solver(hb: HarmonicBalance, solver: str = "auto") -> str:
     """How the steps factor their matrix: "sparse" (anm.sparse: on the host, bordered or
     condensed) for `solver: sparse`, and for "auto" where the size and the structural density
     of the Jacobian, or its condensation, make it pay (:func:`anm.sparse.sparse_pays`); else
-    "dense" (the compiled kernel's LU).  The pattern is found only from SPARSE_MIN_SIZE unknowns."""
+    "dense" (the compiled kernel's LU).  The pattern is found only from SPARSE_MIN_SIZE
+    unknowns."""
     if solver == "sparse":
         return "sparse"
     if solver != "auto" or hb.size < SPARSE_MIN_SIZE:
         return "dense"
     pattern = hb.jacobian_pattern
-    return "sparse" if sparse_pays(hb.size, pattern.density, pattern.condensed_share()) else "dense"
+    pays = sparse_pays(hb.size, pattern.density, pattern.condensed_share())
+    return "sparse" if pays else "dense"
 
 
 def solver_summary(hb: HarmonicBalance, linear: str = "dense") -> str:

@@ -668,6 +668,20 @@ def jacobian_blocks(ops: Operators) -> int:
     return sum(getattr(ops, C).shape[1] for C, _, _ in _JACOBIAN_GROUPS)
 
 
+def _block_entries(ops: Operators, idx):
+    """Where the entries `idx` of :func:`jacobian_parts` lie in its pair groups' blocks: per
+    group, (its destinations, k, number of blocks P, mask of the entries in it, their block p,
+    row r and column c); and the index where the entries after the blocks start."""
+    size = ops.E.shape[1]
+    out, part = [], 0
+    for C, dest, k in _JACOBIAN_GROUPS:
+        P = getattr(ops, C).shape[1]
+        sel = (idx >= part) & (idx < part + P * size * size)
+        out.append((dest, k, P, sel, *np.unravel_index(idx[sel] - part, (P, size, size))))
+        part += P * size * size
+    return out, part
+
+
 def jacobian_destinations(ops: Operators, idx):
     """(row, column), host arrays shaped like `idx` (indices of entries of
     :func:`jacobian_parts`): where each entry goes in dR/dU (row -1 for an entry that does not
@@ -677,13 +691,10 @@ def jacobian_destinations(ops: Operators, idx):
     n, size = ops.P.shape[0], ops.E.shape[1]
     ncols = n * size + 1
     rows, cols = np.full(idx.shape, -1, dtype=np.int64), np.empty(idx.shape, dtype=np.int64)
-    part = 0
-    for C, dest, _ in _JACOBIAN_GROUPS:
+    groups, part = _block_entries(ops, idx)
+    for dest, _, _, sel, p, r, c in groups:
         e, u = np.asarray(getattr(ops, dest)).reshape(2, -1)
-        sel = (idx >= part) & (idx < part + e.size * size * size)
-        p, r, c = np.unravel_index(idx[sel] - part, (e.size, size, size))
         rows[sel], cols[sel] = e[p] * size + r, u[p] * size + c
-        part += e.size * size * size
     cy = (idx >= part) & (idx < part + ops.cy_row.shape[0])
     rows[cy] = np.asarray(ops.cy_row)[idx[cy] - part]
     cols[cy] = np.asarray(ops.cy_col)[idx[cy] - part]
@@ -720,14 +731,12 @@ def jacobian_gathers(ops: Operators, idx):
     T_idx, T_sgn = np.asarray(ops.T_idx), np.asarray(ops.T_sgn)
     i1, i2 = np.empty(idx.shape, dtype=np.int64), np.empty(idx.shape, dtype=np.int64)
     s1, s2 = np.ones(idx.shape), np.zeros(idx.shape)
-    part = table = 0                    # where the current group starts in the parts, the table
-    for C, _, k in _JACOBIAN_GROUPS:
-        P = getattr(ops, C).shape[1]
-        sel = (idx >= part) & (idx < part + P * size * size)
-        p, r, c = np.unravel_index(idx[sel] - part, (P, size, size))
+    groups, part = _block_entries(ops, idx)
+    table = 0                           # where the current group starts in the table
+    for _, k, P, sel, p, r, c in groups:
         i1[sel], s1[sel] = table + p * L2 + T_idx[k][r, c], T_sgn[k][r, c]
         i2[sel], s2[sel] = table + p * L2 + T_idx[k + 1][r, c], T_sgn[k + 1][r, c]
-        part, table = part + P * size * size, table + P * L2
+        table += P * L2
     rest = idx >= part                  # the cyclic sums, replaced rows and the zero: copied
     i1[rest] = table + idx[rest] - part
     ncols = ops.P.shape[0] * size + 1

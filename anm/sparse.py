@@ -42,8 +42,8 @@ from .hbm import (Operators, jacobian_blocks, jacobian_destinations, jacobian_ga
 #: faster sparse), or where the condensed LU keeps at most SPARSE_CONDENSED_SHARE of the
 #: unknowns (the gear pair: 10 % nonzero at 708 unknowns, condensed onto 305: 1.2-2x faster
 #: steps and 1.5x faster branches in two runs; at 358 unknowns the dense path's branch was 1.5x
-#: faster, at 498 the sparse one's 1.2x); from 1000 unknowns the sparse LU won at every density measured (up to 10 %:
-#: 1.3 to 5 times faster steps).
+#: faster, at 498 the sparse one's 1.2x); from 1000 unknowns the sparse LU won at every density
+#: measured (up to 10 %: 1.3 to 5 times faster steps).
 SPARSE_MIN_SIZE = 500
 SPARSE_SMALL_DENSITY = 0.05
 SPARSE_CONDENSED_SHARE = 0.5
