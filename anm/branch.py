@@ -1,6 +1,7 @@
 """A branch of periodic solutions: points, per-step Taylor series, and what users ask of them.
 
-Pure numpy: a branch read back from HDF5 (:func:`anm.load`) works without compiling anything.
+A branch read back from HDF5 (:func:`anm.load`) works without compiling anything (its problem,
+:attr:`Branch.problem`, is rebuilt from the system text only where stability or switching asks).
 Coefficient layout of an unknown: ``[c0, c1, s1, ..., cH, sH]`` (see :mod:`anm.hbm`).
 """
 
@@ -11,6 +12,9 @@ from typing import Any, Sequence
 
 import numpy as np
 from scipy.optimize import brentq
+
+from .hbm import scatter
+from .status import Status
 
 
 def horner(series: np.ndarray, a):
@@ -26,17 +30,6 @@ def series_derivative(series: np.ndarray) -> np.ndarray:
     """Coefficients of d/da of a Taylor series."""
     p = np.arange(1, series.shape[0])
     return series[1:] * p[:, None]
-
-
-def scatter(x, slots: np.ndarray | None, size: int) -> np.ndarray:
-    """Entries `x` (last axis) placed at `slots` of vectors of `size` zeros (x itself when
-    `slots` is None): a harmonic-lattice vector in the full layout."""
-    if slots is None:
-        return x
-    x = np.asarray(x)
-    out = np.zeros(x.shape[:-1] + (size,))
-    out[..., slots] = x
-    return out
 
 
 @dataclasses.dataclass
@@ -170,6 +163,28 @@ def max_abs(X: np.ndarray, start=None) -> np.ndarray:
     return np.maximum(best, refined)
 
 
+def max_value(X: np.ndarray) -> np.ndarray:
+    """max over one period of x(tau) (signed; ``-max_value(-X)`` is the minimum) for Fourier
+    series ``X[..., 2H+1]``, accurate to round-off as :func:`max_abs` (dense samples by an
+    inverse FFT, then Newton on x'(tau) = 0 from the best one)."""
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    H = (X.shape[-1] - 1) // 2
+    m = max(64, 16 * H)
+    tau = 2 * np.pi * np.arange(m) / m
+    vals = _synthesize_grid(X, 0.0, m, 0)
+    j = np.argmax(vals, axis=-1)
+    t = tau[j]
+    best = np.take_along_axis(vals, j[..., None], -1)[..., 0]
+    for _ in range(8):
+        d2 = _rows(X, t, 2)
+        ok = np.abs(d2) > 1e-300
+        dt = np.where(ok, _rows(X, t, 1) / np.where(ok, d2, 1.0), 0.0)
+        t = t - dt
+        if np.all(np.abs(dt) <= 1e-15):
+            break
+    return np.maximum(best, _rows(X, t, 0))
+
+
 class Branch:
     """A continued branch of periodic solutions.
 
@@ -180,14 +195,25 @@ class Branch:
     steps: the ANM steps (each with its Taylor series and length).
     points: array (P, size): the start point and every step end point.
     s: arclength of each point.
-    status, message: why the continuation stopped ("end", "start", "max_steps", "singular",
-        "step_collapsed", "correction_failed", "closed", "interrupted", "error").
+    status: why the continuation stopped (an :class:`anm.status.Status`, equal to its code:
+        "end", "start", "max_steps", "closed", "singular", "step_collapsed",
+        "correction_failed", "interrupted", "error"); message: the same, said for a user.
     stats: counters (steps, newton_corrections, newton_iterations, wall_time, ...).
+    problem, algorithm, options: what computed it (:class:`anm.problem.PeriodicProblem`,
+        :class:`anm.options.ANM`, :class:`anm.options.Options`); a loaded branch rebuilds its
+        problem from the system on first use, and has no algorithm or options objects (the
+        settings are in the file).
+    events: the special points located while it was continued (folds and the user's events,
+        :class:`anm.events.SpecialPoint`), or None (then found on first use).
+    special: the special-point analysis of :meth:`special_points` (None until computed).
+    floquet: the Floquet results at every point (:meth:`stability`; None until computed).
     """
 
     def __init__(self, *, system, variables: Sequence[str], H: int, parameter: str,
                  steps: list[Step], points: np.ndarray, status: str, message: str,
-                 stats: dict[str, Any], stride: int = 1):
+                 stats: dict[str, Any], stride: int = 1, problem=None, algorithm=None,
+                 options=None, events: list | None = None, special: list | None = None,
+                 floquet: list | None = None):
         self.system = system
         self.variables = tuple(variables)
         self.H = int(H)
@@ -198,19 +224,34 @@ class Branch:
         self.steps = steps
         self.points = np.asarray(points, dtype=float).reshape(-1, len(self.variables) *
                                                                 (2 * self.H + 1) + 1)
-        self.status = status
+        self.status = Status.parse(status)
         self.message = message
         self.stats = dict(stats)
         self.s = np.concatenate([[0.0], np.cumsum([st.length for st in steps])])[
             : len(self.points)]
+        self._problem = problem
+        self.algorithm = algorithm
+        self.options = options
+        self.events = events
+        self.special = special
+        self.floquet = floquet
+
+    @property
+    def problem(self):
+        """The :class:`anm.problem.PeriodicProblem` the branch solves (built from the system,
+        once, where the branch was loaded from a file)."""
+        if self._problem is None:
+            from .problem import PeriodicProblem
+
+            self._problem = PeriodicProblem.from_system(self.system, self.parameter,
+                                                        harmonics=self.H, stride=self.stride)
+        return self._problem
 
     @classmethod
-    def from_steps(cls, *, system, variables, H, parameter, steps, start, status, message,
-                   stats, stride: int = 1):
+    def from_steps(cls, *, start, steps, **fields):
+        """The branch of `steps` from the point `start` (the other fields as for the class)."""
         points = [start] + [st.U_end for st in steps]
-        return cls(system=system, variables=variables, H=H, parameter=parameter, steps=steps,
-                   points=np.array(points), status=status, message=message, stats=stats,
-                   stride=stride)
+        return cls(steps=steps, points=np.array(points), **fields)
 
     # -- basic columns -----------------------------------------------------------------------
 
@@ -220,7 +261,7 @@ class Branch:
     def __repr__(self) -> str:
         lo, hi = (self.param.min(), self.param.max()) if len(self) else (np.nan, np.nan)
         return (f"Branch({self.system.name!r}, {len(self.steps)} steps, {len(self)} points, "
-                f"{self.parameter} in [{lo:.6g}, {hi:.6g}], status={self.status!r})")
+                f"{self.parameter} in [{lo:.6g}, {hi:.6g}], status={str(self.status)!r})")
 
     @property
     def period(self) -> int:
@@ -376,69 +417,56 @@ class Branch:
         Ub = self.evaluate(best)
         return {"s": float(best), "param": float(Ub[-1]), "value": -f(best), "U": Ub}
 
-    def folds(self) -> list[dict]:
+    def folds(self) -> list:
         """Limit points of the continuation parameter (d lambda / ds = 0), located on the
-        series by root finding.  Each record: kind, s, step, param, U."""
-        out = []
-        prev_sign = None
-        for k, st in enumerate(self.steps):
-            grid = np.linspace(0.0, st.length, 65)
-            dl = st.derivative(grid)[:, -1]
-            sg = np.sign(dl)
-            if prev_sign is not None and sg[0] != 0 and prev_sign != sg[0]:
-                out.append(self._fold_record(k, 0.0))
-            for j in range(len(grid) - 1):
-                if sg[j] * sg[j + 1] < 0:
-                    a = brentq(lambda x: st.derivative(x)[-1], grid[j], grid[j + 1],
-                               xtol=1e-15, rtol=1e-15)
-                    out.append(self._fold_record(k, a))
-            prev_sign = sg[-1]
-        return out
+        series by root finding (:class:`anm.events.Fold`): :class:`anm.events.SpecialPoint`
+        records (kind, s, step, param, U; indexable as ``f["param"]``)."""
+        from .events import Kind
 
-    def _fold_record(self, k, a):
-        st = self.steps[k]
-        U = st.evaluate(a)
-        return {"kind": "fold", "s": st.s0 + a, "step": k, "param": float(U[-1]), "U": U}
+        return [p for p in self.located_events() if p.kind is Kind.FOLD]
+
+    def located_events(self) -> list:
+        """The events located on the series while the branch was continued (the folds and
+        the user's events), found now for a branch that has none recorded (a loaded file)."""
+        if self.events is None:
+            from .events import Fold, scan
+
+            self.events = scan([Fold()], self.steps)
+        return self.events
 
     # -- stability ---------------------------------------------------------------------------
 
     def stability(self):
         """Floquet results (Hill's method) at every point: a list of anm.stability.Floquet,
-        computed once and cached (and stored in the HDF5 file)."""
-        from .stability import branch_stability
+        computed once (:attr:`floquet`) and stored in the HDF5 file."""
+        if self.floquet is None or len(self.floquet) != len(self):
+            from .stability import floquet
 
-        return branch_stability(self)
+            self.floquet = [floquet(self, U) for U in self.points]
+        return self.floquet
 
     @property
     def stable(self) -> np.ndarray:
         """Whether each point is stable (all Floquet multipliers inside the unit circle)."""
-        stored = getattr(self, "_stored_stability", None)
-        if stored is not None:
-            return stored["stable"]
-        return np.array([f.stable for f in self.stability()])
+        return np.array([f.stable for f in self.stability()], dtype=bool)
 
     @property
     def multipliers(self) -> np.ndarray:
         """Floquet multipliers at each point, (P, n_states) complex."""
-        stored = getattr(self, "_stored_stability", None)
-        if stored is not None:
-            return stored["multipliers"]
         return np.array([f.multipliers for f in self.stability()])
 
-    def special_points(self, samples_per_step: int = 4) -> list[dict]:
+    def special_points(self, samples_per_step: int = 4) -> list:
         """Folds, period doublings, Neimark-Sacker and simple branch points, located on the
-        series (see anm.stability.special_points); cached, and stored in the HDF5 file."""
-        cached = getattr(self, "_anm_special", None)
-        if cached is None:
+        series (see anm.stability.special_points): :class:`anm.events.SpecialPoint` records;
+        computed once (:attr:`special`) and stored in the HDF5 file."""
+        if self.special is None:
             from .stability import special_points
 
-            cached = special_points(self, samples_per_step)
-            self._anm_special = cached
-        return cached
+            self.special = special_points(self, samples_per_step)
+        return self.special
 
     def has_stability(self) -> bool:
-        return getattr(self, "_stored_stability", None) is not None or \
-            getattr(self, "_anm_floquet", None) is not None
+        return self.floquet is not None and len(self.floquet) == len(self)
 
     # -- files -------------------------------------------------------------------------------
 

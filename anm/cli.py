@@ -411,7 +411,7 @@ def _continue(args) -> int:
             stability_note = f"  stability not computed: {_one_line(exc)}"
         except KeyboardInterrupt:
             stability_note = "  stability interrupted: the branch is written without it"
-            branch._anm_floquet = branch._anm_special = None
+            branch.floquet = branch.special = None
             stability_interrupted = True
     branch.save(out, settings=settings)
     wall = time.perf_counter() - t0

@@ -48,9 +48,6 @@ jax.config.update("jax_enable_x64", True)
 
 ANCHOR_KINDS = ("exp", "log", "sin", "cos", "tanh", "pow")
 
-#: Largest HBM system (number of unknowns) assembled densely.
-MAX_DENSE_SIZE = 12000
-
 
 class Operators(NamedTuple):
     """Arrays that define the HBM system; a pytree passed to the jitted functions."""
@@ -148,6 +145,17 @@ def lattice(qs: QuadraticSystem) -> int:
     return g // math.gcd(g, int(qs.period)) if g else 0
 
 
+def scatter(x, slots: np.ndarray | None, size: int) -> np.ndarray:
+    """Entries `x` (last axis) placed at `slots` of vectors of `size` zeros (x itself when
+    `slots` is None): a harmonic-lattice vector in the full layout."""
+    if slots is None:
+        return x
+    x = np.asarray(x)
+    out = np.zeros(x.shape[:-1] + (size,))
+    out[..., slots] = x
+    return out
+
+
 @dataclasses.dataclass(frozen=True)
 class HarmonicBalance:
     """The HBM system of a quadratic system for H harmonics and given parameter values.
@@ -189,11 +197,6 @@ class HarmonicBalance:
             raise InputError(f"stride {stride} is not a divisor of the system's harmonic "
                              f"lattice {lattice(qs)} with at least one harmonic below H = {H}")
         H_full, H = H, H // g
-        size = qs.n * (2 * H + 1) + 1
-        if size > MAX_DENSE_SIZE:
-            raise InputError(f"{qs.n} unknowns with H = {H} harmonics make {size} HBM unknowns, "
-                             f"more than the dense solver's limit of {MAX_DENSE_SIZE}: lower "
-                             "`harmonics`")
         # products of two unknowns (times a known function of harmonic K) need M > 3H + K; a
         # pure forcing of harmonic m needs M > m + H so that it does not alias below H
         K, F = -(-qs.max_known_harmonic // g), -(-qs.max_forcing_harmonic // g)
@@ -256,8 +259,6 @@ class HarmonicBalance:
     def expand(self, U) -> np.ndarray:
         """A vector (or array of vectors, last axis) of this balance as a full vector of
         H_full harmonics (zeros off the lattice)."""
-        from .branch import scatter
-
         return np.asarray(U) if self.stride == 1 else scatter(U, self.slots, self.full_size)
 
     def compress(self, U) -> np.ndarray:

@@ -46,7 +46,7 @@ def save(branch, path, settings: dict | None = None) -> None:
     system = branch.system
     run = {"harmonics": branch.H, "period": system.period}
     if system.continuation is not None:
-        run["continuation"] = dataclasses.asdict(system.continuation)
+        run["continuation"] = system.continuation.to_dict()
     run.update(settings or {})
     path, tmp = _paths(path)
     with h5py.File(tmp, "w") as f:
@@ -66,7 +66,7 @@ def write_branch(f, branch, run: dict) -> None:
     a["period"] = system.period
     a["variables"] = json.dumps(list(branch.variables))
     a["layout"] = LAYOUT
-    a["status"] = branch.status
+    a["status"] = str(branch.status)
     a["message"] = branch.message
     f.create_dataset("system_yaml", data=system.text or "")
     f.create_dataset("settings_json", data=json.dumps(run, indent=1))
@@ -91,23 +91,66 @@ def write_branch(f, branch, run: dict) -> None:
     g.create_dataset("residual", data=np.array([s.residual for s in branch.steps], dtype=float))
     if branch.has_stability():
         g = f["points"]
+        fl = branch.floquet
         g.create_dataset("stable", data=branch.stable)
         g.create_dataset("multipliers", data=branch.multipliers)
         g.create_dataset("n_unstable", data=np.sum(np.abs(branch.multipliers) > 1 + 1e-7,
                                                    axis=1))
-    g = f.create_group("special_points")
-    special = getattr(branch, "_anm_special", None)
-    if special is None:
-        special = branch.folds() if branch.steps else []
-    g.create_dataset("kind", data=[p["kind"] for p in special], dtype=h5py.string_dtype())
-    g.create_dataset("param", data=np.array([p["param"] for p in special], dtype=float))
-    g.create_dataset("s", data=np.array([p["s"] for p in special], dtype=float))
-    g.create_dataset("U", data=np.array([p["U"] for p in special], dtype=float).reshape(
-        len(special), branch.points.shape[1]))
-    if special and "multipliers" in special[0]:
-        g.create_dataset("multipliers", data=np.array([p["multipliers"] for p in special]))
-        g.create_dataset("test", data=[p["test"] for p in special],
-                         dtype=h5py.string_dtype())
+        g.create_dataset("exponents", data=np.array([q.exponents for q in fl]))
+        g.create_dataset("floquet_period", data=np.array([q.period for q in fl], dtype=float))
+        g.create_dataset("clean", data=np.array([bool(q.clean) for q in fl]))
+    # the special-point analysis where it was made (folds with multipliers, period doublings,
+    # Neimark-Sacker, branch points: attribute complete = 1), else the located events
+    complete = branch.special is not None
+    special = branch.special if complete else (branch.located_events() if branch.steps else [])
+    _write_points(f.create_group("special_points"), special, branch.points.shape[1], complete)
+    if branch.steps:
+        _write_points(f.create_group("events"), branch.located_events(),
+                      branch.points.shape[1], False)
+
+
+def _write_points(g, special, size: int, complete: bool) -> None:
+    """Special points (anm.events.SpecialPoint) as columns of group `g`."""
+    g.attrs["complete"] = int(complete)
+    g.create_dataset("kind", data=[str(p.kind) for p in special], dtype=h5py.string_dtype())
+    g.create_dataset("name", data=[p.name for p in special], dtype=h5py.string_dtype())
+    g.create_dataset("step", data=np.array([p.step for p in special], dtype=np.int64))
+    g.create_dataset("param", data=np.array([p.param for p in special], dtype=float))
+    g.create_dataset("s", data=np.array([p.s for p in special], dtype=float))
+    g.create_dataset("interval", data=np.array([p.interval for p in special],
+                                               dtype=float).reshape(len(special), 2))
+    g.create_dataset("test_value", data=np.array([p.test for p in special], dtype=float))
+    g.create_dataset("omega", data=np.array([p.omega for p in special], dtype=float))
+    g.create_dataset("U", data=np.array([p.U for p in special], dtype=float).reshape(
+        len(special), size))
+    g.create_dataset("test", data=[p.label for p in special], dtype=h5py.string_dtype())
+    if special and all(p.multipliers is not None for p in special):
+        g.create_dataset("multipliers", data=np.array([p.multipliers for p in special]))
+
+
+def _read_points(g, branch) -> tuple[list, bool]:
+    """(the special points of group `g`, whether they are the complete analysis); files of
+    earlier versions lack step, interval, test_value and name (step found from s)."""
+    from .events import SpecialPoint
+
+    n = len(g["kind"])
+    text = lambda v: v.decode() if isinstance(v, bytes) else str(v)  # noqa: E731
+    complete = bool(g.attrs.get("complete", "multipliers" in g))
+    edges = np.array([st.s0 for st in branch.steps])
+    out = []
+    for i in range(n):
+        s = float(g["s"][i])
+        step = int(g["step"][i]) if "step" in g else int(
+            np.clip(np.searchsorted(edges, s, side="right") - 1, 0, max(len(edges) - 1, 0)))
+        out.append(SpecialPoint(
+            kind=text(g["kind"][i]), step=step, s=s, param=float(g["param"][i]),
+            U=g["U"][i], name=text(g["name"][i]) if "name" in g else "",
+            test=float(g["test_value"][i]) if "test_value" in g else np.nan,
+            label=text(g["test"][i]) if "test" in g else "",
+            interval=tuple(g["interval"][i]) if "interval" in g else (np.nan, np.nan),
+            omega=float(g["omega"][i]) if "omega" in g else np.nan,
+            multipliers=g["multipliers"][i] if "multipliers" in g else None))
+    return out, complete
 
 
 def _open(path):
@@ -159,9 +202,35 @@ def _read(f, path):
                status=str(f.attrs["status"]), message=str(f.attrs["message"]), stats=stats,
                stride=int(f.attrs.get("stride", 1)))
     if "points/stable" in f:
-        b._stored_stability = {"stable": f["points/stable"][()],
-                               "multipliers": f["points/multipliers"][()]}
+        b.floquet = _read_floquet(f["points"], b)
+    if "special_points" in f and "kind" in f["special_points"]:
+        special, complete = _read_points(f["special_points"], b)
+        if complete:
+            b.special = special
+    if "events" in f:
+        b.events = _read_points(f["events"], b)[0]
     return b
+
+
+def _read_floquet(g, branch) -> list:
+    """The Floquet results of the points; files of earlier versions hold only the multipliers
+    and stability (the exponents then follow from the multipliers and the period, and
+    whether Hill's selection was clean is unknown: None)."""
+    from .stability import Floquet
+
+    mult, stable = g["multipliers"][()], g["stable"][()]
+    if "floquet_period" in g:
+        period, exps, clean = g["floquet_period"][()], g["exponents"][()], g["clean"][()]
+    else:
+        omega = branch.omega
+        period = branch.system.period * 2 * np.pi / omega / branch.stride
+        with np.errstate(divide="ignore", invalid="ignore"):
+            exps = np.log(mult.astype(complex)) / period[:, None]
+        clean = [None] * len(mult)
+    return [Floquet(exponents=exps[i], multipliers=mult[i], stable=bool(stable[i]),
+                    n_unstable=int(np.sum(np.abs(mult[i]) > 1 + 1e-7)),
+                    clean=None if clean[i] is None else bool(clean[i]), period=float(period[i]))
+            for i in range(len(mult))]
 
 
 SIM_FORMAT = "anm-simulation"

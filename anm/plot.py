@@ -50,7 +50,7 @@ def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, 
         ax.plot(xmap(U[:, -1]), amp, "-", lw=1.4, color="C0", label="ANM branch (series)")
     ax.plot(xmap(branch.param), measure_of(branch.points), "o", ms=3, color="C0", alpha=0.6,
             label="step end points")
-    special = getattr(branch, "_anm_special", None)
+    special = branch.special
     if special is None:
         special = branch.folds() if branch.steps else []
     styles = {"fold": ("s", "C3", "fold"), "period_doubling": ("D", "C1", "period doubling"),
@@ -146,7 +146,7 @@ def multipliers_plot(branch, ax=None, path=None):
     sc = ax.scatter(m.real.ravel(), m.imag.ravel(), c=pc, s=10, cmap="viridis",
                     label="multipliers")
     ax.figure.colorbar(sc, ax=ax, label=branch.parameter)
-    for p in getattr(branch, "_anm_special", None) or []:
+    for p in branch.special or []:
         mm = np.asarray(p["multipliers"])
         ax.plot(mm.real, mm.imag, "x", color="C3", ms=7)
     ax.set_aspect("equal")

@@ -305,7 +305,7 @@ class QuadraticSystem:
         if system.free:
             d["free"] = system.free
         if system.continuation is not None:
-            d["continuation"] = dataclasses.asdict(system.continuation)
+            d["continuation"] = system.continuation.to_dict()
         if system.initial_guess:
             d["initial_guess"] = {k: v for k, v in system.initial_guess.items()}
         return yaml.safe_dump(d, sort_keys=False, width=100)

@@ -35,6 +35,8 @@ import numpy as np
 import scipy.linalg
 
 from .errors import InputError
+from .events import Kind, SpecialPoint
+from .hbm import hill_matrices, jacobian, slot_harmonics
 
 
 @dataclasses.dataclass
@@ -47,17 +49,9 @@ class Floquet:
     period: float
 
 
-def _hb(branch):
-    from .hbm import HarmonicBalance
-    from .quadratic import build
-
-    key = "_anm_hb"
-    hb = getattr(branch, key, None)
-    if hb is None:
-        hb = HarmonicBalance.build(build(branch.system, branch.parameter), branch.H,
-                                   stride=getattr(branch, "stride", 1))
-        setattr(branch, key, hb)
-    return hb
+def _problem(of):
+    """The PeriodicProblem of a Branch (kept on it) or a PeriodicProblem itself."""
+    return getattr(of, "problem", of)
 
 
 def hill_eig(J, B, size: int):
@@ -129,10 +123,10 @@ def _factor(M, rcond_min=1e-12):
 
 
 def floquet(branch, U, tol: float = 1e-7) -> Floquet:
-    """Floquet exponents and multipliers of the periodic solution U of `branch`'s system."""
-    from .hbm import hill_matrices, slot_harmonics
-
-    hb = _hb(branch)
+    """Floquet exponents and multipliers of the periodic solution U (full layout) of a
+    branch's problem (`branch`: an anm.Branch or an anm.problem.PeriodicProblem)."""
+    problem = _problem(branch)
+    hb = problem.hb
     qs = hb.qs
     if qs.cyclic:
         raise InputError("stability is not computed for a system with cyclic_sum: the shifted "
@@ -140,7 +134,7 @@ def floquet(branch, U, tol: float = 1e-7) -> Floquet:
                          "check stability on the full model (all copies written out), e.g. "
                          "by time integration")
     U = np.asarray(U, dtype=float)
-    omega = U[-1] if branch.parameter == "omega" else branch.system.parameters.get("omega")
+    omega = U[-1] if problem.parameter == "omega" else problem.system.parameters.get("omega")
     U = hb.compress(U)
     if qs.phase is not None and qs.variables[qs.phase[0]] == "omega":
         omega = float(U[qs.phase[0] * (2 * hb.H + 1)])
@@ -215,12 +209,8 @@ def floquet(branch, U, tol: float = 1e-7) -> Floquet:
 
 
 def branch_stability(branch) -> list[Floquet]:
-    """Floquet results at every point of the branch (cached on the branch)."""
-    cached = getattr(branch, "_anm_floquet", None)
-    if cached is None or len(cached) != len(branch):
-        cached = [floquet(branch, U) for U in branch.points]
-        branch._anm_floquet = cached
-    return cached
+    """Floquet results at every point of the branch (kept as ``branch.floquet``)."""
+    return branch.stability()
 
 
 def check_stability(branch, i: int, steps_per_period: int = 2048) -> dict:
@@ -284,9 +274,7 @@ def _tests(branch, U, tangent=None, need=("fold", "pd", "ns", "det")):
     if "det" in need:
         out["det"] = np.nan
         if tangent is not None:
-            from .hbm import jacobian
-
-            hb = _hb(branch)
+            hb = branch.problem.hb
             K = np.vstack([np.asarray(jacobian(hb.ops, jnp.asarray(hb.compress(U)))),
                            hb.compress(tangent)[None]])
             with blas_threads(K.shape[0]):
@@ -294,7 +282,7 @@ def _tests(branch, U, tangent=None, need=("fold", "pd", "ns", "det")):
     return out, fl
 
 
-def special_points(branch, samples_per_step: int = 4) -> list[dict]:
+def special_points(branch, samples_per_step: int = 4) -> list[SpecialPoint]:
     """Folds, period doublings, Neimark-Sacker points and simple branch points of a branch.
 
     Folds are located on the series where d lambda/ds = 0 (:meth:`Branch.folds`). The other
@@ -304,16 +292,17 @@ def special_points(branch, samples_per_step: int = 4) -> list[dict]:
     through -1) changes the sign of prod(mu + 1); a Neimark-Sacker point (a complex pair through
     the unit circle) that of prod(mu_i mu_j - 1) while no real multiplier is at +-1 ... (a
     neutral saddle, mu_i mu_j = 1 with real mu, is reported as such and skipped); a simple branch
-    point that of det [J; tangent]. Each record: kind, param, omega, s, step, multipliers, test.
+    point that of det [J; tangent]. Each record: an :class:`anm.events.SpecialPoint` (kind,
+    param, omega, s, step, multipliers, U, label: the test, test: its value there, interval).
     """
     from scipy.optimize import brentq
 
     out = []
     for f in branch.folds():
-        fl = floquet(branch, f["U"])
-        out.append({"kind": "fold", "param": f["param"], "s": f["s"], "step": f["step"],
-                    "omega": _omega(branch, f["U"]), "multipliers": fl.multipliers,
-                    "test": "d(parameter)/ds = 0", "U": f["U"]})
+        fl = floquet(branch, f.U)
+        out.append(dataclasses.replace(f, omega=_omega(branch, f.U),
+                                       multipliers=fl.multipliers,
+                                       label="d(parameter)/ds = 0"))
     samples = []
     for k, st in enumerate(branch.steps):
         for a in np.linspace(0.0, st.length, samples_per_step, endpoint=False):
@@ -326,29 +315,27 @@ def special_points(branch, samples_per_step: int = 4) -> list[dict]:
         t = branch.steps[k].derivative(s - branch.steps[k].s0)
         vals.append(_tests(branch, U, t / np.linalg.norm(t))[0])
 
+    def g(key, s):
+        kk = min(np.searchsorted([st.s0 for st in branch.steps], s, side="right") - 1,
+                 len(branch.steps) - 1)
+        U = branch.evaluate(s)
+        t = branch.steps[kk].derivative(s - branch.steps[kk].s0)
+        return _tests(branch, U, t / np.linalg.norm(t), need=(key,))[0][key]
+
     def locate(key, j):
-        k, s0 = samples[j]
-        _, s1 = samples[j + 1]
+        return brentq(lambda s: g(key, s), samples[j][1], samples[j + 1][1],
+                      xtol=1e-12 * max(1.0, branch.length))
 
-        def g(s):
-            kk = min(np.searchsorted([st.s0 for st in branch.steps], s, side="right") - 1,
-                     len(branch.steps) - 1)
-            U = branch.evaluate(s)
-            t = branch.steps[kk].derivative(s - branch.steps[kk].s0)
-            return _tests(branch, U, t / np.linalg.norm(t), need=(key,))[0][key]
-
-        return brentq(g, s0, s1, xtol=1e-12 * max(1.0, branch.length))
-
-    labels = {"pd": ("period_doubling", "prod(mu + 1) = 0"),
-              "ns": ("neimark_sacker", "prod(mu_i mu_j - 1) = 0"),
-              "det": ("branch_point", "det [J; tangent] changes sign")}
+    labels = {"pd": (Kind.PERIOD_DOUBLING, "prod(mu + 1) = 0"),
+              "ns": (Kind.NEIMARK_SACKER, "prod(mu_i mu_j - 1) = 0"),
+              "det": (Kind.BRANCH_POINT, "det [J; tangent] changes sign")}
     for j in range(len(samples) - 1):
         for key, (kind, test) in labels.items():
             a, b = vals[j][key], vals[j + 1][key]
             if not (np.isfinite(a) and np.isfinite(b)) or a * b >= 0:
                 continue
-            if key == "det" and any(samples[j][1] <= f["s"] <= samples[j + 1][1]
-                                    for f in out if f["kind"] == "fold"):
+            if key == "det" and any(samples[j][1] <= f.s <= samples[j + 1][1]
+                                    for f in out if f.kind is Kind.FOLD):
                 continue   # a fold inside: the tangent flips with the determinant's factor
             s = locate(key, j)
             U = branch.evaluate(s)
@@ -357,10 +344,12 @@ def special_points(branch, samples_per_step: int = 4) -> list[dict]:
                 m = fl.multipliers
                 if not np.any(np.abs(m.imag) > 1e-9 * np.abs(m)):
                     continue   # a neutral saddle: real multipliers with product 1
-            out.append({"kind": kind, "param": float(U[-1]), "s": float(s), "step": samples[j][0],
-                        "omega": _omega(branch, U), "multipliers": fl.multipliers, "test": test,
-                        "U": U})
-    out.sort(key=lambda r: r["s"])
+            out.append(SpecialPoint(kind=kind, step=samples[j][0], s=float(s),
+                                    param=float(U[-1]), U=U, omega=_omega(branch, U),
+                                    multipliers=fl.multipliers, label=test,
+                                    test=float(g(key, s)) if key != "det" else 0.0,
+                                    interval=(samples[j][1], samples[j + 1][1])))
+    out.sort(key=lambda r: r.s)
     return out
 
 

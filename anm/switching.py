@@ -42,7 +42,8 @@ def switch(branch, point: dict, delta: float | None = None, end: float | None = 
     """
     import jax.numpy as jnp
 
-    from .continuation import continuation, newton
+    from .continuation import continuation
+    from .newton import newton
     from .hbm import HarmonicBalance, jacobian
     from .quadratic import build
 

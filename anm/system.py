@@ -29,43 +29,43 @@ from typing import Any, Mapping
 import yaml
 
 from .errors import InputError
+from .options import ANM, LATTICES, Options
 
 # --------------------------------------------------------------------------------------------
 # Continuation settings
 
 
-SOLVERS = ("auto", "full", "sparse")
+#: the legacy setting ``solver``: (lattice, linear_solver) it stands for
+SOLVERS = {"auto": ("auto", "auto"), "full": ("full", "dense"), "sparse": ("full", "sparse")}
 
 
 @dataclasses.dataclass(frozen=True)
 class ContinuationSettings:
-    """What to continue and how.
+    """The YAML block ``continuation:``: what to continue and how, as one flat record.
+
+    It maps onto the three objects of a continuation: the problem's parameter and `lattice`
+    (:class:`anm.problem.PeriodicProblem`), the algorithm (:attr:`algorithm`, an
+    :class:`anm.options.ANM`: order, tolerance, residual_tol, max_step, linear_solver) and the
+    options (:attr:`options`, an :class:`anm.options.Options`: start, end, max_steps, min_step,
+    newton_tol, max_newton); each field is documented there and validated on construction.
 
     Attributes
     ----------
     parameter: name of the continuation parameter (any parameter, ``omega`` included).
-    start, end: the range; the branch starts at `start` and stops when it leaves the range.
-    order: order N of the Taylor series of each ANM step.
-    tolerance: range-of-validity tolerance epsilon: a step ends where the last series term
-        reaches epsilon (``a_max = (epsilon/||U_N||)**(1/(N-1))``, ``||U_1|| = 1``).
-    max_steps: the continuation stops after this many steps.
-    residual_tol: a step end point whose relative residual exceeds this is corrected by Newton
-        (residual norm divided by the size of the largest term of the equations there).
-    newton_tol: Newton stops when the relative residual is below this.
-    max_newton: Newton iterations allowed per correction.
-    min_step: a step shorter than this (in arclength) stops the continuation.
-    max_step: cap on the step length (for nearly linear problems whose series end early).
-    solver: "auto" (default): when every time function of the system is a harmonic of
+    lattice: "auto" (default): when every time function of the system is a harmonic of
         g omega/period (g > 1, e.g. a gear mesh: g = number of teeth when omega is the shaft
         speed) and the start lies on that lattice, solve only the harmonics 0, g, 2g, ...
-        (the others stay exactly zero on the branch; see :func:`anm.hbm.lattice`);
-        where that does not apply, a system whose size and Jacobian's density make it pay
-        (anm.sparse.sparse_pays: from 500 unknowns at most 5 % nonzero or condensed onto at
-        most half its unknowns, from 1000 at most 20 % nonzero: chains of gears, the pump, a
-        gear pair from about 36 mesh harmonics) takes the sparse LU (see "sparse");
-        "full": always solve all harmonics 0..H (one dense LU of the whole Jacobian per step);
-        "sparse": all harmonics, a sparse LU (SuperLU, on the host) of the Jacobian bordered
-        by the tangent (:mod:`anm.sparse`).
+        (the others stay exactly zero on the branch; see :func:`anm.hbm.lattice`); "full":
+        every harmonic 0..H.
+    linear_solver: "auto" (default): the sparse LU where the size and the Jacobian's density
+        make it pay (anm.sparse.sparse_pays: from 500 unknowns at most 5 % nonzero or
+        condensed onto at most half its unknowns, from 1000 at most 20 % nonzero: chains of
+        gears, the pump, a gear pair from about 36 mesh harmonics), else the dense LU;
+        "dense": one dense LU of the bordered Jacobian per step (compiled); "sparse": a sparse
+        LU (SuperLU, on the host) of the Jacobian bordered by the tangent (:mod:`anm.sparse`).
+    solver: the older single setting for both: "auto" (lattice auto, linear_solver auto),
+        "full" (lattice full, linear_solver dense), "sparse" (lattice full, linear_solver
+        sparse).
     """
 
     parameter: str
@@ -79,48 +79,78 @@ class ContinuationSettings:
     max_newton: int = 15
     min_step: float = 1e-9
     max_step: float = 1e3
-    solver: str = "auto"
+    solver: str | None = None
+    lattice: str | None = None
+    linear_solver: str | None = None
 
     def __post_init__(self):
-        for f in ("start", "end", "tolerance", "residual_tol", "newton_tol", "min_step",
-                  "max_step"):
-            v = getattr(self, f)
-            if _finite(v):
-                object.__setattr__(self, f, float(v))
-        for f in ("order", "max_steps", "max_newton"):
-            v = getattr(self, f)
-            if _is_int(v):
-                object.__setattr__(self, f, int(v))
-        checks = [
-            (isinstance(self.parameter, str) and self.parameter.isidentifier(),
-             f"`parameter` must be a parameter name, got {self.parameter!r}"),
-            (_finite(self.start), f"`start` must be a finite number, got {self.start!r}"),
-            (_finite(self.end), f"`end` must be a finite number, got {self.end!r}"),
-            (_is_int(self.order) and 2 <= self.order <= 60,
-             f"`order` must be an integer between 2 and 60, got {self.order!r}"),
-            (_finite(self.tolerance) and 0 < self.tolerance < 1,
-             f"`tolerance` must be a number in (0, 1), e.g. 1e-8, got {self.tolerance!r}"),
-            (_is_int(self.max_steps) and self.max_steps >= 1,
-             f"`max_steps` must be a positive integer, got {self.max_steps!r}"),
-            (_finite(self.residual_tol) and self.residual_tol > 0,
-             f"`residual_tol` must be a positive number, got {self.residual_tol!r}"),
-            (_finite(self.newton_tol) and self.newton_tol > 0,
-             f"`newton_tol` must be a positive number, got {self.newton_tol!r}"),
-            (_is_int(self.max_newton) and self.max_newton >= 1,
-             f"`max_newton` must be a positive integer, got {self.max_newton!r}"),
-            (_finite(self.min_step) and self.min_step > 0,
-             f"`min_step` must be a positive number, got {self.min_step!r}"),
-            (_finite(self.max_step) and self.max_step > 0,
-             f"`max_step` must be a positive number, got {self.max_step!r}"),
-            (self.solver in SOLVERS,
-             f"`solver` must be one of {', '.join(SOLVERS)}, got {self.solver!r}"),
-        ]
-        for ok, msg in checks:
-            if not ok:
-                raise InputError(msg, where="continuation")
-        if self.start == self.end:
-            raise InputError("`start` and `end` are equal: give a range to continue over",
+        if not (isinstance(self.parameter, str) and self.parameter.isidentifier()):
+            raise InputError(f"`parameter` must be a parameter name, got {self.parameter!r}",
                              where="continuation")
+        lattice, linear = "auto", "auto"
+        if self.solver is not None:
+            if self.solver not in SOLVERS:
+                raise InputError(f"`solver` must be one of {', '.join(SOLVERS)}, got "
+                                 f"{self.solver!r}", where="continuation")
+            lattice, linear = SOLVERS[self.solver]
+            for key, implied in (("lattice", lattice), ("linear_solver", linear)):
+                given = getattr(self, key)
+                if given is not None and given != implied:
+                    raise InputError(f"`solver: {self.solver}` means `{key}: {implied}`, but "
+                                     f"`{key}: {given}` is given too: give `lattice` and "
+                                     "`linear_solver` alone", where="continuation")
+        if self.lattice is None:
+            object.__setattr__(self, "lattice", lattice)
+        if self.linear_solver is None:
+            object.__setattr__(self, "linear_solver", linear)
+        if self.lattice not in LATTICES:
+            raise InputError(f"`lattice` must be one of {', '.join(LATTICES)}, got "
+                             f"{self.lattice!r}", where="continuation")
+        options = Options(start=self.start, end=self.end, max_steps=self.max_steps,
+                          min_step=self.min_step, newton_tol=self.newton_tol,
+                          max_newton=self.max_newton)
+        algorithm = ANM(order=self.order, tolerance=self.tolerance,
+                        residual_tol=self.residual_tol, max_step=self.max_step,
+                        linear_solver=self.linear_solver)
+        for obj in (options, algorithm):           # the coerced values (1 -> 1.0, 5.0 -> 5)
+            for f in dataclasses.fields(obj):
+                object.__setattr__(self, f.name, getattr(obj, f.name))
+        object.__setattr__(self, "_options", options)
+        object.__setattr__(self, "_algorithm", algorithm)
+
+    @property
+    def options(self) -> Options:
+        """The range and the stops (:class:`anm.options.Options`)."""
+        return self._options
+
+    @property
+    def algorithm(self) -> ANM:
+        """The algorithm (:class:`anm.options.ANM`)."""
+        return self._algorithm
+
+    def to_dict(self) -> dict:
+        """The settings as YAML keys (the legacy `solver` only where it was given)."""
+        d = dataclasses.asdict(self)
+        if d["solver"] is None:
+            del d["solver"]
+        return d
+
+    @staticmethod
+    def merged(base: Mapping[str, Any], changes: Mapping[str, Any]) -> dict:
+        """`base` settings updated by `changes`, where `solver` and the pair `lattice`,
+        `linear_solver` it stands for replace each other."""
+        base = dict(base)
+        if "solver" in changes:
+            base.pop("lattice", None)
+            base.pop("linear_solver", None)
+        if "lattice" in changes or "linear_solver" in changes:
+            if base.get("solver") is not None:
+                lattice, linear = SOLVERS[base["solver"]]
+                base.setdefault("lattice", lattice)
+                base.setdefault("linear_solver", linear)
+            base.pop("solver", None)
+        base.update(changes)
+        return base
 
 
 CONTINUATION_KEYS = {f.name for f in dataclasses.fields(ContinuationSettings)}
@@ -343,9 +373,8 @@ class System:
     def replace(self, **changes) -> "System":
         """A copy with some fields changed (e.g. ``harmonics=25``); the text is regenerated."""
         if "continuation" in changes and isinstance(changes["continuation"], Mapping):
-            base = dataclasses.asdict(self.continuation) if self.continuation else {}
-            base.update(changes["continuation"])
-            changes["continuation"] = base
+            base = self.continuation.to_dict() if self.continuation else {}
+            changes["continuation"] = ContinuationSettings.merged(base, changes["continuation"])
         # options changed here are not in the file: errors about them must not cite its lines
         lines = dict(self.lines)
         for c in changes:
@@ -366,7 +395,7 @@ class System:
              "parameters": dict(self.parameters), "equations": dict(self.equations),
              "harmonics": self.harmonics, "period": self.period}
         if self.continuation is not None:
-            d["continuation"] = dataclasses.asdict(self.continuation)
+            d["continuation"] = self.continuation.to_dict()
         if self.initial_guess is not None:
             d["initial_guess"] = _plain(self.initial_guess)
         if self.output is not None:

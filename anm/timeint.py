@@ -224,8 +224,8 @@ class SteadyState:
     def U(self, system: System, harmonics: int | None = None) -> np.ndarray:
         """A start vector for :func:`anm.continuation` (``U_start=``): these coefficients,
         auxiliaries of the recast from their definitions."""
-        from .continuation import fill_auxiliaries
         from .hbm import HarmonicBalance
+        from .problem import fill_auxiliaries
         from .quadratic import build
 
         hb = HarmonicBalance.build(build(system), harmonics or system.harmonics)

@@ -30,7 +30,7 @@ from anm import gears, hbm  # noqa: E402
 from anm.hbm import HarmonicBalance  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-cont = importlib.import_module("anm.continuation")
+cont = importlib.import_module("anm.series")
 ORDER = 20
 
 

@@ -35,7 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import anm  # noqa: E402
 from _common import machine, time_per_step, write_section  # noqa: E402
 from anm import gears  # noqa: E402
-from anm.continuation import harmonic_balance  # noqa: E402
+from anm.problem import harmonic_balance  # noqa: E402
 from anm.hbm import HarmonicBalance, jacobian_matrix  # noqa: E402
 from anm.sparse import BorderedLU, CondensedLU  # noqa: E402
 
@@ -87,7 +87,7 @@ def case(level, full_steps):
     # the sparse path on the same full balance (`solver: sparse`): its step, and its own
     # factorisation (condensed or bordered, as Pattern.factor chooses) at the branch point
     _, t_sparse_step, _ = time_per_step(system, solver="sparse", max_steps=SPARSE_STEPS)
-    hbs = harmonic_balance(qs, 400, "sparse")
+    hbs = harmonic_balance(qs, 400, "full")
     Uf = np.asarray(b.points[k])
     tf = np.asarray(b.steps[k].derivative(0.0))
     tf = tf / np.linalg.norm(tf)

@@ -2,7 +2,7 @@
 
 The predictor-corrector (written here, the textbook method of AUTO/MatCont/NLvib): tangent
 predictor, Newton corrector on [R(U) = 0, t.(U - U_pred) = 0] -- anm's own compiled Newton
-(`anm.continuation.newton`, a lax.while_loop: one dispatch per step, the same residual, analytic
+(`anm.newton.newton`, a lax.while_loop: one dispatch per step, the same residual, analytic
 Jacobian and relative tolerance as the ANM's corrections) -- step adapted to the iteration
 count.  Folds are located
 on each step by the cubic Hermite interpolant of lambda(s) (values and tangents at both ends).
@@ -29,7 +29,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import anm  # noqa: E402
 from _common import machine, write_section  # noqa: E402
-from anm.continuation import newton  # noqa: E402
+from anm.newton import newton  # noqa: E402
 from anm.hbm import HarmonicBalance  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

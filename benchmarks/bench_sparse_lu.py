@@ -29,7 +29,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import anm  # noqa: E402
 from _common import machine, write_section  # noqa: E402
 from anm import gears, pump  # noqa: E402
-from anm.continuation import harmonic_balance, solve_start  # noqa: E402
+from anm.linsolve import SparseLU  # noqa: E402
+from anm.newton import solve_start  # noqa: E402
+from anm.problem import PeriodicProblem  # noqa: E402
 from anm.sparse import (SPARSE_LARGE_SIZE, SPARSE_MAX_DENSITY, SPARSE_MIN_SIZE,  # noqa: E402
                         SPARSE_SMALL_DENSITY, SPARSE_CONDENSED_SHARE, BorderedLU,
                         CondensedLU)
@@ -52,12 +54,12 @@ def step_matrix(system, random_point=False):
     """J (sparse, in its pattern's layout) and the unit tangent t at the start point of
     `system` (or at a random point), and J's pattern."""
     s = system.continuation
-    hb = harmonic_balance(anm.build(system, s.parameter), system.harmonics, s.solver,
-                          system.initial_guess)
+    problem = PeriodicProblem.from_system(system, lattice=s.lattice)
+    hb = problem.hb
     if random_point:
         U = np.random.default_rng(1).normal(size=hb.size)
     else:
-        U, _ = solve_start(hb, s, system.initial_guess, None, "sparse")
+        U, _ = solve_start(problem, SparseLU(), s.start, s.newton_tol, s.max_newton)
     # J's structural nonzeros, as anm.sparse gathers them (the dense J also holds the
     # projection's round-off, 1e-17 entries where a multiplier lacks harmonics)
     J = hb.jacobian_pattern.matrix(hb.ops, U)

@@ -7,7 +7,7 @@ import pytest
 from scipy.optimize import brentq
 
 import anm
-from anm.continuation import TRACES
+from anm.series import TRACES
 
 from conftest import SYSTEMS
 
@@ -118,7 +118,7 @@ def test_chained_steps_equal_single_steps(duffing, duffing_branch, monkeypatch):
     # several steps per kernel call (the default when steps are cheap), and the next call
     # launched before the host has looked at a batch, must trace the same branch as one step
     # per call, the driver looking at every step before it starts the next
-    cont = importlib.import_module("anm.continuation")     # the module, not the function
+    cont = importlib.import_module("anm.iterate")
     monkeypatch.setattr(cont, "BATCH_TIME", 0.0)           # one step per call
     monkeypatch.setattr(cont, "SPECULATE", False)
     single = anm.continuation(duffing)

@@ -8,11 +8,21 @@ import scipy.sparse
 
 import anm
 from anm import gears
-from anm.continuation import TRACES, harmonic_balance, linear_solver, solve_start
 from anm.hbm import HarmonicBalance, jacobian_ad
+from anm.linsolve import DenseLU, SparseLU, linear_solver
+from anm.newton import solve_start
+from anm.problem import PeriodicProblem
+from anm.series import TRACES
 from anm.sparse import BorderedLU, CondensedLU, Pattern
 
 from conftest import SYSTEMS
+
+
+def start(system, solver, harmonics=None):
+    """(the problem of all harmonics of `system`, its start point by Newton with `solver`)."""
+    problem = PeriodicProblem.from_system(system, harmonics=harmonics, lattice="full")
+    o = system.continuation.options
+    return problem, solve_start(problem, solver, o.start, o.newton_tol, o.max_newton)[0]
 
 
 def chain(n, harmonics=4):
@@ -70,8 +80,6 @@ def test_sparse_pattern_keeps_entries_small_or_undefined_at_its_random_points():
     # the pattern is found at random points of size 1: a term with a tiny coefficient (1e-14
     # x^3, large where x is 1e5) and a real power of a negative random base (NaN there) must
     # not lose their entries
-    from anm.continuation import solve_start
-
     cubic = anm.System(name="scaled", parameters={"zeta": 0.05, "F": 1e5, "omega": 1.0},
                        equations={"x": "x'' = -2*zeta*x' - x - 1e-14*x**3 + F*cos(omega*t)"},
                        continuation={"parameter": "omega", "start": 1.0, "end": 1.5})
@@ -80,8 +88,8 @@ def test_sparse_pattern_keeps_entries_small_or_undefined_at_its_random_points():
         equations={"x": "x'' = -0.1*x' - x - 0.01*(2 + x)**1.3 + F*cos(omega*t)",
                    "y": "y'' = -0.1*y' - y + 0.01*(3 + y)**0.3 + 0.01*(3 + y)**1.7"},
         continuation={"parameter": "omega", "start": 0.5, "end": 1.5})
-    hb = HarmonicBalance.build(anm.build(cubic, "omega"), 7)
-    U, _ = solve_start(hb, cubic.continuation)                 # |x| about 1e5 here
+    problem, U = start(cubic, DenseLU(), harmonics=7)           # |x| about 1e5 here
+    hb = problem.hb
     hb_p = HarmonicBalance.build(anm.build(powers, "omega"), 4)
     U_p = np.abs(np.random.default_rng(11).normal(size=hb_p.size)) + 3   # the bases > 0
     for hb, U in ((hb, U), (hb_p, U_p)):
@@ -132,7 +140,7 @@ def test_sparse_branch_is_the_dense_branch():
 def test_auto_takes_the_sparse_lu_for_large_block_sparse_systems():
     def choice(system):
         qs = anm.build(system, system.continuation.parameter)
-        return linear_solver(harmonic_balance(qs, system.harmonics), "auto")
+        return linear_solver(PeriodicProblem.from_system(system).hb, "auto").name
 
     assert choice(chain(9, harmonics=8)) == "sparse"       # 715 unknowns, 3 % nonzero
     assert choice(chain(9, harmonics=4)) == "dense"        # 379 unknowns: below 500
@@ -148,19 +156,18 @@ def test_auto_takes_the_sparse_lu_for_large_block_sparse_systems():
 def test_sparse_newton_is_the_dense_newton():
     # the start point (direction e_lambda), and a correction along a random direction from a
     # perturbed point: the same iterations and the same solution as the compiled dense Newton
-    from anm.continuation import newton, solve_start, sparse_newton
+    from anm.newton import host_newton, newton
 
     system = chain(6)
-    s = system.continuation
-    hb = harmonic_balance(anm.build(system, s.parameter), system.harmonics, "sparse")
-    U0, _ = solve_start(hb, s, system.initial_guess, None, "sparse")
-    U_dense, _ = solve_start(hb, s, system.initial_guess, None, "dense")
+    problem, U0 = start(system, SparseLU())
+    _, U_dense = start(system, DenseLU())
+    hb = problem.hb
     np.testing.assert_allclose(U0, U_dense, rtol=1e-10, atol=1e-12 * np.abs(U0).max())
     assert np.abs(np.asarray(hb.residual(U0))).max() < 1e-9 * np.abs(U0).max()
     direction = np.random.default_rng(5).normal(size=hb.size)
     direction /= np.linalg.norm(direction)
     guess = U0 + 1e-3 * np.abs(U0).max() * direction
-    Us, its, rs = sparse_newton(hb, guess, direction, 1e-12, 20)
+    Us, its, rs = host_newton(hb, SparseLU(), guess, direction, 1e-12, 20)
     Ud, itd, rd = newton(hb.ops, guess, direction, 1e-12, 20)
     assert its == int(itd) and rs <= 1e-11 and float(rd) <= 1e-11
     np.testing.assert_allclose(Us, np.asarray(Ud), rtol=1e-9, atol=1e-11 * np.abs(U0).max())
@@ -172,10 +179,8 @@ def _pair_start(level="torsional", harmonics=16):
     and a rigid-body rotation (gear 2 is held only through the mesh)."""
     tr = gears.load_train("systems/trains/table1_pair.yaml")
     system = gears.model(tr, level=level, harmonics=harmonics).system
-    s = system.continuation
-    hb = harmonic_balance(anm.build(system, s.parameter), system.harmonics, "sparse")
-    U0, _ = solve_start(hb, s, system.initial_guess, None, "sparse")
-    return system, hb, U0
+    problem, U0 = start(system, SparseLU())
+    return system, problem.hb, U0
 
 
 @pytest.mark.parametrize("level, harmonics", [("torsional", 16), ("lateral", 8)])
@@ -242,7 +247,7 @@ def test_condensed_lu_detects_a_singular_part_and_factor_falls_back():
 def test_sparse_step_is_the_dense_step(condense):
     # one ANM step of the pair by the host's sparse step (condensed or bordered) and by the
     # compiled dense kernel, from the same point and direction
-    from anm.continuation import anm_series, sparse_series
+    from anm.series import anm_series, host_series
 
     system, hb, U0 = _pair_start()
     s = system.continuation
@@ -250,7 +255,8 @@ def test_sparse_step_is_the_dense_step(condense):
     hb.jacobian_pattern.factorisations.update(condensed=0, bordered=0)
     t = np.zeros(hb.size)
     t[-1] = 1.0
-    series, a, ok, res, _, _ = sparse_series(hb, U0, t, s.tolerance, s.max_step, s.order)
+    series, a, ok, res, _, _ = host_series(hb, SparseLU(), U0, t, s.tolerance, s.max_step,
+                                           s.order)
     ref, a_ref, *_ = anm_series(hb.ops, jnp.asarray(U0), jnp.asarray(t), s.tolerance,
                                 s.max_step, order=s.order)
     assert hb.jacobian_pattern.factorisations["condensed" if condense else "bordered"] == 1

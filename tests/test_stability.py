@@ -273,7 +273,7 @@ def test_hill_eigenproblem_reduced_to_the_differential_unknowns():
     import jax.numpy as jnp
     import scipy.linalg
 
-    from anm.continuation import harmonic_balance
+    from anm.problem import harmonic_balance
     from anm.hbm import hill_matrices
     from anm.stability import hill_eig
 

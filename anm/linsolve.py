@@ -1,0 +1,148 @@
+"""Linear solvers of the bordered Jacobian ``K = [J(U); b^T]``, behind one protocol.
+
+Every factorisation the continuation needs is of that form: the ANM step factors
+``[J(U0); t_prev^T]`` once and solves it for the tangent and every order; Newton factors
+``[J(U); d^T]`` (d: the tangent of a step end, or e_lambda at a fixed parameter).  As
+BifurcationKit's bordered linear solvers, a solver here says how ``K`` is factored, and nothing
+else: the harmonic lattice is the problem's (:mod:`anm.problem`), the choice of solver the
+algorithm's (:class:`anm.algorithms.ANM`), independently.
+
+Rules for implementers (a new solver is a subclass with these):
+
+- ``name``: the short name of the YAML key ``linear_solver``.
+- ``factor(hb, U, border) -> Factorisation``: the factorisation of ``[J(U); border^T]`` for
+  the harmonic balance ``hb`` (:class:`anm.hbm.HarmonicBalance`), ``U`` in its layout; the
+  result has ``solve(b) -> x`` (numpy in, numpy out) and may be solved many times.
+- ``compiled``: True where the solver's factorisation can be traced by JAX; the compiled step
+  kernel (:func:`anm.series.anm_steps`) and the compiled Newton then run it inside one jitted
+  call (:func:`dense_factor`, :func:`dense_solve`); False: the step runs on the host and calls
+  ``factor`` once per step.
+- ``check(hb)``: raise :class:`InputError` where the solver cannot take the balance (a size
+  limit of its own: no other layer enforces it).
+- ``describe(hb) -> str``: one line for summaries and files.
+- ``pays(hb) -> bool``: whether ``linear_solver: auto`` should take it for ``hb``.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+from jax.scipy.linalg import lu_factor, lu_solve
+
+from .errors import InputError
+from .hbm import HarmonicBalance, jacobian_matrix
+from .sparse import SPARSE_MIN_SIZE, sparse_pays
+
+LINEAR_SOLVERS = ("auto", "dense", "sparse")
+
+
+def dense_factor(ops, U, border):
+    """LU of ``[J(U); border^T]`` (traceable: used inside the compiled kernels)."""
+    return lu_factor(jnp.vstack([jacobian_matrix(ops, U), border[None, :]]))
+
+
+def dense_solve(lu, b):
+    """Solve with a :func:`dense_factor` factorisation (traceable)."""
+    return lu_solve(lu, b)
+
+
+class LinearSolver:
+    """A way to factor ``[J(U); b^T]`` (see the module docstring for the rules)."""
+
+    name: str = ""
+    compiled: bool = False
+
+    def factor(self, hb: HarmonicBalance, U, border):
+        raise NotImplementedError
+
+    def check(self, hb: HarmonicBalance) -> None:
+        return None
+
+    def describe(self, hb: HarmonicBalance) -> str:
+        return f"{self.name} LU of {hb.size} unknowns"
+
+    def pays(self, hb: HarmonicBalance) -> bool:
+        return True
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+    def __eq__(self, other) -> bool:
+        return type(self) is type(other)
+
+    def __hash__(self) -> int:
+        return hash(type(self))
+
+
+class _DenseFactorisation:
+    def __init__(self, lu):
+        self.lu = lu
+
+    def solve(self, b) -> np.ndarray:
+        return np.asarray(dense_solve(self.lu, jnp.asarray(b)))
+
+
+class DenseLU(LinearSolver):
+    """LAPACK's LU of the whole bordered Jacobian (JAX, compiled into the step kernel)."""
+
+    name = "dense"
+    compiled = True
+    #: the largest balance it takes (a dense matrix of 12000^2 doubles is 1.2 GB)
+    MAX_SIZE = 12000
+
+    def factor(self, hb: HarmonicBalance, U, border):
+        return _DenseFactorisation(dense_factor(hb.ops, jnp.asarray(U), jnp.asarray(border)))
+
+    def check(self, hb: HarmonicBalance) -> None:
+        if hb.size > self.MAX_SIZE:
+            raise InputError(f"{hb.n} unknowns with H = {hb.H} harmonics make {hb.size} HBM "
+                             f"unknowns, more than the dense LU's limit of {self.MAX_SIZE}: "
+                             "lower `harmonics`, or take `linear_solver: sparse`")
+
+
+class SparseLU(LinearSolver):
+    """SuperLU of the Jacobian's structural nonzeros (:mod:`anm.sparse`), on the host:
+    bordered by the tangent, or condensed onto the unknowns of its dense blocks, whichever the
+    first factorisation measures faster (:meth:`anm.sparse.Pattern.factor`)."""
+
+    name = "sparse"
+
+    def factor(self, hb: HarmonicBalance, U, border):
+        pattern = hb.jacobian_pattern
+        U = np.asarray(U, dtype=float)
+        return pattern.factor(pattern.matrix(hb.ops, U), np.asarray(border, dtype=float))
+
+    def describe(self, hb: HarmonicBalance) -> str:
+        pattern = hb.jacobian_pattern
+        return (f"sparse LU of {hb.size} unknowns, {100 * pattern.density:.1f} % of the "
+                f"Jacobian nonzero, {pattern.describe()}")
+
+    def pays(self, hb: HarmonicBalance) -> bool:
+        """From SPARSE_MIN_SIZE unknowns, where the structural density of the Jacobian, or its
+        condensation, makes it pay (:func:`anm.sparse.sparse_pays`; the pattern is found only
+        from that size)."""
+        if hb.size < SPARSE_MIN_SIZE:
+            return False
+        pattern = hb.jacobian_pattern
+        return sparse_pays(hb.size, pattern.density, pattern.condensed_share())
+
+
+SOLVERS = {"dense": DenseLU, "sparse": SparseLU}
+
+
+def linear_solver(hb: HarmonicBalance, choice: "str | LinearSolver" = "auto") -> LinearSolver:
+    """The solver of `choice` ("dense", "sparse", a :class:`LinearSolver`), or for "auto" the
+    sparse LU where it pays for `hb` (:meth:`SparseLU.pays`) and the dense LU otherwise;
+    checked against `hb` (:meth:`LinearSolver.check`)."""
+    if isinstance(choice, LinearSolver):
+        solver = choice
+    elif choice == "auto":
+        sparse = SparseLU()
+        solver = sparse if sparse.pays(hb) else DenseLU()
+    elif choice in SOLVERS:
+        solver = SOLVERS[choice]()
+    else:
+        raise InputError(f"`linear_solver` must be one of {', '.join(LINEAR_SOLVERS)} or an "
+                         f"anm.linsolve.LinearSolver, got {choice!r}", where="continuation")
+    solver.check(hb)
+    return solver

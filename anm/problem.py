@@ -1,0 +1,218 @@
+"""The problem: the harmonic-balance discretisation of a system's periodic solutions.
+
+A :class:`PeriodicProblem` is what the continuation solves and what everything after it (the
+branch, stability, switching, time-integration cross-checks) reads instead of rebuilding it: the
+system, its quadratic form (:mod:`anm.quadratic`), the continuation parameter (the last unknown),
+and the harmonic balance (:class:`anm.hbm.HarmonicBalance`: H, the harmonic lattice, the Fourier
+layout, residual, Jacobian and products).  Vectors of the problem's own layout (``size``) hold
+only the lattice's harmonics; :meth:`PeriodicProblem.expand` gives the full layout of H harmonics
+(``full_size``) that branches and files use.
+
+The lattice is the problem's choice (``lattice: auto`` or ``full``, :func:`choose_stride`);
+how its Jacobian is factored is the algorithm's (:mod:`anm.linsolve`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Mapping
+
+import numpy as np
+
+from .errors import InputError
+from .hbm import HarmonicBalance, derivative_matrix, lattice, slot_harmonics
+from .quadratic import QuadraticSystem, build
+from .recast import evaluate_auxiliaries
+
+#: the values of the setting ``lattice``
+LATTICES = ("auto", "full")
+
+
+class PeriodicProblem:
+    """The harmonic balance of `system` with `harmonics` harmonics, continued in `parameter`.
+
+    Build it with :meth:`from_system`.  Attributes: ``system``, ``parameter``, ``qs`` (the
+    quadratic system), ``hb`` (the harmonic balance solved: on the lattice ``stride``),
+    ``H`` (harmonics of the full layout), ``variables``.
+    """
+
+    def __init__(self, system, hb: HarmonicBalance, parameter: str):
+        self.system = system
+        self.hb = hb
+        self.parameter = parameter
+
+    @classmethod
+    def from_system(cls, system, parameter: str | None = None, *, harmonics: int | None = None,
+                    lattice: str = "auto", U_start=None,
+                    stride: int | None = None) -> "PeriodicProblem":
+        """The problem of `system` (its ``harmonics`` and continuation parameter unless given).
+
+        `lattice`: "auto" solves only the harmonics 0, g, 2g, ... where every time function is
+        a harmonic of g omega/period and the start (the initial guess, or `U_start` in the full
+        layout) lies on that lattice; "full" every harmonic.  `stride`: a given lattice instead.
+        """
+        if parameter is None:
+            if system.continuation is None:
+                raise InputError("no continuation parameter: give `continuation: {parameter: "
+                                 "..., start: ..., end: ...}`", source=system.source)
+            parameter = system.continuation.parameter
+        H = int(system.harmonics if harmonics is None else harmonics)
+        qs = build(system, parameter)
+        if U_start is not None:
+            U_start = full_vector(qs, H, U_start, "the start vector")
+        hb = harmonic_balance(qs, H, lattice, system.initial_guess, U_start, stride)
+        return cls(system, hb, parameter)
+
+    # -- layout ----------------------------------------------------------------------------
+
+    @property
+    def qs(self) -> QuadraticSystem:
+        return self.hb.qs
+
+    @property
+    def H(self) -> int:
+        """Harmonics of the full layout (those of the system)."""
+        return self.hb.H_full
+
+    @property
+    def stride(self) -> int:
+        return self.hb.stride
+
+    @property
+    def variables(self) -> tuple:
+        return tuple(self.qs.variables)
+
+    @property
+    def size(self) -> int:
+        """Length of the problem's own vectors (the lattice's coefficients and the parameter)."""
+        return self.hb.size
+
+    @property
+    def full_size(self) -> int:
+        return self.hb.full_size
+
+    def expand(self, U) -> np.ndarray:
+        """Vector(s) of the problem's layout in the full layout of H harmonics."""
+        return self.hb.expand(U)
+
+    def compress(self, U) -> np.ndarray:
+        """Full-layout vector(s) in the problem's layout (the lattice's entries)."""
+        return self.hb.compress(U)
+
+    def full_vector(self, U, what: str = "the vector") -> np.ndarray:
+        """`U` checked as a float vector of the full layout (InputError saying what is
+        expected otherwise)."""
+        return full_vector(self.qs, self.H, U, what)
+
+    def initial_vector(self, lam: float, guess: Mapping | None = None,
+                       parameters: Mapping[str, float] | None = None) -> np.ndarray:
+        """U (the problem's layout) from `guess` (default: the system's ``initial_guess``) at
+        parameter value `lam`."""
+        if guess is None:
+            guess = self.system.initial_guess
+        return initial_vector(self.hb, guess, lam, parameters)
+
+    def __repr__(self) -> str:
+        lat = f", lattice of {self.stride}" if self.stride > 1 else ""
+        return (f"PeriodicProblem({self.system.name!r}, H = {self.H}{lat}, {self.qs.n} "
+                f"unknowns, parameter {self.parameter!r})")
+
+
+def initial_vector(hb: HarmonicBalance, guess: Mapping | None, lam: float,
+                   parameters: Mapping[str, float] | None = None) -> np.ndarray:
+    """U from an initial guess mapping (unknown -> mean value or {c0, c1, s1, ...}); the
+    auxiliaries of the recast are evaluated from their explicit definitions on that guess."""
+    U = np.zeros(hb.size)
+    U[-1] = lam
+    for var, val in (guess or {}).items():
+        items = {"c0": val} if not isinstance(val, Mapping) else val
+        for coeff, v in items.items():
+            k = int(coeff[1:])
+            if k > hb.H_full or k % hb.stride:   # off a lattice only when zero (choose_stride)
+                continue
+            U[hb.index(var, coeff)] = float(v)
+    values = {**hb.qs.parameters, **(parameters or {})}
+    if hb.qs.phase is not None:
+        free = hb.qs.variables[hb.qs.phase[0]]
+        if not (guess or {}).get(free):
+            U[hb.index(free, "c0")] = float(values[free])
+    # the velocity of an x'' equation, when not guessed, follows from the guess of x
+    omega = lam if hb.qs.parameter == "omega" else float(values.get("omega", 1.0))
+    D = derivative_matrix(hb.H) * hb.stride * omega / hb.qs.period
+    w = 2 * hb.H + 1
+    for var in hb.qs.variables:
+        base = var[:-4]
+        if var.endswith("_dot") and base in hb.qs.variables and var not in (guess or {}):
+            i, j = hb.qs.variables.index(var), hb.qs.variables.index(base)
+            U[i * w:(i + 1) * w] = D @ U[j * w:(j + 1) * w]
+    fill_auxiliaries(hb, U, parameters)
+    return U
+
+
+def fill_auxiliaries(hb: HarmonicBalance, U: np.ndarray, parameters=None) -> None:
+    """Set the auxiliaries' coefficients in U from their definitions and the natural unknowns."""
+    qs = hb.qs
+    if not qs.auxiliaries and not qs.definitions:
+        return
+    E, _, A, tau = hb.fourier()
+    X = U[:-1].reshape(hb.n, -1)
+    values = {**qs.parameters, **(parameters or {})}
+    values[qs.parameter] = U[-1]
+    for i, var in enumerate(qs.variables[:qs.n_natural]):
+        values[var] = E @ X[i]
+    m = np.arange(1, 4 * hb.H_full + qs.max_forcing_harmonic + 2)
+    for k in m:
+        values[f"cos#{k}"] = np.cos(k * tau)
+        values[f"sin#{k}"] = np.sin(k * tau)
+    samples = evaluate_auxiliaries((*qs.definitions, *qs.auxiliaries), values)
+    for name, v in samples.items():
+        i = qs.variables.index(name)
+        X[i] = A @ np.broadcast_to(v, tau.shape)
+    U[:-1] = X.reshape(-1)
+
+
+def choose_stride(qs, H: int, lattice_choice: str = "auto", guess: Mapping | None = None,
+                  U_start=None) -> int:
+    """The harmonic lattice a continuation solves (see :func:`anm.hbm.lattice`): the system's
+    lattice g, reduced to the harmonics the start guess or `U_start` (full layout) holds, when
+    `lattice_choice` is "auto" and at least harmonic g is kept; else 1 (all harmonics, for
+    "full")."""
+    if lattice_choice not in LATTICES:
+        raise InputError(f"`lattice` must be one of {', '.join(LATTICES)}, got "
+                         f"{lattice_choice!r}", where="continuation")
+    g = lattice(qs) if lattice_choice == "auto" else 1
+    if g <= 1 or H < g:
+        return 1
+    present = []
+    for val in (guess or {}).values():
+        if isinstance(val, Mapping):
+            present += [int(c[1:]) for c, v in val.items() if float(v) != 0.0]
+    if U_start is not None:
+        X = np.asarray(U_start, dtype=float)[:-1].reshape(qs.n, 2 * H + 1)
+        mag = np.max(np.abs(X), axis=0)
+        harm = slot_harmonics(H)
+        present += list(harm[mag > 1e-13 * max(float(mag.max()), 1e-300)])
+    for k in present:
+        if k <= H:
+            g = math.gcd(g, int(k))
+    return g if g > 1 and H >= g else 1
+
+
+def harmonic_balance(qs, H: int, lattice_choice: str = "auto", guess=None, U_start=None,
+                     stride: int | None = None) -> HarmonicBalance:
+    """The harmonic balance a continuation solves: strided on the system's harmonic lattice
+    where it applies (:func:`choose_stride`), or a given `stride`."""
+    if stride is None:
+        stride = choose_stride(qs, H, lattice_choice, guess, U_start)
+    return HarmonicBalance.build(qs, H, stride=stride)
+
+
+def full_vector(qs, H: int, U, what: str) -> np.ndarray:
+    """`U` as a float vector of the full layout (n unknowns x 2H+1 coefficients + the
+    parameter), or an InputError saying what was expected."""
+    U = np.array(U, dtype=float).reshape(-1)
+    full = qs.n * (2 * H + 1) + 1
+    if U.shape != (full,):
+        raise InputError(f"{what} has {U.size} entries, expected {full} ({qs.n} unknowns x "
+                         f"{2 * H + 1} coefficients + the parameter)")
+    return U

@@ -1,0 +1,61 @@
+"""Why a continuation stopped: one enum whose members carry the actionable message.
+
+As diffrax's ``RESULTS``: every way a branch can end is a member here, with the message the CLI
+prints and the HDF5 file stores (``branch.message``), and whether the branch is a success (the
+CLI's exit code 0).  A member compares equal to its short code, so ``branch.status == "end"``
+and files written before the enum read back unchanged.
+"""
+
+from __future__ import annotations
+
+import enum
+
+
+class Status(str, enum.Enum):
+    """How a branch ended.  ``Status.END.message(parameter="omega", value=1.6)`` is its message."""
+
+    END = ("end", "reached {parameter} = {value:.10g} (the end of the range)", True)
+    START = ("start", "reached {parameter} = {value:.10g} (back at the start of the range)",
+             True)
+    MAX_STEPS = ("max_steps", "stopped after max_steps = {max_steps} steps", True)
+    CLOSED = ("closed", "the branch returned to a point it had already passed near "
+              "{parameter} = {value:.10g} (a closed loop: an isola, or a loop entered at a "
+              "branch point); stopped after one turn", True)
+    SINGULAR = ("singular", "the Jacobian is singular at {parameter} = {value:.10g} (a "
+                "bifurcation point exactly on the step start?); the branch so far is kept: "
+                "restart slightly beside this point or change `tolerance`", False)
+    CORRECTION_FAILED = ("correction_failed", "Newton could not correct the step end near "
+                         "{parameter} = {value:.10g}; the branch so far is kept: try a smaller "
+                         "`tolerance` or a larger `order`", False)
+    STEP_COLLAPSED = ("step_collapsed", "the step length collapsed to {length:.3g} near "
+                      "{parameter} = {value:.10g} (a singular point?); the branch so far is "
+                      "kept", False)
+    INTERRUPTED = ("interrupted", "interrupted by the user; the branch so far is kept", False)
+    ERROR = ("error", "stopped by an error after {steps} steps ({error}); the branch so far is "
+             "kept", False)
+
+    def __new__(cls, code: str, template: str, success: bool):
+        member = str.__new__(cls, code)
+        member._value_ = code
+        member.template = template
+        member.success = success
+        return member
+
+    def __str__(self) -> str:
+        return self.value
+
+    def __format__(self, spec: str) -> str:
+        return format(self.value, spec)
+
+    def message(self, **context) -> str:
+        """The message with its placeholders (parameter, value, length, steps, ...) filled."""
+        return self.template.format(**context)
+
+    @classmethod
+    def parse(cls, code) -> "Status":
+        """The member of a short code (e.g. read from a file), or ValueError listing them."""
+        try:
+            return cls(str(code))
+        except ValueError:
+            raise ValueError(f"unknown branch status {code!r}; one of "
+                             f"{', '.join(m.value for m in cls)}") from None
