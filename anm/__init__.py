@@ -29,7 +29,8 @@ from .quadratic import QuadraticSystem, build  # noqa: E402
 from .status import Status  # noqa: E402
 from .system import ContinuationSettings, System, load_system  # noqa: E402
 
-__version__ = "0.1.0"
+from .version import __version__  # noqa: E402
+from . import gears  # noqa: E402,F401  (registers the `gears:` system files)
 
 __all__ = ["ANM", "AnmError", "Branch", "Continuation", "ContinuationSettings",
            "ConvergenceError", "DenseLU", "Event", "Fold", "HarmonicBalance", "InputError",

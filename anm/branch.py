@@ -13,176 +13,18 @@ from typing import Any, Sequence
 import numpy as np
 from scipy.optimize import brentq
 
-from .hbm import scatter
+from .bifurcations import special_points
+from .events import Fold, Kind, scan
+from .floquet import floquet
+from .fourier import max_abs, max_value, synthesize
+from .problem import PeriodicProblem
 from .status import Status
+from .taylor import Step, horner, series_derivative
+from .writer import save
 
+__all__ = ["Branch", "Step", "horner", "max_abs", "max_value", "series_derivative",
+           "synthesize"]
 
-def horner(series: np.ndarray, a):
-    """Evaluate ``sum_p series[p] a**p`` (a scalar or an array of path parameters)."""
-    a = np.asarray(a, dtype=float)
-    out = np.zeros(a.shape + series.shape[1:])
-    for c in series[::-1]:
-        out = out * a[..., None] + c
-    return out
-
-
-def series_derivative(series: np.ndarray) -> np.ndarray:
-    """Coefficients of d/da of a Taylor series."""
-    p = np.arange(1, series.shape[0])
-    return series[1:] * p[:, None]
-
-
-@dataclasses.dataclass
-class Step:
-    """One ANM step: ``U(a) = sum_p series[p] a**p`` for ``0 <= a <= length``.
-
-    `s0` is the arclength of the step start along the branch, `corrected` whether its end point
-    needed a Newton correction, `residual` the residual norm of the series at its end (before any
-    correction), `U_end` the (corrected) end point from which the next step starts.
-
-    On a harmonic lattice (:func:`anm.hbm.lattice`) `series` holds only the solved entries and
-    `slots` their positions in the full vector of `full_size` (the others are exactly zero);
-    :meth:`evaluate`, :meth:`derivative`, :attr:`U0` and `U_end` are full vectors either way.
-    """
-
-    series: np.ndarray
-    length: float
-    s0: float
-    corrected: bool
-    residual: float
-    U_end: np.ndarray
-    slots: np.ndarray | None = None
-    full_size: int = 0
-
-    def expand(self, x) -> np.ndarray:
-        """Entries of the solved vector(s) as full vectors (identity without `slots`)."""
-        return scatter(x, self.slots, self.full_size)
-
-    @property
-    def full_series(self) -> np.ndarray:
-        return self.expand(self.series)
-
-    @property
-    def U0(self) -> np.ndarray:
-        return self.expand(self.series[0])
-
-    @property
-    def order(self) -> int:
-        return self.series.shape[0] - 1
-
-    def evaluate(self, a):
-        return self.expand(horner(self.series, a))
-
-    def derivative(self, a):
-        return self.expand(horner(series_derivative(self.series), a))
-
-
-def _period_grid(tau: np.ndarray) -> bool:
-    """Whether the phases are m uniform samples of one period, tau_0 + 2 pi j / m (to the
-    rounding of phases computed as omega t)."""
-    m = tau.size
-    ideal = tau[0] + (2 * np.pi / m) * np.arange(m)
-    return bool(np.max(np.abs(tau - ideal)) <= 1e-13 * max(1.0, float(np.max(np.abs(tau)))))
-
-
-def _synthesize_grid(X: np.ndarray, tau0: float, m: int, deriv: int) -> np.ndarray:
-    """:func:`synthesize` at tau_0 + 2 pi j / m, j < m (m >= 2H + 1), by one inverse FFT."""
-    H = (X.shape[-1] - 1) // 2
-    k = np.arange(1, H + 1)
-    # x(tau_0 + s) = sum Re[(c_k - i s_k) e^{i k tau_0} (i k)^deriv e^{i k s}] (+ c_0)
-    spec = np.zeros(X.shape[:-1] + (m // 2 + 1,), dtype=complex)
-    spec[..., 1:H + 1] = ((X[..., 1::2] - 1j * X[..., 2::2]) * np.exp(1j * k * tau0)
-                          * (1j * k) ** deriv * (m / 2))
-    if deriv == 0:
-        spec[..., 0] = X[..., 0] * m
-    return np.fft.irfft(spec, n=m, axis=-1)
-
-
-def synthesize(X: np.ndarray, tau: np.ndarray, deriv: int = 0) -> np.ndarray:
-    """Values (or `deriv`-th tau-derivatives) of Fourier series ``X[..., 2H+1]`` at phases `tau`.
-
-    Returns an array of shape ``X.shape[:-1] + tau.shape``.  Phases that sample one period
-    uniformly (at least 2H + 1 and 64 of them) are done by one inverse FFT, the others term by
-    term.
-    """
-    X = np.asarray(X, dtype=float)
-    H = (X.shape[-1] - 1) // 2
-    tau = np.asarray(tau, dtype=float)
-    if tau.ndim == 1 and tau.size >= max(64, 2 * H + 1) and _period_grid(tau):
-        return _synthesize_grid(X, tau[0], tau.size, deriv)
-    k = np.arange(1, H + 1)
-    ang = np.multiply.outer(tau, k)       # (..tau, H)
-    c, s = X[..., 1::2], X[..., 2::2]
-    # d^j/dtau^j of cos(k tau) = k^j cos(k tau + j pi/2)
-    kj = k ** deriv
-    shift = deriv * np.pi / 2
-    cos_part = np.cos(ang + shift) * kj
-    sin_part = np.sin(ang + shift) * kj
-    out = np.einsum("...h,th->...t", c, cos_part.reshape(-1, H)) + \
-        np.einsum("...h,th->...t", s, sin_part.reshape(-1, H))
-    out = out.reshape(X.shape[:-1] + np.shape(tau))
-    if deriv == 0:
-        out = out + X[..., :1].reshape(X.shape[:-1] + (1,) * np.ndim(tau))
-    return out
-
-
-def _rows(X, t, deriv):
-    """Row p of X evaluated at its own phase t[p] (deriv-th derivative)."""
-    H = (X.shape[-1] - 1) // 2
-    k = np.arange(1, H + 1)
-    ang = t[:, None] * k + deriv * np.pi / 2
-    val = np.sum((X[:, 1::2] * np.cos(ang) + X[:, 2::2] * np.sin(ang)) * k ** deriv, axis=1)
-    return val + (X[:, 0] if deriv == 0 else 0.0)
-
-
-def max_abs(X: np.ndarray, start=None) -> np.ndarray:
-    """max over one period of |x(tau)| for Fourier series ``X[..., 2H+1]``, accurate to round-off
-    (dense sampling, then Newton on x'(tau) = 0 from the best sample).  `start`: the phases to
-    refine from instead (one per series), where the caller already has dense samples."""
-    X = np.atleast_2d(np.asarray(X, dtype=float))
-    H = (X.shape[-1] - 1) // 2
-    if start is None:
-        m = max(64, 16 * H)
-        tau = 2 * np.pi * np.arange(m) / m
-        # samples by a zero-padded inverse FFT: O(m log m) time and O(m) memory per series
-        vals = _synthesize_grid(X, 0.0, m, 0)
-        j = np.argmax(np.abs(vals), axis=-1)
-        t = tau[j]
-        best = np.abs(np.take_along_axis(vals, j[..., None], -1)[..., 0])
-    else:
-        t = np.broadcast_to(np.asarray(start, dtype=float), X.shape[:-1]).copy()
-        best = np.abs(_rows(X, t, 0))
-    for _ in range(8):
-        d2 = _rows(X, t, 2)
-        ok = np.abs(d2) > 1e-300
-        dt = np.where(ok, _rows(X, t, 1) / np.where(ok, d2, 1.0), 0.0)
-        t = t - dt
-        if np.all(np.abs(dt) <= 1e-15):            # converged (quadratically) to round-off
-            break
-    refined = np.abs(_rows(X, t, 0))
-    return np.maximum(best, refined)
-
-
-def max_value(X: np.ndarray) -> np.ndarray:
-    """max over one period of x(tau) (signed; ``-max_value(-X)`` is the minimum) for Fourier
-    series ``X[..., 2H+1]``, accurate to round-off as :func:`max_abs` (dense samples by an
-    inverse FFT, then Newton on x'(tau) = 0 from the best one)."""
-    X = np.atleast_2d(np.asarray(X, dtype=float))
-    H = (X.shape[-1] - 1) // 2
-    m = max(64, 16 * H)
-    tau = 2 * np.pi * np.arange(m) / m
-    vals = _synthesize_grid(X, 0.0, m, 0)
-    j = np.argmax(vals, axis=-1)
-    t = tau[j]
-    best = np.take_along_axis(vals, j[..., None], -1)[..., 0]
-    for _ in range(8):
-        d2 = _rows(X, t, 2)
-        ok = np.abs(d2) > 1e-300
-        dt = np.where(ok, _rows(X, t, 1) / np.where(ok, d2, 1.0), 0.0)
-        t = t - dt
-        if np.all(np.abs(dt) <= 1e-15):
-            break
-    return np.maximum(best, _rows(X, t, 0))
 
 
 class Branch:
@@ -241,8 +83,6 @@ class Branch:
         """The :class:`anm.problem.PeriodicProblem` the branch solves (built from the system,
         once, where the branch was loaded from a file)."""
         if self._problem is None:
-            from .problem import PeriodicProblem
-
             self._problem = PeriodicProblem.from_system(self.system, self.parameter,
                                                         harmonics=self.H, stride=self.stride)
         return self._problem
@@ -421,16 +261,12 @@ class Branch:
         """Limit points of the continuation parameter (d lambda / ds = 0), located on the
         series by root finding (:class:`anm.events.Fold`): :class:`anm.events.SpecialPoint`
         records (kind, s, step, param, U; indexable as ``f["param"]``)."""
-        from .events import Kind
-
         return [p for p in self.located_events() if p.kind is Kind.FOLD]
 
     def located_events(self) -> list:
         """The events located on the series while the branch was continued (the folds and
         the user's events), found now for a branch that has none recorded (a loaded file)."""
         if self.events is None:
-            from .events import Fold, scan
-
             self.events = scan([Fold()], self.steps)
         return self.events
 
@@ -440,8 +276,6 @@ class Branch:
         """Floquet results (Hill's method) at every point: a list of anm.stability.Floquet,
         computed once (:attr:`floquet`) and stored in the HDF5 file."""
         if self.floquet is None or len(self.floquet) != len(self):
-            from .stability import floquet
-
             self.floquet = [floquet(self, U) for U in self.points]
         return self.floquet
 
@@ -460,8 +294,6 @@ class Branch:
         series (see anm.stability.special_points): :class:`anm.events.SpecialPoint` records;
         computed once (:attr:`special`) and stored in the HDF5 file."""
         if self.special is None:
-            from .stability import special_points
-
             self.special = special_points(self, samples_per_step)
         return self.special
 
@@ -472,6 +304,4 @@ class Branch:
 
     def save(self, path, settings: dict | None = None) -> None:
         """Write the branch to an HDF5 file (layout: ``docs/hdf5.md``)."""
-        from .io import save
-
         save(self, path, settings=settings)

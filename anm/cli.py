@@ -470,9 +470,9 @@ def _rattle(args) -> int:
                               progress=not args.no_progress)
     sel = t / gm.omega_r >= args.t_from
     ri = rattle.from_states(gm, o, t[sel], Y[sel], threshold=args.threshold)
-    from .timeint import _vmapped
+    from .timeint import vmapped
 
-    te = {k: np.asarray(_vmapped(o.eliminated["d_" + k])(t[sel], Y[sel], o.p()))[:, 0] * gm.L
+    te = {k: np.asarray(vmapped(o.eliminated["d_" + k])(t[sel], Y[sel], o.p()))[:, 0] * gm.L
           for k in ri.ri}
     settings = {"command": "anm rattle", "duration": args.duration, "dt": args.dt,
                 "every": args.every, "threshold": args.threshold, "from": args.t_from,

@@ -26,7 +26,8 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import brentq
 
-from .branch import Step, horner, max_abs, max_value, series_derivative
+from .fourier import max_abs, max_value
+from .taylor import Step, horner, series_derivative
 
 
 class Kind(str, enum.Enum):

@@ -42,11 +42,14 @@ import jax.numpy as jnp
 import numpy as np
 
 from .errors import InputError
+from .fourier import scatter, slot_harmonics
+from .functions import BY_NAME, KINDS, REGISTRY
 from .quadratic import ONE, QuadraticSystem, trig_samples
 
 jax.config.update("jax_enable_x64", True)
 
-ANCHOR_KINDS = ("exp", "log", "sin", "cos", "tanh", "pow")
+#: the anchors' functions (anm.functions), an anchor's kind being its index here
+ANCHOR_KINDS = KINDS
 
 
 class Operators(NamedTuple):
@@ -108,11 +111,6 @@ def fourier_matrices(H: int, M: int):
     return E, Ed, A, tau
 
 
-def slot_harmonics(H: int) -> np.ndarray:
-    """The harmonic of each coefficient of the layout [c0, c1, s1, ..., cH, sH]."""
-    return np.r_[0, np.repeat(np.arange(1, H + 1), 2)]
-
-
 def derivative_matrix(H: int) -> np.ndarray:
     """d/dtau on the coefficient layout [c0, c1, s1, ..., cH, sH]."""
     D = np.zeros((2 * H + 1, 2 * H + 1))
@@ -145,17 +143,6 @@ def lattice(qs: QuadraticSystem) -> int:
     return g // math.gcd(g, int(qs.period)) if g else 0
 
 
-def scatter(x, slots: np.ndarray | None, size: int) -> np.ndarray:
-    """Entries `x` (last axis) placed at `slots` of vectors of `size` zeros (x itself when
-    `slots` is None): a harmonic-lattice vector in the full layout."""
-    if slots is None:
-        return x
-    x = np.asarray(x)
-    out = np.zeros(x.shape[:-1] + (size,))
-    out[..., slots] = x
-    return out
-
-
 @dataclasses.dataclass(frozen=True)
 class HarmonicBalance:
     """The HBM system of a quadratic system for H harmonics and given parameter values.
@@ -181,6 +168,9 @@ class HarmonicBalance:
     M: int
     stride: int = 1
     H_full: int | None = None
+    #: what the layers above derive from the balance once and keep with it (the sparse
+    #: Jacobian's structure: :func:`anm.sparse.pattern`), by name
+    derived: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def build(cls, qs: QuadraticSystem, H: int,
@@ -236,13 +226,6 @@ class HarmonicBalance:
     def harmonic(self) -> np.ndarray:
         """Harmonic (of the base frequency omega/period) of each coefficient of an unknown."""
         return slot_harmonics(self.H) * self.stride
-
-    @functools.cached_property
-    def jacobian_pattern(self):
-        """Structural nonzeros of the Jacobian (:class:`anm.sparse.Pattern`), found once."""
-        from .sparse import Pattern
-
-        return Pattern(self)
 
     @functools.cached_property
     def slots(self) -> np.ndarray:
@@ -374,8 +357,8 @@ def _anchor_operators(qs: QuadraticSystem, H: int) -> dict:
     kind = np.array([ANCHOR_KINDS.index(a[1]) for a in anchors], dtype=np.int32)
     partner = np.arange(len(anchors), dtype=np.int32)
     for i, a in enumerate(anchors):
-        if a[1] in ("sin", "cos"):
-            other = "cos" if a[1] == "sin" else "sin"
+        other = BY_NAME[a[1]].partner
+        if other is not None:
             partner[i] = next(j for j, b in enumerate(anchors) if b[1] == other and b[2] == a[2])
     at_zero = np.zeros(size)
     at_zero[0] = 1.0
@@ -408,13 +391,11 @@ def anchor_function(ops: Operators, B):
     """f(B) and f'(B) for every anchor (vectorised over the anchor kinds; B may have extra
     leading axes, the anchors being the last)."""
     k, p = ops.anc_kind, ops.anc_p
-    safe = jnp.where((k == 1) | (k == 5), B, 1.0)    # log and pow need B > 0
-    t = jnp.tanh(B)
-    f = jnp.select([k == 0, k == 1, k == 2, k == 3, k == 4],
-                   [jnp.exp(B), jnp.log(safe), jnp.sin(B), jnp.cos(B), t], safe ** p)
-    df = jnp.select([k == 0, k == 1, k == 2, k == 3, k == 4],
-                    [jnp.exp(B), 1.0 / safe, jnp.cos(B), -jnp.sin(B), 1.0 - t * t],
-                    p * safe ** (p - 1.0))
+    # each function at its own rows (functions of a positive argument see 1 elsewhere)
+    args = [jnp.where(k == i, B, 1.0) if fn.positive else B for i, fn in enumerate(REGISTRY)]
+    which = [k == i for i in range(len(REGISTRY))]
+    f = jnp.select(which, [fn.value(a, p) for fn, a in zip(REGISTRY, args)], 0.0)
+    df = jnp.select(which, [fn.derivative(a, p) for fn, a in zip(REGISTRY, args)], 0.0)
     return f, df
 
 

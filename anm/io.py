@@ -1,138 +1,29 @@
-"""HDF5 files of branches that explain themselves (layout: ``docs/hdf5.md``)."""
+"""HDF5 files of branches that explain themselves (layout: ``docs/hdf5.md``): reading them back
+(:func:`load`, :func:`read_branch`), and the files of time simulations.  Writing a branch is
+:mod:`anm.writer`'s (re-exported here)."""
 
 from __future__ import annotations
 
-import dataclasses
-import datetime
 import json
-import platform
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from .branch import Branch, Step
 from .errors import InputError
+from .events import SpecialPoint
+from .floquet import Floquet
+from .system import System
+from .writer import FORMAT, FORMAT_VERSION, LAYOUT, header, paths, save, write_branch  # noqa: F401
 
-FORMAT = "anm-branch"
-FORMAT_VERSION = 1
-LAYOUT = ("U = [coefficients of each unknown in the order of `variables`, then the continuation "
-          "parameter]; coefficients of one unknown: [c0, c1, s1, ..., cH, sH] with "
-          "x(t) = c0 + sum_k ck cos(k tau) + sk sin(k tau), tau = omega t / period")
-
-
-def _paths(path):
-    """The target path and the temporary one written first (renamed when complete)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return path, path.with_name(path.name + ".part")
-
-
-def _header(f, fmt: str, system):
-    """Attributes every anm file carries: format, versions, time, machine, system name."""
-    from . import __version__
-
-    a = f.attrs
-    a["format"] = fmt
-    a["anm_version"] = __version__
-    a["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
-    a["machine"] = f"{platform.node()} {platform.machine()} {platform.python_version()}"
-    a["system_name"] = system.name
-    return a
-
-
-def save(branch, path, settings: dict | None = None) -> None:
-    """Write `branch` to `path` (overwritten).  `settings`: extra run options to record."""
-
-    system = branch.system
-    run = {"harmonics": branch.H, "period": system.period}
-    if system.continuation is not None:
-        run["continuation"] = system.continuation.to_dict()
-    run.update(settings or {})
-    path, tmp = _paths(path)
-    with h5py.File(tmp, "w") as f:
-        write_branch(f, branch, run)
-    tmp.replace(path)
-
-
-def write_branch(f, branch, run: dict) -> None:
-    """Write `branch` into an open HDF5 file or group `f` (the layout of :func:`save`)."""
-    system = branch.system
-    a = _header(f, FORMAT, system)
-    a["format_version"] = FORMAT_VERSION
-    a["description"] = system.description or ""
-    a["parameter"] = branch.parameter
-    a["harmonics"] = branch.H
-    a["stride"] = branch.stride
-    a["period"] = system.period
-    a["variables"] = json.dumps(list(branch.variables))
-    a["layout"] = LAYOUT
-    a["status"] = str(branch.status)
-    a["message"] = branch.message
-    f.create_dataset("system_yaml", data=system.text or "")
-    f.create_dataset("settings_json", data=json.dumps(run, indent=1))
-    st = f.create_group("stats")
-    for k, v in branch.stats.items():
-        st.attrs[k] = v
-    g = f.create_group("points")
-    g.create_dataset("U", data=branch.points)
-    g.create_dataset("param", data=branch.param)
-    g.create_dataset("omega", data=branch.omega)
-    g.create_dataset("s", data=branch.s)
-    g = f.create_group("steps")
-    if branch.steps:
-        # on a harmonic lattice only the solved entries (positions: `slots`; the rest is zero)
-        g.create_dataset("series", data=np.stack([s.series for s in branch.steps]),
-                         compression="gzip")
-        if branch.steps[0].slots is not None:
-            g.create_dataset("slots", data=branch.steps[0].slots)
-    g.create_dataset("length", data=np.array([s.length for s in branch.steps], dtype=float))
-    g.create_dataset("s0", data=np.array([s.s0 for s in branch.steps], dtype=float))
-    g.create_dataset("corrected", data=np.array([s.corrected for s in branch.steps], dtype=bool))
-    g.create_dataset("residual", data=np.array([s.residual for s in branch.steps], dtype=float))
-    if branch.has_stability():
-        g = f["points"]
-        fl = branch.floquet
-        g.create_dataset("stable", data=branch.stable)
-        g.create_dataset("multipliers", data=branch.multipliers)
-        g.create_dataset("n_unstable", data=np.sum(np.abs(branch.multipliers) > 1 + 1e-7,
-                                                   axis=1))
-        g.create_dataset("exponents", data=np.array([q.exponents for q in fl]))
-        g.create_dataset("floquet_period", data=np.array([q.period for q in fl], dtype=float))
-        g.create_dataset("clean", data=np.array([bool(q.clean) for q in fl]))
-    # the special-point analysis where it was made (folds with multipliers, period doublings,
-    # Neimark-Sacker, branch points: attribute complete = 1), else the located events
-    complete = branch.special is not None
-    special = branch.special if complete else (branch.located_events() if branch.steps else [])
-    _write_points(f.create_group("special_points"), special, branch.points.shape[1], complete)
-    if branch.steps:
-        _write_points(f.create_group("events"), branch.located_events(),
-                      branch.points.shape[1], False)
-
-
-def _write_points(g, special, size: int, complete: bool) -> None:
-    """Special points (anm.events.SpecialPoint) as columns of group `g`."""
-    g.attrs["complete"] = int(complete)
-    g.create_dataset("kind", data=[str(p.kind) for p in special], dtype=h5py.string_dtype())
-    g.create_dataset("name", data=[p.name for p in special], dtype=h5py.string_dtype())
-    g.create_dataset("step", data=np.array([p.step for p in special], dtype=np.int64))
-    g.create_dataset("param", data=np.array([p.param for p in special], dtype=float))
-    g.create_dataset("s", data=np.array([p.s for p in special], dtype=float))
-    g.create_dataset("interval", data=np.array([p.interval for p in special],
-                                               dtype=float).reshape(len(special), 2))
-    g.create_dataset("test_value", data=np.array([p.test for p in special], dtype=float))
-    g.create_dataset("omega", data=np.array([p.omega for p in special], dtype=float))
-    g.create_dataset("U", data=np.array([p.U for p in special], dtype=float).reshape(
-        len(special), size))
-    g.create_dataset("test", data=[p.label for p in special], dtype=h5py.string_dtype())
-    if special and all(p.multipliers is not None for p in special):
-        g.create_dataset("multipliers", data=np.array([p.multipliers for p in special]))
+__all__ = ["FORMAT", "FORMAT_VERSION", "LAYOUT", "load", "load_simulation", "read_branch", "save",
+           "save_simulation", "write_branch"]
 
 
 def _read_points(g, branch) -> tuple[list, bool]:
     """(the special points of group `g`, whether they are the complete analysis); files of
     earlier versions lack step, interval, test_value and name (step found from s)."""
-    from .events import SpecialPoint
-
     n = len(g["kind"])
     text = lambda v: v.decode() if isinstance(v, bytes) else str(v)  # noqa: E731
     complete = bool(g.attrs.get("complete", "multipliers" in g))
@@ -167,15 +58,13 @@ def load(path):
     path, f = _open(path)
     with f:
         try:
-            return _read(f, path)
+            return read_branch(f, path)
         except KeyError as exc:
             raise InputError(f"incomplete anm branch file (missing {exc}); it was probably "
                              "written by an interrupted program", source=str(path)) from None
 
 
-def _read(f, path):
-    from .branch import Branch, Step
-    from .system import System
+def read_branch(f, path):
 
     if f.attrs.get("format") != FORMAT:
         raise InputError("not an anm branch file (attribute `format` is not "
@@ -216,8 +105,6 @@ def _read_floquet(g, branch) -> list:
     """The Floquet results of the points; files of earlier versions hold only the multipliers
     and stability (the exponents then follow from the multipliers and the period, and
     whether Hill's selection was clean is unknown: None)."""
-    from .stability import Floquet
-
     mult, stable = g["multipliers"][()], g["stable"][()]
     if "floquet_period" in g:
         period, exps, clean = g["floquet_period"][()], g["exponents"][()], g["clean"][()]
@@ -246,9 +133,9 @@ def save_simulation(path, system, kind: str, result, settings: dict | None = Non
     ``t, Y, param, phase, orders/order_<k>/<var>, order_param``.
     """
 
-    path, tmp = _paths(path)
+    path, tmp = paths(path)
     with h5py.File(tmp, "w") as f:
-        a = _header(f, SIM_FORMAT, system)
+        a = header(f, SIM_FORMAT, system)
         a["kind"] = kind
         a["parameter"] = (system.continuation.parameter if system.continuation else "omega") \
             if kind != "ramp" else result.parameter

@@ -31,7 +31,7 @@ from jax.scipy.linalg import lu_factor, lu_solve
 
 from .errors import InputError
 from .hbm import HarmonicBalance, jacobian_matrix
-from .sparse import SPARSE_MIN_SIZE, sparse_pays
+from .sparse import SPARSE_MIN_SIZE, jacobian_pattern, sparse_pays
 
 LINEAR_SOLVERS = ("auto", "dense", "sparse")
 
@@ -108,12 +108,12 @@ class SparseLU(LinearSolver):
     name = "sparse"
 
     def factor(self, hb: HarmonicBalance, U, border):
-        pattern = hb.jacobian_pattern
+        pattern = jacobian_pattern(hb)
         U = np.asarray(U, dtype=float)
         return pattern.factor(pattern.matrix(hb.ops, U), np.asarray(border, dtype=float))
 
     def describe(self, hb: HarmonicBalance) -> str:
-        pattern = hb.jacobian_pattern
+        pattern = jacobian_pattern(hb)
         return (f"sparse LU of {hb.size} unknowns, {100 * pattern.density:.1f} % of the "
                 f"Jacobian nonzero, {pattern.describe()}")
 
@@ -123,7 +123,7 @@ class SparseLU(LinearSolver):
         from that size)."""
         if hb.size < SPARSE_MIN_SIZE:
             return False
-        pattern = hb.jacobian_pattern
+        pattern = jacobian_pattern(hb)
         return sparse_pays(hb.size, pattern.density, pattern.condensed_share())
 
 

@@ -164,9 +164,9 @@ def load(path) -> Pump:
 
 
 def from_text(text: str, source: str = "<string>") -> Pump:
-    from .system import _load_yaml
+    from .system import load_yaml
 
-    data, lines = _load_yaml(text, source)
+    data, lines = load_yaml(text, source)
     return from_dict(data, source=source, text=text, lines=lines)
 
 
@@ -558,7 +558,7 @@ class PumpModel:
         auxiliaries and the cyclic sum rebuilt from the signals."""
         from .hbm import HarmonicBalance
         from .quadratic import build
-        from .timeint import _fourier
+        from .timeint import fourier_coefficients
 
         system = self.system
         with warnings.catch_warnings():
@@ -583,7 +583,7 @@ class PumpModel:
         U[-1] = state.value
         w = 2 * hb.H + 1
         for v, x in sig.items():
-            U[hb.qs.variables.index(v) * w:][:w] = _fourier(x, hb.H)
+            U[hb.qs.variables.index(v) * w:][:w] = fourier_coefficients(x, hb.H)
         harm = hb.harmonic
         i, j = hb.qs.variables.index(f"Qd__cyclic{self.N}"), hb.qs.variables.index("Qd")
         U[i * w:(i + 1) * w] = np.where(harm % self.N == 0, self.N * U[j * w:(j + 1) * w], 0.0)

@@ -33,6 +33,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from .errors import InputError
+from .functions import REGISTRY, matching
 from .recast import Auxiliary, Recaster
 from .system import System
 
@@ -647,15 +648,16 @@ class _Parser:
 
     def definition_anchor(self, var, expr):
         """(function, argument, exponent) of a definition f(B), B an unknown."""
-        if isinstance(expr, (sp.exp, sp.log, sp.sin, sp.cos, sp.tanh)) and expr.args[0].is_Symbol \
-                and str(expr.args[0]) in self.variables:
-            return (type(expr).__name__, str(expr.args[0]), None)
+        fn = matching(expr)
+        if fn is not None and expr.args[0].is_Symbol and str(expr.args[0]) in self.variables:
+            return (fn.name, str(expr.args[0]), None)
         if expr.is_Pow and expr.base.is_Symbol and str(expr.base) in self.variables and \
                 expr.exp.is_number:
             return ("pow", str(expr.base), float(expr.exp))
+        names = ", ".join(f.name for f in REGISTRY if f.sympy is not None)
         raise self.error(var, f"the definition {expr} of an unknown with a relation between "
-                         "rates must be exp, log, sin, cos or tanh of one unknown, or a real "
-                         "power of one unknown")
+                         f"rates must be one of {names} of one unknown, or a real power of "
+                         "one unknown")
 
     def strict(self, var, r):
         """With ``recast: false``: reject what only the recast could make quadratic."""

@@ -31,6 +31,7 @@ from typing import Callable
 import sympy as sp
 
 from .errors import InputError
+from .functions import BY_NAME, KINDS, matching
 
 _MAX_ROOT = 4
 
@@ -107,8 +108,8 @@ class Recaster:
         return e.xreplace(self._definition)
 
     def _new(self, stem: str, definition, relation_of, kind, positive_root=False,
-             anchor=None) -> sp.Symbol:
-        name = self._fresh(stem)
+             anchor=None, exact_name=False) -> sp.Symbol:
+        name = stem if exact_name else self._fresh(stem)
         s = sp.Symbol(name)
         self.symbols[name] = s
         self.unknowns.add(sp.Symbol(name + "'"))
@@ -156,16 +157,17 @@ class Recaster:
             if not p.is_real:
                 raise self.error(f"{e} is not a real power")
             return self._transcendental("pow", rb, base, float(p))
-        if isinstance(e, (sp.exp, sp.log, sp.sin, sp.cos, sp.tanh)):
-            kind = type(e).__name__
-            return self._transcendental(kind, self._rec(e.args[0]), e.args[0])
+        fn = matching(e)
+        if fn is not None:
+            return self._transcendental(fn.name, self._rec(e.args[0]), e.args[0])
         if isinstance(e, (sp.sinh, sp.cosh, sp.tan)):
             return self._rec(e.rewrite(sp.exp) if not isinstance(e, sp.tan) else
                              sp.sin(e.args[0]) / sp.cos(e.args[0]))
         name = type(e).__name__
+        known = ", ".join(k for k in KINDS if BY_NAME[k].sympy is not None)
         raise self.error(f"{e}: {name}() of the unknowns or of time cannot be recast into "
                          "quadratic form; recastable: polynomials, divisions, sqrt and powers, "
-                         "exp, log, sin, cos, tan, sinh, cosh, tanh, and the smoothed forms")
+                         f"{known}, tan, sinh, cosh, and the smoothed forms")
 
     def _argument(self, rb, natural):
         """The argument of a transcendental function as one unknown B (a linear auxiliary if
@@ -185,53 +187,53 @@ class Recaster:
         return u
 
     def _transcendental(self, kind, rb, natural, exponent=None):
-        """z = f(B) by its differential relation in tau, anchored at tau = 0 (see Auxiliary)."""
+        """z = f(B) by its differential relation in tau, anchored at tau = 0 (see Auxiliary);
+        the relation is the registered function's (anm.functions)."""
         key = ("fn", kind, exponent, sp.expand(natural))
         if key in self._cache:
             return self._cache[key]
         B = self._argument(rb, natural)
-        dB = sp.Symbol(str(B) + "'")
-        d = lambda s: sp.Symbol(str(s) + "'")  # noqa: E731
-        stem = self._stem(natural)
-        if kind == "exp":
-            z = self._new(f"exp_{stem}", sp.exp(natural), lambda s: d(s) - s * dB,
-                          "transcendental", anchor=("exp", str(B), None))
-        elif kind == "log":
-            w = self._inverse(B, self.definition(B))
-            z = self._new(f"log_{stem}", sp.log(natural), lambda s: d(s) - w * dB,
-                          "transcendental", anchor=("log", str(B), None))
-        elif kind in ("sin", "cos"):
-            # both, together: s' = c B', c' = -s B'
-            names = {k: self._fresh(f"{k}_{stem}") for k in ("sin", "cos")}
-            sym = {k: sp.Symbol(v) for k, v in names.items()}
-            for k in ("sin", "cos"):
-                self.symbols[names[k]] = sym[k]
-                self.unknowns.add(d(sym[k]))
-                self._definition[sym[k]] = getattr(sp, k)(natural)
-            rel = {"sin": d(sym["sin"]) - sym["cos"] * dB, "cos": d(sym["cos"]) + sym["sin"] * dB}
-            for k in ("sin", "cos"):
-                self.aux.append(Auxiliary(names[k], getattr(sp, k)(natural), rel[k],
-                                          "transcendental", anchor=(k, str(B), None)))
-                self._cache[("fn", k, None, sp.expand(natural))] = sym[k]
-            return sym[kind]
-        elif kind == "tanh":
-            holder = {}
-
-            def rel(s):
-                holder["z"] = s
-                return sp.Integer(0)
-            z = self._new(f"tanh_{stem}", sp.tanh(natural), rel, "transcendental",
-                          anchor=("tanh", str(B), None))
-            sq = self._product(z, z)
-            self._set_relation(z, d(z) - dB + sq * dB)
-        else:  # real power B**p: z' = p z w B' with q = z w
-            w = self._inverse(B, self.definition(B))
-            z = self._new(f"pow_{stem}", natural ** exponent, lambda s: sp.Integer(0),
-                          "transcendental", anchor=("pow", str(B), exponent))
-            q = self._product(z, w)
-            self._set_relation(z, d(z) - exponent * q * dB)
+        z = BY_NAME[kind].recast(self, B, self.derivative_symbol(B), natural, exponent)
         self._cache[key] = z
         return z
+
+    # -- the helpers an elementary function builds its relations with (anm.functions) ------
+
+    @staticmethod
+    def derivative_symbol(s) -> sp.Symbol:
+        """The rate s' (d/dtau) of an unknown or auxiliary s."""
+        return sp.Symbol(str(s) + "'")
+
+    def stem(self, e) -> str:
+        """A short readable name for an expression (for auxiliary names)."""
+        return self._stem(e)
+
+    def fresh(self, stem: str) -> str:
+        """An auxiliary name from `stem` that no unknown, parameter or auxiliary has."""
+        return self._fresh(stem)
+
+    def new_auxiliary(self, stem: str, definition, relation_of, kind, positive_root=False,
+                      anchor=None, exact_name=False) -> sp.Symbol:
+        """A new auxiliary unknown with explicit `definition` and relation ``relation_of(s)``
+        (`stem` is made fresh unless `exact_name`: then it is the name, from :meth:`fresh`)."""
+        return self._new(stem, definition, relation_of, kind, positive_root, anchor,
+                         exact_name)
+
+    def inverse(self, rb, natural) -> sp.Symbol:
+        """The auxiliary w = 1/natural (`rb`: natural in the unknowns and auxiliaries)."""
+        return self._inverse(rb, natural)
+
+    def product(self, a, b) -> sp.Symbol:
+        """The product auxiliary a*b."""
+        return self._product(a, b)
+
+    def set_relation(self, s, relation) -> None:
+        """Replace the relation of the auxiliary s."""
+        self._set_relation(s, relation)
+
+    def remember(self, key, s) -> None:
+        """Record s as the auxiliary of a cache key (e.g. the partner of a pair)."""
+        self._cache[key] = s
 
     def _set_relation(self, s, relation):
         for k, a in enumerate(self.aux):

@@ -26,6 +26,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .functions import REGISTRY
+from .functions.base import RemainderContext
 from .hbm import (HarmonicBalance, Operators, anchor_function, anchor_values,
                   relative_residual, signals, to_coefficients)
 from .linsolve import LinearSolver, dense_factor, dense_solve
@@ -217,28 +219,14 @@ def host_series(hb: HarmonicBalance, solver: LinearSolver, U0, t_prev, tolerance
 def anchor_remainder(ops: Operators, p, Bs, Fs, mask, ks, order):
     """Order-p coefficient of f(B(a)) minus its part f'(B0) B_p, from the orders below p.
 
-    Classical recurrences of the elementary functions' ODEs in the path parameter:
-    exp F' = F B';  sin/cos S' = C B', C' = -S B';  tanh F' = (1 - F^2) B';
-    log B F' = B';  pow B F' = q F B'.
+    Each registered function's recurrence (anm.functions: from its ODE in the path parameter,
+    e.g. exp F' = F B', log B F' = B') at its own rows.
     """
     if ops.anc_row.shape[0] == 0:
         return jnp.zeros(0)
     k, q = ops.anc_kind[:, None], ops.anc_p[:, None]
-    Fp = Fs[:, jnp.clip(p - ks, 0, order)]            # F_{p-j}
-    Gp = Fs[ops.anc_partner][:, jnp.clip(p - ks, 0, order)]
-    jB = ks * Bs * mask                                # j B_j, j = 1..p-1
-    # tanh: G = 1 - F^2, G_m = delta_m0 - sum_i F_i F_{m-i}, needed for m = p - j
-    conv = jnp.einsum("ai,aim->am", Fs, Fs[:, jnp.clip(ks[None, :] - ks[:, None], 0, order)]
-                      * (ks[None, :] >= ks[:, None]))
-    Gt = (ks == 0) - conv
-    Gtp = Gt[:, jnp.clip(p - ks, 0, order)]
     B0 = jnp.where(Bs[:, :1] == 0, 1.0, Bs[:, :1])
-    rem = jnp.select(
-        [k == 0, k == 2, k == 3, k == 4, k == 1],
-        [jnp.sum(jB * Fp, 1, keepdims=True) / p,
-         jnp.sum(jB * Gp, 1, keepdims=True) / p,
-         -jnp.sum(jB * Gp, 1, keepdims=True) / p,
-         jnp.sum(jB * Gtp, 1, keepdims=True) / p,
-         -jnp.sum((p - ks) * Bs * mask * Fp, 1, keepdims=True) / (p * B0)],
-        jnp.sum((q * ks - (p - ks)) * Bs * mask * Fp, 1, keepdims=True) / (p * B0))
+    c = RemainderContext(p, ks, mask, Bs, Fs, q, B0, Fs[ops.anc_partner], order, jnp)
+    rem = jnp.select([k == i for i in range(len(REGISTRY))],
+                     [fn.remainder(c) for fn in REGISTRY], 0.0)
     return rem[:, 0]

@@ -74,6 +74,14 @@ STEP_SOLVES = 20
 CONDENSED_BACKWARD_ERROR = 1e-13
 
 
+def jacobian_pattern(hb) -> "Pattern":
+    """The structural nonzeros of `hb`'s Jacobian (:class:`Pattern`), found once per balance
+    (kept in ``hb.derived``)."""
+    if "pattern" not in hb.derived:
+        hb.derived["pattern"] = Pattern(hb)
+    return hb.derived["pattern"]
+
+
 def sparse_pays(size: int, density: float, condensed: float | None = None) -> bool:
     """Whether `solver: auto` takes the sparse LU for `size` unknowns, that fraction of
     structurally nonzero Jacobian entries and, where the condensed LU applies, that fraction of

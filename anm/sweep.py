@@ -34,7 +34,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .errors import InputError
-from .system import _load_yaml, _suggest, read_yaml
+from .system import load_yaml, suggest, read_yaml
 
 STUDY_KEYS = ("name", "description", "system", "set", "grid", "runs", "output", "variable")
 MODEL_OPTIONS = ("harmonics", "fundamental", "level", "dimensionless")
@@ -64,7 +64,7 @@ def load_study(path) -> Study:
         raise err("a study is a mapping with `system` and `grid` or `runs`")
     for k in data:
         if k not in STUDY_KEYS:
-            raise err(f"unknown key {k!r}{_suggest(str(k), STUDY_KEYS)}; allowed: "
+            raise err(f"unknown key {k!r}{suggest(str(k), STUDY_KEYS)}; allowed: "
                       f"{', '.join(STUDY_KEYS)}", str(k))
     if "system" not in data:
         raise err("missing `system`: the system or train file to continue")
@@ -99,7 +99,7 @@ def load_study(path) -> Study:
     system = build_system(study, runs[0][1])   # fail early on a bad key, before any worker
     if study.variable is not None and study.variable not in system.equations:
         raise err(f"`variable` {study.variable!r} is not an unknown of the system "
-                  f"({', '.join(system.equations)}){_suggest(str(study.variable), system.equations)}",
+                  f"({', '.join(system.equations)}){suggest(str(study.variable), system.equations)}",
                   "variable")
     return study
 
@@ -120,7 +120,7 @@ def _assign(doc, dotted: str, value, source):
             k = p
             if k not in node and not last:
                 raise InputError(f"study key {dotted!r}: no {p!r} in the system file"
-                                 f"{_suggest(p, list(node))}", source=source)
+                                 f"{suggest(p, list(node))}", source=source)
         else:
             raise InputError(f"study key {dotted!r}: {'.'.join(parts[:i])} is a value, not a "
                              "mapping", source=source)
@@ -134,7 +134,7 @@ def build_system(study: Study, assignments: Mapping[str, Any]):
     """The system of one run: the study's system file with `set` and the run's values."""
     from .system import System
 
-    doc, _ = _load_yaml(study.system_text, str(study.system_path))
+    doc, _ = load_yaml(study.system_text, str(study.system_path))
     is_train = "gears" in doc and "equations" not in doc
     options = {}
     params = {}
@@ -161,7 +161,7 @@ def build_system(study: Study, assignments: Mapping[str, Any]):
             raise InputError(f"study key {unknown[0]!r} is neither a parameter of the system "
                              f"({', '.join(system.parameters)}) nor a path into its file (use "
                              "dots, e.g. meshes.0.damping)"
-                             f"{_suggest(unknown[0], list(system.parameters))}",
+                             f"{suggest(unknown[0], list(system.parameters))}",
                              source=study.source)
         system = system.replace(parameters={**system.parameters, **params})
         if system.continuation.parameter in params:
@@ -172,12 +172,12 @@ def build_system(study: Study, assignments: Mapping[str, Any]):
 
 def run_one(study: Study, name: str, assignments: Mapping[str, Any]) -> dict:
     """One run (on a worker): the branch and its stability, or the error."""
-    import anm
+    from .continuation import continuation
 
     t0 = time.perf_counter()
     try:
         system = build_system(study, assignments)
-        branch = anm.continuation(system, progress=False)
+        branch = continuation(system, progress=False)
         branch.stability()
         return {"name": name, "ok": True, "branch": branch, "wall": time.perf_counter() - t0}
     except Exception as exc:  # noqa: BLE001 - recorded, the study goes on
@@ -186,7 +186,7 @@ def run_one(study: Study, name: str, assignments: Mapping[str, Any]) -> dict:
 
 
 def _summary_row(study, name, assignments, g):
-    from .io import _read
+    from .io import read_branch
 
     row = {"run": name, "status": str(g.attrs.get("study_status", "")),
            "wall": float(g.attrs.get("wall", np.nan)), "error": str(g.attrs.get("error", ""))}
@@ -194,7 +194,7 @@ def _summary_row(study, name, assignments, g):
                 for k, v in assignments.items()})
     row["folds"], row["peak"], row["peak_at"] = "", np.nan, np.nan
     if row["status"] == "done":
-        b = _read(g, f"{study.output}#{name}")
+        b = read_branch(g, f"{study.output}#{name}")
         var = study.variable or b.variables[0]
         row["folds"] = json.dumps([round(float(f["param"]), 12) for f in b.folds()])
         pk = b.peak(var)
@@ -223,7 +223,7 @@ def run_study(study: Study, scheduler: str | None = None, workers: int = 2,
     """Run (or resume) `study`; returns {"done": [...], "failed": [...], "skipped": [...]}."""
     import h5py
 
-    from . import __version__
+    from .version import __version__
     from .io import write_branch
 
     study.output.parent.mkdir(parents=True, exist_ok=True)
@@ -324,10 +324,10 @@ def load_run(path, name: str):
     """The branch of one finished run."""
     import h5py
 
-    from .io import _read
+    from .io import read_branch
 
     with h5py.File(path, "r") as f:
         g = f[f"runs/{name}"]
         if g.attrs.get("study_status") != "done":
             raise InputError(f"run {name} failed: {g.attrs.get('error', '')}", source=str(path))
-        return _read(g, f"{path}#{name}")
+        return read_branch(g, f"{path}#{name}")

@@ -159,7 +159,7 @@ TOP_KEYS = ("name", "description", "parameters", "equations", "harmonics", "peri
             "free")
 
 
-def _finite(v) -> bool:
+def finite(v) -> bool:
     return isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(float(v))
 
 
@@ -238,7 +238,7 @@ class System:
         for p, v in self.parameters.items():
             if not isinstance(p, str) or not p.isidentifier():
                 raise err(f"parameter name {p!r} is not a valid identifier", f"parameters.{p}")
-            if not _finite(v):
+            if not finite(v):
                 raise err(f"parameter {p!r} must be a finite number, got {v!r}",
                           f"parameters.{p}")
             if p in self.equations:
@@ -270,7 +270,7 @@ class System:
                       "{parameter: omega, start: 0.5, end: 1.6}", "continuation")
         if self.continuation is not None and self.continuation.parameter not in params:
             raise err(f"continuation parameter {self.continuation.parameter!r} is not among "
-                      f"the parameters ({_names(params)}){_suggest(self.continuation.parameter, params)}",
+                      f"the parameters ({_names(params)}){suggest(self.continuation.parameter, params)}",
                       "continuation.parameter")
         if self.definitions is not None:
             if not isinstance(self.definitions, Mapping) or not all(
@@ -313,12 +313,11 @@ class System:
     @classmethod
     def from_yaml_text(cls, text: str, source: str = "<string>") -> "System":
         """Read a system from YAML text."""
-        data, lines = _load_yaml(text, source)
-        if isinstance(data, Mapping) and "gears" in data and "equations" not in data:
-            # a geartrain description (docs/gears.md): its equations are generated
-            from .gears import model, train_from_dict
-
-            return model(train_from_dict(data, source=source, text=text, lines=lines)).system
+        data, lines = load_yaml(text, source)
+        if isinstance(data, Mapping) and "equations" not in data:
+            for key, loader in LOADERS.items():
+                if key in data:      # a subsystem's description, e.g. a geartrain (`gears:`)
+                    return loader(data, source=source, text=text, lines=lines)
         return cls.from_dict(data, source=source, text=text, lines=lines)
 
     @classmethod
@@ -335,7 +334,7 @@ class System:
                       "harmonics, continuation")
         for key in data:
             if key not in TOP_KEYS:
-                raise err(f"unknown key {key!r}{_suggest(key, TOP_KEYS)}; allowed keys: "
+                raise err(f"unknown key {key!r}{suggest(key, TOP_KEYS)}; allowed keys: "
                           f"{', '.join(TOP_KEYS)}", str(key))
         for key in ("name", "equations", "parameters"):
             if key not in data:
@@ -420,6 +419,17 @@ class System:
         return self.lines.get(f"equations.{var}")
 
 
+#: Loaders of subsystem descriptions by their top-level key (a file with that key and no
+#: `equations` is theirs): loader(data, source=, text=, lines=) -> System.  Subsystems register
+#: themselves (:func:`register_loader`), e.g. anm.gears for `gears:`.
+LOADERS: dict = {}
+
+
+def register_loader(key: str, loader) -> None:
+    """Make files with the top-level `key` (and no `equations`) load through `loader`."""
+    LOADERS[key] = loader
+
+
 def read_text(path: str | Path, what: str = "system") -> str:
     """The text of an input file, with errors that name it."""
     path = Path(path)
@@ -435,7 +445,7 @@ def read_text(path: str | Path, what: str = "system") -> str:
 def read_yaml(path: str | Path, what: str = "system") -> tuple[Any, dict, str]:
     """(data, line numbers, text) of a YAML file, with errors that name it."""
     text = read_text(path, what)
-    data, lines = _load_yaml(text, str(path))
+    data, lines = load_yaml(text, str(path))
     return data, lines, text
 
 
@@ -447,7 +457,7 @@ def load_system(path: str | Path) -> System:
 def _settings_from_mapping(m: Mapping[str, Any], err) -> ContinuationSettings:
     for key in m:
         if key not in CONTINUATION_KEYS:
-            raise err(f"unknown continuation setting {key!r}{_suggest(key, CONTINUATION_KEYS)}; "
+            raise err(f"unknown continuation setting {key!r}{suggest(key, CONTINUATION_KEYS)}; "
                       f"allowed: {', '.join(sorted(CONTINUATION_KEYS))}", f"continuation.{key}")
     for key in ("parameter", "start", "end"):
         if key not in m:
@@ -467,8 +477,8 @@ def _check_guess(guess, equations, err):
     for var, val in guess.items():
         if var not in equations:
             raise err(f"`initial_guess` names {var!r}, which is not an unknown "
-                      f"({_names(equations)}){_suggest(var, equations)}", f"initial_guess.{var}")
-        if _finite(val):
+                      f"({_names(equations)}){suggest(var, equations)}", f"initial_guess.{var}")
+        if finite(val):
             continue
         if not isinstance(val, Mapping):
             raise err(f"initial guess of {var!r} must be a number or a mapping such as "
@@ -478,7 +488,7 @@ def _check_guess(guess, equations, err):
                     and not (k[0] == "s" and int(k[1:]) == 0)):
                 raise err(f"initial guess of {var!r}: {k!r} is not a coefficient name (c0, c1, "
                           "s1, c2, s2, ...)", f"initial_guess.{var}")
-            if not _finite(v):
+            if not finite(v):
                 raise err(f"initial guess of {var!r}: {k} must be a finite number",
                           f"initial_guess.{var}")
 
@@ -487,7 +497,7 @@ def _names(d) -> str:
     return ", ".join(d) if d else "none"
 
 
-def _suggest(word, candidates) -> str:
+def suggest(word, candidates) -> str:
     close = difflib.get_close_matches(str(word), [str(c) for c in candidates], n=1)
     return f" (did you mean {close[0]!r}?)" if close else ""
 
@@ -518,7 +528,7 @@ _Loader.add_implicit_resolver(
     list("-+0123456789."))
 
 
-def _load_yaml(text: str, source: str) -> tuple[Any, dict[str, int]]:
+def load_yaml(text: str, source: str) -> tuple[Any, dict[str, int]]:
     """Parse YAML safely, returning the data and the 1-based line of every mapping key path."""
     try:
         for event in yaml.parse(text, Loader=_Loader):

@@ -241,7 +241,7 @@ class SteadyState:
 
 
 @functools.lru_cache(maxsize=64)
-def _vmapped(g):
+def vmapped(g):
     """g(t, y, p) over arrays of samples, compiled once per function."""
     return jax.jit(jax.vmap(g, in_axes=(0, 0, None)))
 
@@ -253,20 +253,20 @@ PEAK_SAMPLES = 4096
 
 def _peak(samples: np.ndarray, c: np.ndarray) -> float:
     """max |x(t)| over one period, between the samples too: the peak of the trigonometric
-    interpolant c of the period's samples (``_fourier(samples, H)``, H harmonics), by Newton
-    on x'(t) = 0 with all H harmonics (anm.branch.max_abs).
+    interpolant c of the period's samples (``fourier_coefficients(samples, H)``, H harmonics),
+    by Newton on x'(t) = 0 with all H harmonics (anm.fourier.max_abs).
 
     It starts from max_abs's 16 times oversampled grid, or, above PEAK_SAMPLES samples, from
     the best sample: a time step that fine locates the peak by itself, and the oversampled
     grid of 1e5 harmonics would cost seconds per signal."""
-    from .branch import max_abs
+    from .fourier import max_abs
 
     j = int(np.argmax(np.abs(samples)))
     start = 2 * np.pi * j / samples.size if samples.size > PEAK_SAMPLES else None
     return float(max(abs(float(samples[j])), max_abs(c, start)[0]))
 
 
-def _fourier(samples: np.ndarray, H: int) -> np.ndarray:
+def fourier_coefficients(samples: np.ndarray, H: int) -> np.ndarray:
     m = samples.shape[-1]
     Y = np.fft.rfft(samples) / m
     H = min(H, (m - 1) // 2)
@@ -336,9 +336,9 @@ def steady_state(system: System | ODE, value: float | None = None, y0=None, *,
     p = o.p(**params)
     signals = {n: Y[:, i] for i, n in enumerate(o.names)}
     for name, g in o.eliminated.items():
-        signals[name] = np.asarray(_vmapped(g)(jnp.asarray(ts), jnp.asarray(Y), p))[:, 0]
+        signals[name] = np.asarray(vmapped(g)(jnp.asarray(ts), jnp.asarray(Y), p))[:, 0]
     full = (Y.shape[0] - 1) // 2
-    spectra = {n: _fourier(v, full) for n, v in signals.items()}   # every harmonic sampled
+    spectra = {n: fourier_coefficients(v, full) for n, v in signals.items()}   # every harmonic sampled
     coefficients = {n: c[:2 * min(H, full) + 1].copy() for n, c in spectra.items()}
     rms = {n: float(np.sqrt(np.mean(v**2))) for n, v in signals.items()}
     peak = {n: _peak(v, spectra[n]) for n, v in signals.items()} if peaks else {}
@@ -488,7 +488,7 @@ def compare(branch, states: Sequence[SteadyState], var: str | None = None) -> di
     that of the nearest *stable* branch point at the same parameter value (the RMS of a sampled
     period is spectrally accurate, unlike a sampled peak); the jumps of the sweep (changes of
     the peak between neighbours ten times the typical one) and the branch folds."""
-    from .stability import floquet
+    from .floquet import floquet
 
     var = var or branch.variables[0]
     rows = []

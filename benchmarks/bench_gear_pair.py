@@ -37,7 +37,7 @@ from _common import machine, time_per_step, write_section  # noqa: E402
 from anm import gears  # noqa: E402
 from anm.problem import harmonic_balance  # noqa: E402
 from anm.hbm import HarmonicBalance, jacobian_matrix  # noqa: E402
-from anm.sparse import BorderedLU, CondensedLU  # noqa: E402
+from anm.sparse import BorderedLU, CondensedLU, jacobian_pattern  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SPARSE_STEPS = 8        # steps of the sparse path timed (the first one's end to the last's)
@@ -91,7 +91,7 @@ def case(level, full_steps):
     Uf = np.asarray(b.points[k])
     tf = np.asarray(b.steps[k].derivative(0.0))
     tf = tf / np.linalg.norm(tf)
-    pattern = hbs.jacobian_pattern
+    pattern = jacobian_pattern(hbs)
     Js = pattern.matrix(hbs.ops, Uf)
     pattern.factor(Js, tf)              # chooses the condensed or the bordered LU, as a branch does
     if pattern.condense:

@@ -33,6 +33,7 @@ from anm.linsolve import SparseLU  # noqa: E402
 from anm.newton import solve_start  # noqa: E402
 from anm.problem import PeriodicProblem  # noqa: E402
 from anm.sparse import (SPARSE_LARGE_SIZE, SPARSE_MAX_DENSITY, SPARSE_MIN_SIZE,  # noqa: E402
+                        jacobian_pattern,
                         SPARSE_SMALL_DENSITY, SPARSE_CONDENSED_SHARE, BorderedLU,
                         CondensedLU)
 from bench_scaling import chain  # noqa: E402
@@ -62,12 +63,12 @@ def step_matrix(system, random_point=False):
         U, _ = solve_start(problem, SparseLU(), s.start, s.newton_tol, s.max_newton)
     # J's structural nonzeros, as anm.sparse gathers them (the dense J also holds the
     # projection's round-off, 1e-17 entries where a multiplier lacks harmonics)
-    J = hb.jacobian_pattern.matrix(hb.ops, U)
+    J = jacobian_pattern(hb).matrix(hb.ops, U)
     # the border the step uses: the unit tangent there (J t = 0), a dense row
     e = np.zeros(hb.size)
     e[-1] = 1.0
     t = np.linalg.solve(np.vstack([J.toarray(), e[None]]), e)
-    return J, t / np.linalg.norm(t), hb.jacobian_pattern
+    return J, t / np.linalg.norm(t), jacobian_pattern(hb)
 
 
 def measure(name, J, t, pattern):

@@ -29,9 +29,9 @@ def _simulate(m, duration, dt=1e-6, every=10):
 
 
 def _train(name, **changes):
-    from anm.system import _load_yaml     # YAML 1.2 numbers (2e+08 is a float)
+    from anm.system import load_yaml     # YAML 1.2 numbers (2e+08 is a float)
 
-    d, _ = _load_yaml((TRAINS / f"{name}.yaml").read_text(), name)
+    d, _ = load_yaml((TRAINS / f"{name}.yaml").read_text(), name)
     for k, v in changes.items():
         d[k] = v
     return d
@@ -42,7 +42,7 @@ def test_single_pair_ri_below_one_in_contact_and_peaks_at_impacts():
     o, t, Y = _simulate(m, 0.6)
     ri = rattle.from_states(m, o, t, Y)
     # transmission error (units of half the backlash) from the state
-    d = np.asarray(ti._vmapped(o.eliminated["d_g1_g2"])(t, Y, o.p()))[:, 0]
+    d = np.asarray(ti.vmapped(o.eliminated["d_g1_g2"])(t, Y, o.p()))[:, 0]
     T = ri.t
     a = ri.ri["g1_g2"]
     steady = (T > 0.1) & (T < 0.3)

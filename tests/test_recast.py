@@ -195,8 +195,19 @@ def test_non_smooth_functions_name_their_smoothed_form(fn, smooth):
 
 
 def test_function_that_cannot_be_recast_is_named():
-    msg = _err({"x": "x' = -atan(x)"})
-    assert "atan() of the unknowns" in msg and "cannot be recast" in msg and "recastable" in msg
+    # every function the parser reads is recastable (atan since anm.functions.atan): a sympy
+    # function without a registered relation is named by the recaster, with what can be done
+    import sympy as sp
+
+    from anm.recast import Recaster
+
+    x = sp.Symbol("x")
+    rc = Recaster({x}, set(), {"x"}, error=InputError)
+    with pytest.raises(InputError) as exc:
+        rc.recast(sp.asin(x))
+    msg = str(exc.value)
+    assert "asin() of the unknowns" in msg and "cannot be recast" in msg and "recastable" in msg
+    assert "atan" in msg and "exp" in msg
 
 
 def test_auxiliary_name_clashes():

@@ -13,7 +13,7 @@ from anm.linsolve import DenseLU, SparseLU, linear_solver
 from anm.newton import solve_start
 from anm.problem import PeriodicProblem
 from anm.series import TRACES
-from anm.sparse import BorderedLU, CondensedLU, Pattern
+from anm.sparse import BorderedLU, CondensedLU, Pattern, jacobian_pattern
 
 from conftest import SYSTEMS
 
@@ -189,7 +189,7 @@ def test_condensed_lu_solves_the_step_matrix(level, harmonics):
     # by block) against a dense solve of [J; t], for a tangent-like border and for the start
     # Newton's e_lambda
     _, hb, U0 = _pair_start(level, harmonics)
-    pattern = hb.jacobian_pattern
+    pattern = jacobian_pattern(hb)
     p = pattern.partition()
     assert p is not None and p.largest <= 16
     w = 2 * hb.H + 1
@@ -212,7 +212,7 @@ def test_condensed_lu_detects_a_singular_part_and_factor_falls_back():
     # affine in the entry) while [J; t] stays regular: the condensed solve is wrong there,
     # its backward error says so, and Pattern.factor takes the bordered LU instead
     _, hb, U0 = _pair_start()
-    pattern = hb.jacobian_pattern
+    pattern = jacobian_pattern(hb)
     p = pattern.partition()
     J = pattern.matrix(hb.ops, U0).copy()
     src = p.groups[-1][0]
@@ -251,15 +251,15 @@ def test_sparse_step_is_the_dense_step(condense):
 
     system, hb, U0 = _pair_start()
     s = system.continuation
-    hb.jacobian_pattern.condense = condense
-    hb.jacobian_pattern.factorisations.update(condensed=0, bordered=0)
+    jacobian_pattern(hb).condense = condense
+    jacobian_pattern(hb).factorisations.update(condensed=0, bordered=0)
     t = np.zeros(hb.size)
     t[-1] = 1.0
     series, a, ok, res, _, _ = host_series(hb, SparseLU(), U0, t, s.tolerance, s.max_step,
                                            s.order)
     ref, a_ref, *_ = anm_series(hb.ops, jnp.asarray(U0), jnp.asarray(t), s.tolerance,
                                 s.max_step, order=s.order)
-    assert hb.jacobian_pattern.factorisations["condensed" if condense else "bordered"] == 1
+    assert jacobian_pattern(hb).factorisations["condensed" if condense else "bordered"] == 1
     ref = np.asarray(ref)
     assert ok and float(a) == pytest.approx(float(a_ref), rel=1e-8)
     err = np.abs(series - ref).max(axis=1) / np.abs(ref).max(axis=1)

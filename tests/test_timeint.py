@@ -184,6 +184,6 @@ def test_peak_of_a_sampled_period_between_the_samples(m):
     h = fine[1] - fine[0]
     best = minimize_scalar(lambda t: -abs(x(t)), bounds=(fine[k] - h, fine[k] + h),
                            method="bounded", options={"xatol": 1e-13})
-    peak = ti._peak(samples, ti._fourier(samples, (m - 1) // 2))
+    peak = ti._peak(samples, ti.fourier_coefficients(samples, (m - 1) // 2))
     assert peak == pytest.approx(abs(x(best.x)), rel=1e-12)
     assert peak > np.max(np.abs(samples))              # the peak lies between two samples

@@ -105,14 +105,14 @@ def from_states(gm, o, t, Y, threshold: float = 0.05, exact: bool = True) -> Rat
     states Y of the ODE `o`, e.g. ``gm.ode()``)."""
     import jax.numpy as jnp
 
-    from ..timeint import _vmapped
+    from ..timeint import vmapped
     from .exact import forcing
 
     names = o.names
     pos = [names.index(c) for c in gm.reduced]
     vel = [names.index("v_" + c) for c in gm.reduced]
     p = o.p()
-    dY = np.asarray(_vmapped(o.f)(jnp.asarray(t), jnp.asarray(Y), p))   # compiled once per ODE
+    dY = np.asarray(vmapped(o.f)(jnp.asarray(t), jnp.asarray(Y), p))   # compiled once per ODE
     SB = gm.S[:, None] * gm.B
     wr = gm.omega_r
     q = SB @ Y[:, pos].T
@@ -176,10 +176,10 @@ def save(path, gm, ri: RattleIndex, te: dict, settings: dict) -> None:
 
     import h5py
 
-    from ..io import _header
+    from ..writer import header
 
     with h5py.File(path, "w") as f:
-        a = _header(f, "anm-rattle-1", gm.equations)
+        a = header(f, "anm-rattle-1", gm.equations)
         a["train"] = gm.train.text or ""
         a["settings"] = json.dumps(settings)
         f["t"] = ri.t

@@ -21,7 +21,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import InputError
-from ..system import System, _finite, _suggest, read_yaml
+from ..system import System, finite, suggest, read_yaml
 
 GROUND = "motor"          # the far end of a link to the frame (an ideal motor, possibly moving)
 LEVELS = ("torsional", "lateral", "planar")
@@ -238,7 +238,7 @@ class _Reader:
             raise self.error(f"`{key}` must be a mapping", key)
         for k in d:
             if k not in allowed:
-                raise self.error(f"unknown key {k!r} in `{key}`{_suggest(str(k), allowed)}; "
+                raise self.error(f"unknown key {k!r} in `{key}`{suggest(str(k), allowed)}; "
                                  f"allowed: {', '.join(allowed)}", f"{key}.{k}")
         return d
 
@@ -248,7 +248,7 @@ class _Reader:
                 raise self.error(f"`{key}` needs `{k}`", key)
             return default
         v = d[k]
-        if not _finite(v):
+        if not finite(v):
             raise self.error(f"`{key}.{k}` must be a finite number, got {v!r}", f"{key}.{k}")
         v = float(v)
         if positive and v <= 0:
@@ -278,7 +278,7 @@ def train_from_dict(data: Mapping[str, Any], *, source: str | None = None, text:
     level = data.get("model", "torsional")
     if level not in LEVELS:
         raise r.error(f"`model` must be one of {', '.join(LEVELS)}, got {level!r}"
-                      f"{_suggest(str(level), LEVELS)}", "model")
+                      f"{suggest(str(level), LEVELS)}", "model")
     if not isinstance(data["meshes"], list) or not data["meshes"]:
         raise r.error("`meshes` must be a non-empty list of meshes", "meshes")
     meshes = tuple(_mesh(r, m, i, gears) for i, m in enumerate(data["meshes"]))
@@ -292,12 +292,12 @@ def train_from_dict(data: Mapping[str, Any], *, source: str | None = None, text:
     speed_gear = speed.get("gear", next(iter(gears)))
     if speed_gear not in gears:
         raise r.error(f"`speed.gear` names {speed_gear!r}, which is not a gear "
-                      f"({', '.join(gears)}){_suggest(str(speed_gear), gears)}", "speed.gear")
+                      f"({', '.join(gears)}){suggest(str(speed_gear), gears)}", "speed.gear")
     rpm = speed.get("rpm", [1000, 3000])
-    if not (isinstance(rpm, list) and len(rpm) == 2 and all(_finite(v) and v > 0 for v in rpm)):
+    if not (isinstance(rpm, list) and len(rpm) == 2 and all(finite(v) and v > 0 for v in rpm)):
         raise r.error("`speed.rpm` must be [start, end], two positive speeds in rpm", "speed.rpm")
     for k, kind in (("harmonics", int), ("dimensionless", bool), ("smoothing", float)):
-        if k in data and not (isinstance(data[k], kind) or (kind is float and _finite(data[k]))):
+        if k in data and not (isinstance(data[k], kind) or (kind is float and finite(data[k]))):
             raise r.error(f"`{k}` must be {'an integer' if kind is int else kind.__name__}", k)
     if "harmonics" in data and (isinstance(data["harmonics"], bool) or data["harmonics"] < 1):
         raise r.error("`harmonics` must be a positive integer", "harmonics")
@@ -368,7 +368,7 @@ def _table1d(r, t, key):
     x = t.get("displacement")
     k = t.get("stiffness")
     if not (isinstance(x, list) and isinstance(k, list) and len(x) == len(k) >= 2
-            and all(_finite(v) for v in x + k)):
+            and all(finite(v) for v in x + k)):
         raise r.error("a bearing table needs lists `displacement` and `stiffness` of equal "
                       "length (>= 2)", key)
     if np.any(np.diff(x) <= 0) or min(k) <= 0:
@@ -383,7 +383,7 @@ def _gear_ref(r, name, gears, key, allow_ground=False):
     if name not in gears:
         extra = f" or {GROUND!r}" if allow_ground else ""
         raise r.error(f"{key} names {name!r}, which is not a gear ({', '.join(gears)}{extra})"
-                      f"{_suggest(str(name), list(gears))}", key)
+                      f"{suggest(str(name), list(gears))}", key)
     return name
 
 
@@ -424,7 +424,7 @@ def _mesh(r: _Reader, m, i, gears) -> Mesh:
         cs = []
         for k in ("cos", "sin"):
             v = f.get(k, [])
-            if not (isinstance(v, list) and all(_finite(x) for x in v)):
+            if not (isinstance(v, list) and all(finite(x) for x in v)):
                 raise r.error(f"{key}.stiffness.fourier.{k} must be a list of amplitudes [N/m]",
                               f"{key}.stiffness.fourier")
             cs.append([float(x) / mean for x in v])
@@ -491,14 +491,14 @@ def _mesh_table(r, t, g1: Gear, terms, key):
     else:
         r.mapping(t, key, ("angle", "stiffness"))
         values, angles = t.get("stiffness"), t.get("angle")
-    if not (isinstance(values, list) and len(values) >= 3 and all(_finite(v) and v > 0
+    if not (isinstance(values, list) and len(values) >= 3 and all(finite(v) and v > 0
                                                                     for v in values)):
         raise r.error("a mesh stiffness table needs at least 3 positive values [N/m]", key)
     values = np.asarray(values, dtype=float)
     if angles is not None:
         period = 360.0 / g1.teeth
         if not (isinstance(angles, list) and len(angles) == len(values)
-                and all(_finite(a) for a in angles)) or np.any(np.diff(angles) <= 0):
+                and all(finite(a) for a in angles)) or np.any(np.diff(angles) <= 0):
             raise r.error("mesh table: `angle` must be increasing angles [deg] of the driving "
                           "gear, as many as stiffness values", key)
         angles = np.asarray(angles, dtype=float)
@@ -526,7 +526,7 @@ def _load_table(r, t, g1, key):
         raise r.error("a load table needs `transmission_error` [m] (n values), `angle` [deg] "
                       "(m values over one mesh period) and `stiffness` [N/m] (n rows of m)", key)
     flat = te + ang + [v for row in k for v in row]
-    if not all(_finite(v) for v in flat) or min(v for row in k for v in row) <= 0 \
+    if not all(finite(v) for v in flat) or min(v for row in k for v in row) <= 0 \
             or np.any(np.diff(te) <= 0) or np.any(np.diff(ang) <= 0) or len(te) < 2:
         raise r.error("load table: values must be numbers, `transmission_error` (>= 2 values, "
                       "the compression of the loaded flank) and `angle` increasing, stiffness "
@@ -588,7 +588,7 @@ def _torques(r, d, gears) -> tuple[Torque, ...]:
     for g, t in d.items():
         key = f"torques.{g}"
         _gear_ref(r, g, gears, key)
-        if _finite(t):
+        if finite(t):
             t = {"mean": t}
         r.mapping(t, key, TORQUE_KEYS)
         tq = Torque(gear=g, mean=r.number(t, "mean", key, 0.0),

@@ -1,0 +1,136 @@
+"""The Fourier layout of one period and what is computed on it (pure numpy).
+
+An unknown's coefficients are ``[c0, c1, s1, ..., cH, sH]``: ``x(tau) = c0 + sum_k ck cos(k tau)
++ sk sin(k tau)`` (:func:`slot_harmonics`: the harmonic of each slot); a vector of unknowns
+stacks them, the continuation parameter last.  :func:`synthesize` samples series (by one
+inverse FFT on a uniform grid), :func:`max_abs` and :func:`max_value` find their extrema to
+round-off, :func:`scatter` places a harmonic lattice's entries in the full layout.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def slot_harmonics(H: int) -> np.ndarray:
+    """The harmonic of each coefficient of the layout [c0, c1, s1, ..., cH, sH]."""
+    return np.r_[0, np.repeat(np.arange(1, H + 1), 2)]
+
+
+def scatter(x, slots: np.ndarray | None, size: int) -> np.ndarray:
+    """Entries `x` (last axis) placed at `slots` of vectors of `size` zeros (x itself when
+    `slots` is None): a harmonic-lattice vector in the full layout."""
+    if slots is None:
+        return x
+    x = np.asarray(x)
+    out = np.zeros(x.shape[:-1] + (size,))
+    out[..., slots] = x
+    return out
+
+
+def _period_grid(tau: np.ndarray) -> bool:
+    """Whether the phases are m uniform samples of one period, tau_0 + 2 pi j / m (to the
+    rounding of phases computed as omega t)."""
+    m = tau.size
+    ideal = tau[0] + (2 * np.pi / m) * np.arange(m)
+    return bool(np.max(np.abs(tau - ideal)) <= 1e-13 * max(1.0, float(np.max(np.abs(tau)))))
+
+
+def _synthesize_grid(X: np.ndarray, tau0: float, m: int, deriv: int) -> np.ndarray:
+    """:func:`synthesize` at tau_0 + 2 pi j / m, j < m (m >= 2H + 1), by one inverse FFT."""
+    H = (X.shape[-1] - 1) // 2
+    k = np.arange(1, H + 1)
+    # x(tau_0 + s) = sum Re[(c_k - i s_k) e^{i k tau_0} (i k)^deriv e^{i k s}] (+ c_0)
+    spec = np.zeros(X.shape[:-1] + (m // 2 + 1,), dtype=complex)
+    spec[..., 1:H + 1] = ((X[..., 1::2] - 1j * X[..., 2::2]) * np.exp(1j * k * tau0)
+                          * (1j * k) ** deriv * (m / 2))
+    if deriv == 0:
+        spec[..., 0] = X[..., 0] * m
+    return np.fft.irfft(spec, n=m, axis=-1)
+
+
+def synthesize(X: np.ndarray, tau: np.ndarray, deriv: int = 0) -> np.ndarray:
+    """Values (or `deriv`-th tau-derivatives) of Fourier series ``X[..., 2H+1]`` at phases `tau`.
+
+    Returns an array of shape ``X.shape[:-1] + tau.shape``.  Phases that sample one period
+    uniformly (at least 2H + 1 and 64 of them) are done by one inverse FFT, the others term by
+    term.
+    """
+    X = np.asarray(X, dtype=float)
+    H = (X.shape[-1] - 1) // 2
+    tau = np.asarray(tau, dtype=float)
+    if tau.ndim == 1 and tau.size >= max(64, 2 * H + 1) and _period_grid(tau):
+        return _synthesize_grid(X, tau[0], tau.size, deriv)
+    k = np.arange(1, H + 1)
+    ang = np.multiply.outer(tau, k)       # (..tau, H)
+    c, s = X[..., 1::2], X[..., 2::2]
+    # d^j/dtau^j of cos(k tau) = k^j cos(k tau + j pi/2)
+    kj = k ** deriv
+    shift = deriv * np.pi / 2
+    cos_part = np.cos(ang + shift) * kj
+    sin_part = np.sin(ang + shift) * kj
+    out = np.einsum("...h,th->...t", c, cos_part.reshape(-1, H)) + \
+        np.einsum("...h,th->...t", s, sin_part.reshape(-1, H))
+    out = out.reshape(X.shape[:-1] + np.shape(tau))
+    if deriv == 0:
+        out = out + X[..., :1].reshape(X.shape[:-1] + (1,) * np.ndim(tau))
+    return out
+
+
+def _rows(X, t, deriv):
+    """Row p of X evaluated at its own phase t[p] (deriv-th derivative)."""
+    H = (X.shape[-1] - 1) // 2
+    k = np.arange(1, H + 1)
+    ang = t[:, None] * k + deriv * np.pi / 2
+    val = np.sum((X[:, 1::2] * np.cos(ang) + X[:, 2::2] * np.sin(ang)) * k ** deriv, axis=1)
+    return val + (X[:, 0] if deriv == 0 else 0.0)
+
+
+def max_abs(X: np.ndarray, start=None) -> np.ndarray:
+    """max over one period of |x(tau)| for Fourier series ``X[..., 2H+1]``, accurate to round-off
+    (dense sampling, then Newton on x'(tau) = 0 from the best sample).  `start`: the phases to
+    refine from instead (one per series), where the caller already has dense samples."""
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    H = (X.shape[-1] - 1) // 2
+    if start is None:
+        m = max(64, 16 * H)
+        tau = 2 * np.pi * np.arange(m) / m
+        # samples by a zero-padded inverse FFT: O(m log m) time and O(m) memory per series
+        vals = _synthesize_grid(X, 0.0, m, 0)
+        j = np.argmax(np.abs(vals), axis=-1)
+        t = tau[j]
+        best = np.abs(np.take_along_axis(vals, j[..., None], -1)[..., 0])
+    else:
+        t = np.broadcast_to(np.asarray(start, dtype=float), X.shape[:-1]).copy()
+        best = np.abs(_rows(X, t, 0))
+    for _ in range(8):
+        d2 = _rows(X, t, 2)
+        ok = np.abs(d2) > 1e-300
+        dt = np.where(ok, _rows(X, t, 1) / np.where(ok, d2, 1.0), 0.0)
+        t = t - dt
+        if np.all(np.abs(dt) <= 1e-15):            # converged (quadratically) to round-off
+            break
+    refined = np.abs(_rows(X, t, 0))
+    return np.maximum(best, refined)
+
+
+def max_value(X: np.ndarray) -> np.ndarray:
+    """max over one period of x(tau) (signed; ``-max_value(-X)`` is the minimum) for Fourier
+    series ``X[..., 2H+1]``, accurate to round-off as :func:`max_abs` (dense samples by an
+    inverse FFT, then Newton on x'(tau) = 0 from the best one)."""
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    H = (X.shape[-1] - 1) // 2
+    m = max(64, 16 * H)
+    tau = 2 * np.pi * np.arange(m) / m
+    vals = _synthesize_grid(X, 0.0, m, 0)
+    j = np.argmax(vals, axis=-1)
+    t = tau[j]
+    best = np.take_along_axis(vals, j[..., None], -1)[..., 0]
+    for _ in range(8):
+        d2 = _rows(X, t, 2)
+        ok = np.abs(d2) > 1e-300
+        dt = np.where(ok, _rows(X, t, 1) / np.where(ok, d2, 1.0), 0.0)
+        t = t - dt
+        if np.all(np.abs(dt) <= 1e-15):
+            break
+    return np.maximum(best, _rows(X, t, 0))

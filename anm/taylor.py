@@ -1,0 +1,74 @@
+"""A step of the branch as a Taylor series in the path parameter (pure numpy).
+
+``U(a) = sum_p series[p] a**p`` for ``0 <= a <= length``: :class:`Step` holds one ANM step
+(:mod:`anm.series` computes it), :func:`horner` evaluates a series, :func:`series_derivative`
+differentiates one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .fourier import scatter
+
+
+def horner(series: np.ndarray, a):
+    """Evaluate ``sum_p series[p] a**p`` (a scalar or an array of path parameters)."""
+    a = np.asarray(a, dtype=float)
+    out = np.zeros(a.shape + series.shape[1:])
+    for c in series[::-1]:
+        out = out * a[..., None] + c
+    return out
+
+
+def series_derivative(series: np.ndarray) -> np.ndarray:
+    """Coefficients of d/da of a Taylor series."""
+    p = np.arange(1, series.shape[0])
+    return series[1:] * p[:, None]
+
+
+@dataclasses.dataclass
+class Step:
+    """One ANM step: ``U(a) = sum_p series[p] a**p`` for ``0 <= a <= length``.
+
+    `s0` is the arclength of the step start along the branch, `corrected` whether its end point
+    needed a Newton correction, `residual` the residual norm of the series at its end (before any
+    correction), `U_end` the (corrected) end point from which the next step starts.
+
+    On a harmonic lattice (:func:`anm.hbm.lattice`) `series` holds only the solved entries and
+    `slots` their positions in the full vector of `full_size` (the others are exactly zero);
+    :meth:`evaluate`, :meth:`derivative`, :attr:`U0` and `U_end` are full vectors either way.
+    """
+
+    series: np.ndarray
+    length: float
+    s0: float
+    corrected: bool
+    residual: float
+    U_end: np.ndarray
+    slots: np.ndarray | None = None
+    full_size: int = 0
+
+    def expand(self, x) -> np.ndarray:
+        """Entries of the solved vector(s) as full vectors (identity without `slots`)."""
+        return scatter(x, self.slots, self.full_size)
+
+    @property
+    def full_series(self) -> np.ndarray:
+        return self.expand(self.series)
+
+    @property
+    def U0(self) -> np.ndarray:
+        return self.expand(self.series[0])
+
+    @property
+    def order(self) -> int:
+        return self.series.shape[0] - 1
+
+    def evaluate(self, a):
+        return self.expand(horner(self.series, a))
+
+    def derivative(self, a):
+        return self.expand(horner(series_derivative(self.series), a))

@@ -1,0 +1,133 @@
+"""Writing branches to HDF5 files that explain themselves (layout: ``docs/hdf5.md``).
+
+The writer reads a branch through its public fields only, so it sits below :mod:`anm.branch`
+(whose :meth:`~anm.Branch.save` calls it); reading files back into branches is
+:mod:`anm.io`'s.  Files are written to ``<name>.part`` and renamed when complete.
+
+Format 2 added the Floquet exponents, period and selection quality, and the special points'
+step, name, interval and test values, and the located events; format 1 files read unchanged.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import platform
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .version import __version__
+
+FORMAT = "anm-branch"
+FORMAT_VERSION = 2
+LAYOUT = ("U = [coefficients of each unknown in the order of `variables`, then the continuation "
+          "parameter]; coefficients of one unknown: [c0, c1, s1, ..., cH, sH] with "
+          "x(t) = c0 + sum_k ck cos(k tau) + sk sin(k tau), tau = omega t / period")
+
+
+def paths(path):
+    """The target path and the temporary one written first (renamed when complete)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path, path.with_name(path.name + ".part")
+
+
+def header(f, fmt: str, system):
+    """Attributes every anm file carries: format, versions, time, machine, system name."""
+    a = f.attrs
+    a["format"] = fmt
+    a["anm_version"] = __version__
+    a["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
+    a["machine"] = f"{platform.node()} {platform.machine()} {platform.python_version()}"
+    a["system_name"] = system.name
+    return a
+
+
+def save(branch, path, settings: dict | None = None) -> None:
+    """Write `branch` to `path` (overwritten).  `settings`: extra run options to record."""
+
+    system = branch.system
+    run = {"harmonics": branch.H, "period": system.period}
+    if system.continuation is not None:
+        run["continuation"] = system.continuation.to_dict()
+    run.update(settings or {})
+    path, tmp = paths(path)
+    with h5py.File(tmp, "w") as f:
+        write_branch(f, branch, run)
+    tmp.replace(path)
+
+
+def write_branch(f, branch, run: dict) -> None:
+    """Write `branch` into an open HDF5 file or group `f` (the layout of :func:`save`)."""
+    system = branch.system
+    a = header(f, FORMAT, system)
+    a["format_version"] = FORMAT_VERSION
+    a["description"] = system.description or ""
+    a["parameter"] = branch.parameter
+    a["harmonics"] = branch.H
+    a["stride"] = branch.stride
+    a["period"] = system.period
+    a["variables"] = json.dumps(list(branch.variables))
+    a["layout"] = LAYOUT
+    a["status"] = str(branch.status)
+    a["message"] = branch.message
+    f.create_dataset("system_yaml", data=system.text or "")
+    f.create_dataset("settings_json", data=json.dumps(run, indent=1))
+    st = f.create_group("stats")
+    for k, v in branch.stats.items():
+        st.attrs[k] = v
+    g = f.create_group("points")
+    g.create_dataset("U", data=branch.points)
+    g.create_dataset("param", data=branch.param)
+    g.create_dataset("omega", data=branch.omega)
+    g.create_dataset("s", data=branch.s)
+    g = f.create_group("steps")
+    if branch.steps:
+        # on a harmonic lattice only the solved entries (positions: `slots`; the rest is zero)
+        g.create_dataset("series", data=np.stack([s.series for s in branch.steps]),
+                         compression="gzip")
+        if branch.steps[0].slots is not None:
+            g.create_dataset("slots", data=branch.steps[0].slots)
+    g.create_dataset("length", data=np.array([s.length for s in branch.steps], dtype=float))
+    g.create_dataset("s0", data=np.array([s.s0 for s in branch.steps], dtype=float))
+    g.create_dataset("corrected", data=np.array([s.corrected for s in branch.steps], dtype=bool))
+    g.create_dataset("residual", data=np.array([s.residual for s in branch.steps], dtype=float))
+    if branch.has_stability():
+        g = f["points"]
+        fl = branch.floquet
+        g.create_dataset("stable", data=branch.stable)
+        g.create_dataset("multipliers", data=branch.multipliers)
+        g.create_dataset("n_unstable", data=np.sum(np.abs(branch.multipliers) > 1 + 1e-7,
+                                                   axis=1))
+        g.create_dataset("exponents", data=np.array([q.exponents for q in fl]))
+        g.create_dataset("floquet_period", data=np.array([q.period for q in fl], dtype=float))
+        g.create_dataset("clean", data=np.array([bool(q.clean) for q in fl]))
+    # the special-point analysis where it was made (folds with multipliers, period doublings,
+    # Neimark-Sacker, branch points: attribute complete = 1), else the located events
+    complete = branch.special is not None
+    special = branch.special if complete else (branch.located_events() if branch.steps else [])
+    _write_points(f.create_group("special_points"), special, branch.points.shape[1], complete)
+    if branch.steps:
+        _write_points(f.create_group("events"), branch.located_events(),
+                      branch.points.shape[1], False)
+
+
+def _write_points(g, special, size: int, complete: bool) -> None:
+    """Special points (anm.events.SpecialPoint) as columns of group `g`."""
+    g.attrs["complete"] = int(complete)
+    g.create_dataset("kind", data=[str(p.kind) for p in special], dtype=h5py.string_dtype())
+    g.create_dataset("name", data=[p.name for p in special], dtype=h5py.string_dtype())
+    g.create_dataset("step", data=np.array([p.step for p in special], dtype=np.int64))
+    g.create_dataset("param", data=np.array([p.param for p in special], dtype=float))
+    g.create_dataset("s", data=np.array([p.s for p in special], dtype=float))
+    g.create_dataset("interval", data=np.array([p.interval for p in special],
+                                               dtype=float).reshape(len(special), 2))
+    g.create_dataset("test_value", data=np.array([p.test for p in special], dtype=float))
+    g.create_dataset("omega", data=np.array([p.omega for p in special], dtype=float))
+    g.create_dataset("U", data=np.array([p.U for p in special], dtype=float).reshape(
+        len(special), size))
+    g.create_dataset("test", data=[p.label for p in special], dtype=h5py.string_dtype())
+    if special and all(p.multipliers is not None for p in special):
+        g.create_dataset("multipliers", data=np.array([p.multipliers for p in special]))
