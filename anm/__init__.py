@@ -23,7 +23,7 @@ from .hbm import HarmonicBalance  # noqa: E402
 from .io import load  # noqa: E402
 from .iterate import Continuation, steps  # noqa: E402
 from .linsolve import DenseLU, LinearSolver, SparseLU  # noqa: E402
-from .options import ANM, Options  # noqa: E402
+from .options import ANM, PALC, Options  # noqa: E402
 from .problem import PeriodicProblem  # noqa: E402
 from .quadratic import QuadraticSystem, build  # noqa: E402
 from .status import Status  # noqa: E402
@@ -34,6 +34,6 @@ from . import gears  # noqa: E402,F401  (registers the `gears:` system files)
 
 __all__ = ["ANM", "AnmError", "Branch", "Continuation", "ContinuationSettings",
            "ConvergenceError", "DenseLU", "Event", "Fold", "HarmonicBalance", "InputError",
-           "Kind", "LinearSolver", "Options", "PeriodicProblem", "Point", "QuadraticSystem",
+           "Kind", "LinearSolver", "Options", "PALC", "PeriodicProblem", "Point", "QuadraticSystem",
            "SparseLU", "SpecialPoint", "Status", "Step", "System", "build", "continuation",
            "load", "load_system", "periodic_solution", "steps", "__version__"]

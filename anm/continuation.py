@@ -39,7 +39,8 @@ def problem_of(system: System, U_start=None, stride: int | None = None) -> Perio
 
 def continuation(system: System, *, progress: bool = False,
                  callback: Callable[[Step], None] | None = None, U_start=None,
-                 stride: int | None = None, events=(), **overrides) -> Branch:
+                 stride: int | None = None, events=(), algorithm=None,
+                 **overrides) -> Branch:
     """Continue the periodic solutions of `system` over its continuation range.
 
     Parameters
@@ -54,6 +55,8 @@ def continuation(system: System, *, progress: bool = False,
         either way.
     events: user events (:class:`anm.events.Event`) located on the series besides the folds;
         found in ``branch.events``.
+    algorithm: the algorithm instead of the settings' ANM (e.g. ``anm.PALC(ds_max=0.1)``,
+        the Newton predictor-corrector).
     overrides: ``harmonics=`` and any field of :class:`ContinuationSettings`
         (``parameter, start, end, order, tolerance, max_steps, lattice, linear_solver, ...``).
 
@@ -76,8 +79,8 @@ def continuation(system: System, *, progress: bool = False,
                       "unknown with a phase condition); this continuation follows the solution "
                       "the start point converges to (typically an equilibrium)",
                       stacklevel=2)
-    run = Continuation(problem, settings.algorithm, settings.options, U_start=U_start,
-                       events=events)
+    run = Continuation(problem, settings.algorithm if algorithm is None else algorithm,
+                       settings.options, U_start=U_start, events=events)
     bar = _progress_bar(progress)
     try:
         for step in run:

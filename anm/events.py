@@ -78,6 +78,10 @@ class SpecialPoint:
         if not self.label:
             self.label = f"{self.name} test = 0"
 
+    def __repr__(self) -> str:
+        what = self.name if self.kind is Kind.USER else self.kind.value
+        return f"SpecialPoint({what!r}, param={self.param:.10g}, step={self.step}, s={self.s:.6g})"
+
     def __getitem__(self, key):
         try:
             return getattr(self, key)

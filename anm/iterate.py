@@ -38,7 +38,7 @@ from .branch import Branch, Step, horner, series_derivative
 from .events import Event, Fold, locate_events
 from .linsolve import linear_solver
 from .newton import correct, relative_residual_jit, solve_start
-from .options import ANM, Options
+from .options import ANM, PALC, Options
 from .problem import PeriodicProblem
 from .series import anm_steps, host_series
 from .status import Status
@@ -113,6 +113,7 @@ class Continuation:
         self._s0 = 0.0
         self._starts = np.empty((64, hb.size))
         self._capacity = max(1, min(32, 2 ** 17 // ((self.algorithm.order + 1) * hb.size)))
+        self._ds = getattr(self.algorithm, "ds", None)
         self._buffer: list = []
         self._pending = None
         self._speculative = None
@@ -175,11 +176,44 @@ class Continuation:
 
     def _launch(self, U, t, n):
         alg, hb = self.algorithm, self.problem.hb
+        if isinstance(alg, PALC):
+            return self._predict_correct(U, t)
         if not self.solver.compiled:        # one step, on the host, in the kernel's layout
             step = host_series(hb, self.solver, U, t, alg.tolerance, alg.max_step, alg.order)
             return (1, False, step[4], step[5], *(np.asarray(v)[None] for v in step))
         return anm_steps(hb.ops, U, t, alg.tolerance, alg.max_step, alg.residual_tol,
                          self.lo, self.hi, n, order=alg.order, capacity=self._capacity)
+
+    def _predict_correct(self, U, t):
+        """One step of the predictor-corrector (PALC) as a one-step batch: the Hermite cubic
+        between U and the corrected end as its series."""
+        alg, hb = self.algorithm, self.problem.hb
+        U, t = np.asarray(U, dtype=float), np.asarray(t, dtype=float)
+        ds = self._ds
+        while True:
+            V, it, res = correct(hb, self.solver, U + ds * t, t, alg.tol, alg.max_iter)
+            res, it = float(res), int(it)
+            if np.isfinite(res) and res <= alg.tol:
+                break
+            ds /= 2
+            if ds < self.options.min_step:     # no corrected end: the driver's correction
+                series = np.stack([U, t, 0 * t, 0 * t])    # fails too, and says so
+                return (1, False, U + ds * t, t, series[None], np.array([ds]),
+                        np.array([True]), np.array([np.inf]), (U + ds * t)[None], t[None])
+        V = np.asarray(V)
+        e = np.zeros(hb.size)
+        e[-1] = 1.0
+        t1 = self.solver.factor(hb, V, t).solve(e)
+        t1 = t1 / np.linalg.norm(t1)
+        # Hermite cubic in a = t . (U(a) - U): U(0) = U, U'(0) = t, U(ds) = V, U'(ds) = t1/(t.t1)
+        m0, m1 = t, t1 / (t @ t1)
+        c2 = (3 * (V - U) / ds - 2 * m0 - m1) / ds
+        c3 = (2 * (U - V) / ds + m0 + m1) / ds ** 2
+        series = np.stack([U, m0, c2, c3])
+        self._ds = min(ds * 1.5, alg.ds_max) if it <= 2 else ds / 1.5 if it >= 5 else ds
+        return (1, False, V, t1, series[None], np.array([ds]), np.array([True]),
+                np.array([float(relative_residual_jit(hb.ops, jnp.asarray(V)))]), V[None],
+                t1[None])
 
     def _refill(self):
         """The next batch of kernel steps into the buffer (launching the call after it)."""

@@ -25,6 +25,7 @@ Rules for implementers (a new solver is a subclass with these):
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.scipy.linalg import lu_factor, lu_solve
@@ -44,6 +45,10 @@ def dense_factor(ops, U, border):
 def dense_solve(lu, b):
     """Solve with a :func:`dense_factor` factorisation (traceable)."""
     return lu_solve(lu, b)
+
+
+_dense_factor = jax.jit(dense_factor)
+_dense_solve = jax.jit(dense_solve)
 
 
 class LinearSolver:
@@ -79,7 +84,7 @@ class _DenseFactorisation:
         self.lu = lu
 
     def solve(self, b) -> np.ndarray:
-        return np.asarray(dense_solve(self.lu, jnp.asarray(b)))
+        return np.asarray(_dense_solve(self.lu, jnp.asarray(b)))
 
 
 class DenseLU(LinearSolver):
@@ -91,7 +96,7 @@ class DenseLU(LinearSolver):
     MAX_SIZE = 12000
 
     def factor(self, hb: HarmonicBalance, U, border):
-        return _DenseFactorisation(dense_factor(hb.ops, jnp.asarray(U), jnp.asarray(border)))
+        return _DenseFactorisation(_dense_factor(hb.ops, jnp.asarray(U), jnp.asarray(border)))
 
     def check(self, hb: HarmonicBalance) -> None:
         if hb.size > self.MAX_SIZE:

@@ -91,6 +91,46 @@ class ANM:
 
 
 @dataclasses.dataclass(frozen=True)
+class PALC:
+    """Newton pseudo-arclength continuation, the predictor-corrector of AUTO, MatCont and
+    NLvib: a tangent predictor of length ds, Newton on [R(U) = 0, t . (U - U_pred) = 0], the
+    step adapted to Newton's iteration count (x 1.5 at <= 2 iterations, / 1.5 at >= 5, / 2 where
+    Newton fails); between its points the branch is the cubic Hermite interpolant of the ends
+    and their tangents (the folds and events are located on it).
+
+    ds: the first step; ds_max: the largest; tol: Newton's relative residual; max_iter: Newton
+    iterations per step; linear_solver: as for :class:`ANM`.
+    """
+
+    ds: float = 0.05
+    ds_max: float = 0.5
+    tol: float = 1e-9
+    max_iter: int = 8
+    linear_solver: object = "auto"
+
+    #: the Hermite interpolant's degree (the order of its steps' series)
+    order = 3
+    #: a step end is a Newton solution: corrected only at the range boundary's cut
+    residual_tol = 1e-7
+
+    def __post_init__(self):
+        _coerce(self, floats=("ds", "ds_max", "tol"), ints=("max_iter",))
+        solver_ok = self.linear_solver in LINEAR_SOLVERS if isinstance(self.linear_solver, str) \
+            else hasattr(self.linear_solver, "factor")
+        _check([
+            (_finite(self.ds) and self.ds > 0, f"`ds` must be a positive number, got {self.ds!r}"),
+            (_finite(self.ds_max) and self.ds_max >= self.ds,
+             f"`ds_max` must be a number >= ds = {self.ds!r}, got {self.ds_max!r}"),
+            (_finite(self.tol) and 0 < self.tol < 1,
+             f"`tol` must be a number in (0, 1), got {self.tol!r}"),
+            (_is_int(self.max_iter) and self.max_iter >= 1,
+             f"`max_iter` must be a positive integer, got {self.max_iter!r}"),
+            (solver_ok, f"`linear_solver` must be one of {', '.join(LINEAR_SOLVERS)} or an "
+                        f"anm.linsolve.LinearSolver, got {self.linear_solver!r}"),
+        ])
+
+
+@dataclasses.dataclass(frozen=True)
 class Options:
     """Where a continuation runs and when it stops.
 

@@ -227,3 +227,20 @@ def test_files_of_the_previous_format_load(name, duffing_branch):
     else:
         assert b.special is None and b.floquet is None
         assert [p.kind for p in b.special_points()] == [Kind.FOLD] * 2
+
+
+def test_the_predictor_corrector_is_a_second_algorithm_of_the_same_iterator(duffing,
+                                                                             duffing_branch):
+    # Newton pseudo-arclength continuation through the same iterator, events and stops: its
+    # folds (located on the Hermite cubics between its points) are the ANM's, and every point
+    # is a solution of the balance
+    b = anm.continuation(duffing, algorithm=anm.PALC(ds=0.02, ds_max=0.1))
+    assert b.status is anm.Status.END and b.param[-1] == pytest.approx(1.6, abs=1e-12)
+    assert len(b.steps) > len(duffing_branch.steps)       # many more, shorter steps
+    np.testing.assert_allclose(sorted(f.param for f in b.folds()),
+                               sorted(f.param for f in duffing_branch.folds()), rtol=1e-6)
+    hb = b.problem.hb
+    res = [float(anm.hbm.relative_residual(hb.ops, hb.compress(U))) for U in b.points]
+    assert max(res) < 1e-7
+    with pytest.raises(anm.InputError, match="`ds_max` must be a number >= ds = 0.2, got 0.1"):
+        anm.PALC(ds=0.2, ds_max=0.1)
