@@ -4,12 +4,12 @@ Hill's method (see :func:`anm.hbm.hill_matrices`): the generalised eigenproblem
 ``J p = -mu (period/omega) B p`` of size n(2H+1) has, for each of the n_d physical Floquet
 exponents mu, the 2H+1 copies ``mu + i k omega/period`` (k = -H..H), plus infinite eigenvalues
 for the algebraic unknowns (the recast's differential auxiliaries enter it through their
-linearised definitions, dz = f'(B) dB, so their constants add no spurious exponent).  **Selection rule:** discard infinite eigenvalues
-and eigenvectors with (almost) no weight on the natural state unknowns; keep those in the
+linearised definitions, dz = f'(B) dB, so their constants add no spurious exponent).
+**Selection rule:** discard infinite eigenvalues and eigenvectors with (almost) no weight on the natural state unknowns; keep those in the
 fundamental strip |Im mu| <= omega/(2 period) (each physical exponent has one copy there); among
 them keep the n_d whose eigenvectors are most concentrated on the central harmonics (smallest
-mean harmonic index of the natural state components, weights |p_k|^2).  The selection is reported as not clean
-(with a warning) when the n_d-th and the next candidate are nearly as central.
+mean harmonic index of the natural state components, weights |p_k|^2).  The selection is
+reported as not clean (with a warning) when the n_d-th and the next candidate are nearly as central.
 
 Floquet multipliers are exp(mu T), T = period 2 pi / omega; a point is stable when every
 multiplier lies inside the unit circle (to `tol`).

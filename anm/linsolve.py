@@ -106,16 +106,44 @@ class DenseLU(LinearSolver):
 
 
 class SparseLU(LinearSolver):
-    """SuperLU of the Jacobian's structural nonzeros (:mod:`anm.sparse`), on the host:
-    bordered by the tangent, or condensed onto the unknowns of its dense blocks, whichever the
-    first factorisation measures faster (:meth:`anm.sparse.Pattern.factor`)."""
+    """A sparse LU of the Jacobian's structural nonzeros (:mod:`anm.sparse`), on the host.
+
+    method: "bordered" (SuperLU of [J; t^T] by bordering elimination,
+    :class:`anm.sparse.BorderedLU`), "condensed" (the Schur complement onto the unknowns of
+    the dense blocks by LAPACK, the rest inverted block by block, :class:`anm.sparse.CondensedLU`;
+    where the Jacobian has no such partition, or a factorisation's backward error is too large,
+    the bordered one), or "auto" (default): whichever the first factorisation measures faster
+    (:meth:`anm.sparse.Pattern.factor`).
+    """
 
     name = "sparse"
+    METHODS = ("auto", "bordered", "condensed")
+
+    def __init__(self, method: str = "auto"):
+        if method not in self.METHODS:
+            raise InputError(f"the sparse LU's method must be one of {', '.join(self.METHODS)}, "
+                             f"got {method!r}")
+        self.method = method
 
     def factor(self, hb: HarmonicBalance, U, border):
         pattern = jacobian_pattern(hb)
-        U = np.asarray(U, dtype=float)
-        return pattern.factor(pattern.matrix(hb.ops, U), np.asarray(border, dtype=float))
+        if self.method != "auto" and pattern.condense is None:
+            pattern.condense = self.method == "condensed"     # no measurement: as asked
+        J = pattern.matrix(hb.ops, np.asarray(U, dtype=float))
+        border = np.asarray(border, dtype=float)
+        if self.method == "bordered":
+            pattern.factorisations["bordered"] += 1
+            return pattern.bordered(J, border)
+        return pattern.factor(J, border)
+
+    def __repr__(self) -> str:
+        return f"SparseLU({self.method!r})"
+
+    def __eq__(self, other) -> bool:
+        return type(self) is type(other) and self.method == other.method
+
+    def __hash__(self) -> int:
+        return hash((type(self), self.method))
 
     def describe(self, hb: HarmonicBalance) -> str:
         pattern = jacobian_pattern(hb)

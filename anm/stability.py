@@ -1,26 +1,7 @@
-"""Stability of periodic solutions: Floquet exponents by Hill's method, checked by the monodromy
-matrix of the variational equations.
-
-Hill's method (see :func:`anm.hbm.hill_matrices`): the generalised eigenproblem
-``J p = -mu (period/omega) B p`` of size n(2H+1) has, for each of the n_d physical Floquet
-exponents mu, the 2H+1 copies ``mu + i k omega/period`` (k = -H..H), plus infinite eigenvalues
-for the algebraic unknowns (the recast's differential auxiliaries enter it through their
-linearised definitions, dz = f'(B) dB, so their constants add no spurious exponent).  **Selection rule:** discard infinite eigenvalues
-and eigenvectors with (almost) no weight on the natural state unknowns; keep those in the
-fundamental strip |Im mu| <= omega/(2 period) (each physical exponent has one copy there); among
-them keep the n_d whose eigenvectors are most concentrated on the central harmonics (smallest
-mean harmonic index of the natural state components, weights |p_k|^2).  The selection is reported as not clean
-(with a warning) when the n_d-th and the next candidate are nearly as central.
-
-Floquet multipliers are exp(mu T), T = period 2 pi / omega; a point is stable when every
-multiplier lies inside the unit circle (to `tol`).
-
-A branch solved on a harmonic lattice of g (``branch.stride``, :func:`anm.hbm.lattice`) has the
-period T/g: Hill's method runs on the lattice (base frequency g omega/period), and the exponents
-and multipliers are those of that period (``Floquet.period = T/g``).  A bifurcation that breaks
-the T/g periodicity (the full Jacobian's residue class r singular) then shows as a multiplier
-exp(2 pi i r/g) on the unit circle: -1 (period doubling) for r = g/2, a Neimark-Sacker pair
-otherwise.
+"""Stability of periodic solutions, for users: Floquet exponents by Hill's method
+(:mod:`anm.floquet`, where its selection rule and the lattice's multipliers are explained),
+checked by the monodromy matrix of the variational equations (:func:`check_stability`, RK4 of
+the natural equations); the special points of a branch (:mod:`anm.bifurcations`).
 """
 
 from __future__ import annotations

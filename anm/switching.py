@@ -64,7 +64,8 @@ def switch(branch, point: dict, delta: float | None = None, end: float | None = 
     # on the branch's harmonic lattice (a doubled period maps lattice g of period n onto the
     # odd and even multiples of g of period 2n: the stride stays g)
     stride = getattr(branch, "stride", 1)
-    hb = HarmonicBalance.build(build(system), H, stride=stride)
+    hb = branch.problem.hb if kind == "branch_point" else HarmonicBalance.build(
+        build(system), H, stride=stride)
     U, t_old = hb.compress(U), hb.compress(t_old)
     J = np.asarray(jacobian(hb.ops, jnp.asarray(U)))
     _, sv, Vt = np.linalg.svd(J)

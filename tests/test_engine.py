@@ -244,3 +244,28 @@ def test_the_predictor_corrector_is_a_second_algorithm_of_the_same_iterator(duff
     assert max(res) < 1e-7
     with pytest.raises(anm.InputError, match="`ds_max` must be a number >= ds = 0.2, got 0.1"):
         anm.PALC(ds=0.2, ds_max=0.1)
+
+
+@pytest.mark.parametrize("method", ["bordered", "condensed", "auto"])
+def test_the_sparse_lu_methods_solve_the_bordered_system(method):
+    # the gear pair at the mesh fundamental (dense blocks: the backlash's auxiliaries): each
+    # method of the sparse LU against the dense LU on [J(U); b^T] x = r
+    from anm import gears
+    from anm.linsolve import SparseLU
+    from anm.sparse import jacobian_pattern
+
+    tr = gears.load_train(SYSTEMS / "trains/table1_pair.yaml")
+    system = gears.model(tr, level="torsional", harmonics=16).system
+    problem = anm.PeriodicProblem.from_system(system, lattice="full")
+    hb = problem.hb
+    rng = np.random.default_rng(7)
+    U = problem.initial_vector(system.continuation.start) + 0.01 * rng.normal(size=hb.size)
+    border, rhs = rng.normal(size=hb.size), rng.normal(size=hb.size)
+    x_ref = DenseLU().factor(hb, U, border).solve(rhs)
+    x = SparseLU(method).factor(hb, U, border).solve(rhs)
+    np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-9 * np.abs(x_ref).max())
+    done = jacobian_pattern(hb).factorisations
+    if method != "auto":
+        assert done[method] == 1 and sum(done.values()) == 1
+    with pytest.raises(anm.InputError, match="method must be one of auto, bordered, condensed"):
+        SparseLU("superlu")
