@@ -21,6 +21,14 @@ from .floquet import blas_threads, floquet
 from .hbm import jacobian
 
 
+def _multiplier_tests(m) -> dict:
+    """fold prod(mu - 1), period doubling prod(mu + 1), Neimark-Sacker prod_{i<j}(mu_i mu_j - 1)
+    of the multipliers `m`."""
+    pairs = [m[i] * m[j] - 1 for i in range(len(m)) for j in range(i + 1, len(m))]
+    return dict(fold=float(np.real(np.prod(m - 1))), pd=float(np.real(np.prod(m + 1))),
+                ns=float(np.real(np.prod(pairs))) if pairs else 1.0)
+
+
 def _tests(branch, U, tangent=None, need=("fold", "pd", "ns", "det")):
     """Test functions at U: fold prod(mu - 1), period doubling prod(mu + 1), Neimark-Sacker
     prod_{i<j}(mu_i mu_j - 1) (real: the multipliers are closed under conjugation), and the
@@ -30,10 +38,7 @@ def _tests(branch, U, tangent=None, need=("fold", "pd", "ns", "det")):
     out, fl = {}, None
     if {"fold", "pd", "ns"} & set(need):
         fl = floquet(branch, U)
-        m = fl.multipliers
-        pairs = [m[i] * m[j] - 1 for i in range(len(m)) for j in range(i + 1, len(m))]
-        out.update(fold=float(np.real(np.prod(m - 1))), pd=float(np.real(np.prod(m + 1))),
-                   ns=float(np.real(np.prod(pairs))) if pairs else 1.0)
+        out.update(_multiplier_tests(fl.multipliers))
     if "det" in need:
         out["det"] = np.nan
         if tangent is not None:
@@ -108,7 +113,8 @@ def special_points(branch, samples_per_step: int = 4) -> list[SpecialPoint]:
             out.append(SpecialPoint(kind=kind, step=samples[j][0], s=float(s),
                                     param=float(U[-1]), U=U, omega=_omega(branch, U),
                                     multipliers=fl.multipliers, label=test,
-                                    test=float(g(key, s)) if key != "det" else 0.0,
+                                    test=_multiplier_tests(fl.multipliers)[key]
+                                    if key != "det" else 0.0,
                                     interval=(samples[j][1], samples[j + 1][1])))
     out.sort(key=lambda r: r.s)
     return out

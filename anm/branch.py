@@ -291,7 +291,7 @@ class Branch:
 
     def special_points(self, samples_per_step: int = 4) -> list:
         """Folds, period doublings, Neimark-Sacker and simple branch points, located on the
-        series (see anm.stability.special_points): :class:`anm.events.SpecialPoint` records;
+        series (see anm.bifurcations.special_points): :class:`anm.events.SpecialPoint` records;
         computed once (:attr:`special`) and stored in the HDF5 file."""
         if self.special is None:
             self.special = special_points(self, samples_per_step)

@@ -39,6 +39,12 @@ def _parser() -> argparse.ArgumentParser:
                         "the excitation where it applies, and takes a sparse LU for large "
                         "block-sparse systems; full every harmonic (dense LU); sparse every "
                         "harmonic with a sparse LU")
+    c.add_argument("--lattice", choices=["auto", "full"],
+                   help="override `lattice`: auto (default) solves only the harmonic lattice of "
+                        "the excitation where it applies; full every harmonic")
+    c.add_argument("--linear-solver", choices=["auto", "dense", "sparse"],
+                   help="override `linear_solver`: auto (default: the sparse LU where it "
+                        "pays), dense, sparse")
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
     c.add_argument("--no-stability", action="store_true",
                    help="skip the Floquet multipliers (Hill's method) at the points")
@@ -350,6 +356,10 @@ def _continue(args) -> int:
         overrides["max_steps"] = args.max_steps
     if args.solver is not None:
         overrides["solver"] = args.solver
+    if args.lattice is not None:
+        overrides["lattice"] = args.lattice
+    if args.linear_solver is not None:
+        overrides["linear_solver"] = args.linear_solver
     if args.var is not None and args.var not in system.equations:
         from .errors import InputError
 

@@ -160,6 +160,15 @@ class Event:
         self._layout = (tuple(variables), int(H))
         return self
 
+    def constant_sign(self, step: Step) -> float | None:
+        """The sign of the test function on the whole step where it is certain without
+        sampling (then no zero lies on it), else None (the default: sample)."""
+        return None
+
+    def on(self, step: Step) -> Callable[[float], float]:
+        """The test function on `step` as a function of one path parameter (root finding)."""
+        return lambda a: float(self.values(step, np.array([a]))[0])
+
     def values(self, step: Step, a) -> np.ndarray:
         variables, H = self._layout
         U = step.evaluate(np.atleast_1d(np.asarray(a, dtype=float)))
@@ -179,12 +188,43 @@ class Fold(Event):
 
     def __init__(self):
         self.name, self.function, self._layout = Kind.FOLD.value, None, None
+        self._last = (None, None)
 
     def bind(self, variables, H: int) -> "Fold":
         return self
 
+    def _dlam(self, step: Step) -> np.ndarray:
+        """d lambda/da's coefficients on `step` (kept for the step last asked about)."""
+        if self._last[0] is not step:
+            self._last = (step, series_derivative(step.series[:, -1:])[:, 0])
+        return self._last[1]
+
     def values(self, step: Step, a) -> np.ndarray:
-        return horner(series_derivative(step.series[:, -1:]), a)[..., 0]
+        # by one product with the powers (a Horner loop over the orders in numpy costs 0.1 ms)
+        d = self._dlam(step)
+        a = np.asarray(a, dtype=float)
+        return (a[..., None] ** np.arange(d.size)) @ d
+
+    def on(self, step: Step) -> Callable[[float], float]:
+        coeffs = [float(c) for c in self._dlam(step)[::-1]]
+
+        def dlam(a: float) -> float:          # Horner on floats: a few us a call
+            v = 0.0
+            for c in coeffs:
+                v = v * a + c
+            return v
+        return dlam
+
+    def constant_sign(self, step: Step) -> float | None:
+        """sign(d lambda/da(0)) where |d lambda/da(a) - d lambda/da(0)| stays below
+        |d lambda/da(0)| on the whole step (about half the steps: no sampling)."""
+        d = self._dlam(step)
+        L, reach, p = step.length, 0.0, 1.0
+        for c in d[1:].tolist():
+            p *= L
+            reach += abs(c) * p
+        d0 = float(d[0])
+        return (1.0 if d0 > 0 else -1.0) if reach < abs(d0) else None
 
     def __repr__(self) -> str:
         return "Fold()"
@@ -194,14 +234,20 @@ def locate(event: Event, k: int, step: Step, previous_sign):
     """The zeros of `event` on step `k`: [(a, a_lo, a_hi)], and the sign of its test function
     at the step's end (passed back as `previous_sign` for the next step; a sign change between
     the end of one step and the start of the next is located at the start of the next)."""
+    known = event.constant_sign(step)
+    if known is not None:
+        roots = [(0.0, 0.0, 0.0)] if previous_sign is not None and previous_sign != known \
+            else []
+        return roots, known
     grid = np.linspace(0.0, step.length, event.samples)
     sg = np.sign(event.values(step, grid))
     roots = []
     if previous_sign is not None and sg[0] != 0 and previous_sign != sg[0]:
         roots.append((0.0, 0.0, 0.0))
-    for j in np.flatnonzero(sg[:-1] * sg[1:] < 0):
-        a = brentq(lambda x: float(event.values(step, np.array([x]))[0]), grid[j], grid[j + 1],
-                   xtol=1e-15, rtol=1e-15)
+    changes = np.flatnonzero(sg[:-1] * sg[1:] < 0)
+    g = event.on(step) if changes.size else None
+    for j in changes:
+        a = brentq(g, grid[j], grid[j + 1], xtol=1e-15, rtol=1e-15)
         roots.append((a, grid[j], grid[j + 1]))
     return roots, sg[-1]
 
@@ -210,7 +256,7 @@ def record(event: Event, k: int, step: Step, a: float, lo: float, hi: float) -> 
     U = step.evaluate(a)
     return SpecialPoint(kind=event.kind, name=event.name, step=k, s=step.s0 + a,
                         param=float(U[-1]), U=U, label=getattr(event, "label", ""),
-                        test=float(event.values(step, np.array([a]))[0]),
+                        test=event.on(step)(a),
                         interval=(step.s0 + lo, step.s0 + hi))
 
 
