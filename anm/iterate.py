@@ -37,7 +37,7 @@ from scipy.optimize import brentq
 from .branch import Branch, Step, horner, series_derivative
 from .events import Event, Fold, locate_events
 from .linsolve import linear_solver
-from .newton import correct, relative_residual_jit, solve_start
+from .newton import converged, correct, relative_residual_jit, solve_start
 from .options import ANM, PALC, Options
 from .problem import PeriodicProblem
 from .series import anm_steps, host_series
@@ -307,13 +307,13 @@ def _start_on_branch(problem, solver, U, tangent, options):
     t = np.array(tangent, dtype=float).reshape(-1)
     if U.shape != (problem.size,) or t.shape != (problem.size,):
         raise InputError(f"the start point and tangent need {problem.size} entries each (the "
-                         "problem's layout), got {U.size} and {t.size}")
+                         f"problem's layout), got {U.size} and {t.size}")
     Uc, it, res = correct(problem.hb, solver, U, t / np.linalg.norm(t), options.newton_tol,
                           max(50, options.max_newton))
-    res = float(res)
-    if not np.isfinite(res) or res > max(options.newton_tol * 10, 1e-10):
+    if not converged(res, options.newton_tol):
         raise ConvergenceError(f"the start point at {problem.parameter} = {U[-1]:.10g} is not "
-                               f"on a branch (relative residual {res:.3g} after Newton): give "
+                               f"on a branch (relative residual {float(res):.3g} after Newton): "
+                               "give "
                                "a point of a computed branch")
     return np.asarray(Uc), int(it)
 
@@ -397,8 +397,7 @@ def _finish_step(problem, solver, alg, options, series, a_max, s0, res=None,
             direction = tangent / np.linalg.norm(tangent)
         Uc, it, rc = correct(hb, solver, U_end, direction, options.newton_tol,
                              options.max_newton)
-        rc = float(rc)
-        if np.isfinite(rc) and rc <= max(options.newton_tol * 10, 1e-10):
+        if converged(rc, options.newton_tol):
             Uc = np.asarray(Uc)
             return Step(series=series, length=a_max, s0=s0, corrected=True, residual=res,
                         U_end=Uc), Uc, True, int(it)

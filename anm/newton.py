@@ -78,6 +78,13 @@ def correct(hb: HarmonicBalance, solver: LinearSolver, U_guess, direction, tol, 
     return newton(hb.ops, jnp.asarray(U_guess), jnp.asarray(direction), tol, max_iter)
 
 
+def converged(res, newton_tol: float) -> bool:
+    """Whether Newton's relative residual `res` is accepted: finite and at most
+    max(10 newton_tol, 1e-10) (the start point, step corrections, restarts)."""
+    res = float(res)
+    return bool(np.isfinite(res) and res <= max(newton_tol * 10, 1e-10))
+
+
 def solve_start(problem: PeriodicProblem, solver: LinearSolver, start: float, newton_tol: float,
                 max_newton: int, U_guess=None) -> tuple[np.ndarray, int]:
     """Newton at lambda = `start` from `U_guess` (the problem's layout) or the system's initial
@@ -97,8 +104,7 @@ def solve_start(problem: PeriodicProblem, solver: LinearSolver, start: float, ne
     Uc, it, res = correct(hb, solver, U, e_lam, newton_tol,
                           max(50, max_newton))
     res, it = float(res), int(it)
-    accept = max(newton_tol * 10, 1e-10)
-    if not np.isfinite(res) or res > accept:
+    if not converged(res, newton_tol):
         what = ("the Jacobian is singular or the iteration diverged" if not np.isfinite(res)
                 else f"relative residual {res:.3g} after {it} Newton iterations")
         raise ConvergenceError(

@@ -44,6 +44,13 @@ def _coerce(obj, floats=(), ints=()):
             object.__setattr__(obj, f, int(v))
 
 
+def _linear_solver_check(value):
+    """The check of a `linear_solver` setting: a name of LINEAR_SOLVERS or a solver object."""
+    ok = value in LINEAR_SOLVERS if isinstance(value, str) else hasattr(value, "factor")
+    return ok, (f"`linear_solver` must be one of {', '.join(LINEAR_SOLVERS)} or an "
+                f"anm.linsolve.LinearSolver, got {value!r}")
+
+
 def _check(checks):
     for ok, msg in checks:
         if not ok:
@@ -74,8 +81,6 @@ class ANM:
 
     def __post_init__(self):
         _coerce(self, floats=("tolerance", "residual_tol", "max_step"), ints=("order",))
-        solver_ok = self.linear_solver in LINEAR_SOLVERS if isinstance(self.linear_solver, str) \
-            else hasattr(self.linear_solver, "factor")
         _check([
             (_is_int(self.order) and 2 <= self.order <= 60,
              f"`order` must be an integer between 2 and 60, got {self.order!r}"),
@@ -85,8 +90,7 @@ class ANM:
              f"`residual_tol` must be a positive number, got {self.residual_tol!r}"),
             (_finite(self.max_step) and self.max_step > 0,
              f"`max_step` must be a positive number, got {self.max_step!r}"),
-            (solver_ok, f"`linear_solver` must be one of {', '.join(LINEAR_SOLVERS)} or an "
-                        f"anm.linsolve.LinearSolver, got {self.linear_solver!r}"),
+            _linear_solver_check(self.linear_solver),
         ])
 
 
@@ -115,8 +119,6 @@ class PALC:
 
     def __post_init__(self):
         _coerce(self, floats=("ds", "ds_max", "tol"), ints=("max_iter",))
-        solver_ok = self.linear_solver in LINEAR_SOLVERS if isinstance(self.linear_solver, str) \
-            else hasattr(self.linear_solver, "factor")
         _check([
             (_finite(self.ds) and self.ds > 0, f"`ds` must be a positive number, got {self.ds!r}"),
             (_finite(self.ds_max) and self.ds_max >= self.ds,
@@ -125,8 +127,7 @@ class PALC:
              f"`tol` must be a number in (0, 1), got {self.tol!r}"),
             (_is_int(self.max_iter) and self.max_iter >= 1,
              f"`max_iter` must be a positive integer, got {self.max_iter!r}"),
-            (solver_ok, f"`linear_solver` must be one of {', '.join(LINEAR_SOLVERS)} or an "
-                        f"anm.linsolve.LinearSolver, got {self.linear_solver!r}"),
+            _linear_solver_check(self.linear_solver),
         ])
 
 

@@ -269,3 +269,11 @@ def test_the_sparse_lu_methods_solve_the_bordered_system(method):
         assert done[method] == 1 and sum(done.values()) == 1
     with pytest.raises(anm.InputError, match="method must be one of auto, bordered, condensed"):
         SparseLU("superlu")
+
+
+def test_a_restart_needs_a_point_and_tangent_of_the_problems_size(duffing_branch):
+    problem = duffing_branch.problem
+    s = duffing_branch.system.continuation
+    with pytest.raises(anm.InputError, match="need 46 entries each .*got 3 and 46"):
+        anm.steps(problem, s.algorithm, s.options, U_start=np.ones(3),
+                  tangent=np.ones(problem.size))
