@@ -15,7 +15,7 @@ from scipy.optimize import brentq
 
 from .bifurcations import special_points
 from .events import Fold, Kind, scan
-from .floquet import floquet
+from .floquet import floquets
 from .fourier import max_abs, max_value, synthesize
 from .problem import PeriodicProblem
 from .status import Status
@@ -273,10 +273,11 @@ class Branch:
     # -- stability ---------------------------------------------------------------------------
 
     def stability(self):
-        """Floquet results (Hill's method) at every point: a list of anm.stability.Floquet,
-        computed once (:attr:`floquet`) and stored in the HDF5 file."""
+        """Floquet results at every point (the monodromy matrix of the harmonic-balance orbit,
+        Hill's method where it does not apply: :mod:`anm.floquet`): a list of
+        anm.floquet.Floquet, computed once (:attr:`floquet`) and stored in the HDF5 file."""
         if self.floquet is None or len(self.floquet) != len(self):
-            self.floquet = [floquet(self, U) for U in self.points]
+            self.floquet = floquets(self, self.points)
         return self.floquet
 
     @property

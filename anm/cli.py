@@ -47,7 +47,7 @@ def _parser() -> argparse.ArgumentParser:
                         "pays), dense, sparse")
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
     c.add_argument("--no-stability", action="store_true",
-                   help="skip the Floquet multipliers (Hill's method) at the points")
+                   help="skip the Floquet multipliers (monodromy of the orbit) at the points")
     c.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show tracebacks")
     r = sub.add_parser("recast", help="print the quadratic form of a system and optionally "
@@ -408,7 +408,10 @@ def _continue(args) -> int:
                                f"{system.free!r}): on the unit circle to {dev:.1e}, neutral")
             n_u = int(np.sum(~stable))
             ranges = _unstable_ranges(branch.param, stable)
-            stability_note = (f"  stability (Hill): {len(stable) - n_u} stable, {n_u} unstable "
+            methods = [f.method for f in branch.floquet]
+            how = "monodromy" if "hill" not in methods else "Hill" if "monodromy" not in \
+                methods else f"monodromy, Hill at {methods.count('hill')} points"
+            stability_note = (f"  stability ({how}): {len(stable) - n_u} stable, {n_u} unstable "
                               "points" + (f"; unstable between {ranges}" if ranges else ""))
             for k, r in enumerate(branch.special_points(), 1):
                 mult = ", ".join(f"{m:.6g}" if abs(m.imag) < 1e-12 else f"{m:.4g}"

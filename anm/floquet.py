@@ -1,4 +1,17 @@
-"""Floquet exponents and multipliers of a periodic solution by Hill's method.
+"""Floquet exponents and multipliers of a periodic solution.
+
+Two methods (``method=``):
+
+- ``"monodromy"`` (:mod:`anm.monodromy`): the monodromy matrix of the linearised equations
+  along the harmonic-balance orbit, integrated over one period by a Gauss-Legendre method whose
+  step count is checked; its cost hardly grows with H (about a millisecond a point), and it
+  gives exactly the n_d multipliers (no selection).
+- ``"hill"``: Hill's eigenproblem below, of size n(2H+1); the reference the tests compare the
+  monodromy with, and the fallback where the monodromy does not apply (a structure that does
+  not pair derivatives with unknowns one to one, a singular pointwise block) or cannot be
+  trusted (its step check fails, or the matrix is so large that its small multipliers drown in
+  round-off).
+- ``"auto"`` (default): the monodromy where it applies and holds, Hill's method elsewhere.
 
 Hill's method (see :func:`anm.hbm.hill_matrices`): the generalised eigenproblem
 ``J p = -mu (period/omega) B p`` of size n(2H+1) has, for each of the n_d physical Floquet
@@ -36,6 +49,10 @@ import scipy.linalg
 from .errors import InputError
 from .fourier import slot_harmonics
 from .hbm import hill_matrices
+from .monodromy import monodromy
+
+#: the values of ``method``
+METHODS = ("auto", "monodromy", "hill")
 
 
 @dataclasses.dataclass
@@ -44,8 +61,9 @@ class Floquet:
     multipliers: np.ndarray    # (n_d,) complex, exp(mu T)
     stable: bool
     n_unstable: int
-    clean: bool                # the selection had a clear gap
+    clean: bool                # the selection had a clear gap (always, by the monodromy)
     period: float
+    method: str = "hill"       # "monodromy" or "hill"
 
 
 def _problem(of):
@@ -121,24 +139,69 @@ def _factor(M, rcond_min=1e-12):
     return lu, bool(info == 0 and np.isfinite(rcond) and rcond > rcond_min)
 
 
-def floquet(branch, U, tol: float = 1e-7) -> Floquet:
+def floquet(branch, U, tol: float = 1e-7, method: str = "auto") -> Floquet:
     """Floquet exponents and multipliers of the periodic solution U (full layout) of a
-    branch's problem (`branch`: an anm.Branch or an anm.problem.PeriodicProblem)."""
-    problem = _problem(branch)
-    hb = problem.hb
-    qs = hb.qs
-    if qs.cyclic:
-        raise InputError("stability is not computed for a system with cyclic_sum: the shifted "
-                         "copies make Hill's eigenproblem depend on the exponent itself; "
-                         "check stability on the full model (all copies written out), e.g. "
-                         "by time integration")
-    U = np.asarray(U, dtype=float)
+    branch's problem (`branch`: an anm.Branch or an anm.problem.PeriodicProblem), by `method`
+    (see the module docstring)."""
+    return floquets(branch, np.asarray(U, dtype=float)[None], tol, method)[0]
+
+
+def _omega(problem, U) -> float:
+    """The solution's angular frequency at U (the problem's own layout)."""
+    hb, qs = problem.hb, problem.hb.qs
     omega = U[-1] if problem.parameter == "omega" else problem.system.parameters.get("omega")
-    U = hb.compress(U)
     if qs.phase is not None and qs.variables[qs.phase[0]] == "omega":
         omega = float(U[qs.phase[0] * (2 * hb.H + 1)])
     if not omega:
         raise InputError("stability needs omega (the solution's angular frequency)")
+    return float(omega)
+
+
+def floquets(branch, Us, tol: float = 1e-7, method: str = "auto") -> list[Floquet]:
+    """:func:`floquet` at every point of Us (P, full size), the monodromy matrices of all of
+    them computed together."""
+    if method not in METHODS:
+        raise InputError(f"the Floquet method must be one of {', '.join(METHODS)}, got "
+                         f"{method!r}")
+    problem = _problem(branch)
+    hb = problem.hb
+    if hb.qs.cyclic:
+        raise InputError("stability is not computed for a system with cyclic_sum: the shifted "
+                         "copies make Hill's eigenproblem depend on the exponent itself; "
+                         "check stability on the full model (all copies written out), e.g. "
+                         "by time integration")
+    Uc = hb.compress(np.atleast_2d(np.asarray(Us, dtype=float)))
+    out: list = [None] * Uc.shape[0]
+    if method != "hill":
+        res = monodromy(hb, Uc)
+        if res is not None:
+            Phi, _, _ = res
+            for i in np.flatnonzero(np.all(np.isfinite(Phi), axis=(1, 2))):
+                T = 2 * np.pi * hb.qs.period / (hb.stride * _omega(problem, Uc[i]))
+                mult = np.linalg.eigvals(Phi[i]).astype(complex)
+                with np.errstate(divide="ignore"):
+                    mu = np.log(mult) / T
+                n_unstable = int(np.sum(np.abs(mult) > 1 + tol))
+                out[i] = Floquet(exponents=mu, multipliers=mult, stable=n_unstable == 0,
+                                 n_unstable=n_unstable, clean=True, period=T,
+                                 method="monodromy")
+        if method == "monodromy" and any(f is None for f in out):
+            why = ("the system's derivatives do not pair with its differential unknowns one "
+                   "to one" if res is None else "the step check did not converge or the "
+                   "monodromy matrix is too large for its small multipliers")
+            raise InputError(f"the monodromy matrix cannot be trusted here ({why}): use "
+                             "method='hill'")
+    for i, f in enumerate(out):
+        if f is None:
+            out[i] = _hill(problem, Uc[i], tol)
+    return out
+
+
+def _hill(problem, U, tol: float) -> Floquet:
+    """Hill's method at U (the problem's own layout)."""
+    hb = problem.hb
+    qs = hb.qs
+    omega = _omega(problem, U)
     n, size = hb.n, 2 * hb.H + 1
     J, B = (np.asarray(m) for m in hill_matrices(hb.ops, jnp.asarray(U)))
     if qs.phase is not None:   # linearise at fixed frequency: drop omega's row and column

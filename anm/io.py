@@ -114,9 +114,13 @@ def _read_floquet(g, branch) -> list:
         with np.errstate(divide="ignore", invalid="ignore"):
             exps = np.log(mult.astype(complex)) / period[:, None]
         clean = [None] * len(mult)
+    # files before the monodromy method hold Hill's results
+    method = ([m.decode() for m in g["floquet_method"][()]] if "floquet_method" in g
+              else ["hill"] * len(mult))
     return [Floquet(exponents=exps[i], multipliers=mult[i], stable=bool(stable[i]),
                     n_unstable=int(np.sum(np.abs(mult[i]) > 1 + 1e-7)),
-                    clean=None if clean[i] is None else bool(clean[i]), period=float(period[i]))
+                    clean=None if clean[i] is None else bool(clean[i]), period=float(period[i]),
+                    method=method[i])
             for i in range(len(mult))]
 
 

@@ -104,6 +104,7 @@ def write_branch(f, branch, run: dict) -> None:
         g.create_dataset("exponents", data=np.array([q.exponents for q in fl]))
         g.create_dataset("floquet_period", data=np.array([q.period for q in fl], dtype=float))
         g.create_dataset("clean", data=np.array([bool(q.clean) for q in fl]))
+        g.create_dataset("floquet_method", data=np.array([q.method for q in fl], dtype="S9"))
     # the special-point analysis where it was made (folds with multipliers, period doublings,
     # Neimark-Sacker, branch points: attribute complete = 1), else the located events
     complete = branch.special is not None

@@ -26,7 +26,7 @@ def test_continue_duffing_writes_h5_png_and_summary(tmp_path):
     r = run("continue", SYSTEMS / "duffing.yaml", "-o", out, "--plot", png)
     assert r.returncode == 0, r.stderr
     for word in ("reached omega = 1.6", "steps", "points", "Newton corrections",
-                 "[1] fold at omega = 1.1033778", "[2] fold at omega = 1.1001550", "stability (Hill)",
+                 "[1] fold at omega = 1.1033778", "[2] fold at omega = 1.1001550", "stability (monodromy)",
                  "2 unstable", "wall time", str(out), str(png), "d_multipliers.png"):
         assert word in r.stdout
     assert "Traceback" not in r.stderr

@@ -12,6 +12,8 @@ from scipy.optimize import bisect
 
 import anm
 from anm.events import Kind
+from anm.floquet import floquets
+from anm.hbm import relative_residual
 from anm.linsolve import DenseLU, linear_solver
 
 from conftest import SYSTEMS
@@ -211,19 +213,28 @@ def test_files_of_the_previous_format_load(name, duffing_branch):
     b = anm.load(DATA / name)
     ref = duffing_branch
     assert b.status is anm.Status.END and b.message == ref.message
-    np.testing.assert_allclose(b.points, ref.points, rtol=1e-12, atol=1e-14)
-    assert [f.step for f in b.folds()] == [f.step for f in ref.folds()]
+    # the points are those of the file (where the steps fall depends on round-off in the
+    # series' last orders, so a recomputation by another build of the libraries may place
+    # them elsewhere): each a solution of the balance to the algorithm's residual tolerance,
+    # on the branch whose folds the recomputation locates at the same parameters
+    hb = b.problem.hb
+    res = [float(relative_residual(hb.ops, hb.compress(U))) for U in b.points]
+    assert max(res) <= ref.algorithm.residual_tol         # format 1 kept no algorithm
+    assert b.points[0, -1] == ref.points[0, -1] and b.points[-1, -1] == pytest.approx(1.6)
     np.testing.assert_allclose([f.param for f in b.folds()], [f.param for f in ref.folds()],
-                               rtol=1e-12)
+                               rtol=1e-9)
     if "stability" in name:
         assert b.special is not None and [p.kind for p in b.special] == [Kind.FOLD] * 2
-        assert [p.step for p in b.special] == [p.step for p in ref.special_points()]
-        np.testing.assert_array_equal(b.stable, ref.stable)
-        np.testing.assert_allclose(b.multipliers, ref.multipliers, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose([p.param for p in b.special],
+                                   [p.param for p in ref.special_points()], rtol=1e-9)
+        again = floquets(b, b.points, method="hill")        # the file's multipliers, recomputed
+        np.testing.assert_array_equal(b.stable, [f.stable for f in again])
+        np.testing.assert_allclose(b.multipliers, [f.multipliers for f in again], rtol=1e-9,
+                                   atol=1e-12)
         assert all(f.clean is None for f in b.floquet)      # not stored by that version
         # the exponents follow from the multipliers and the period
         np.testing.assert_allclose(np.exp(b.floquet[3].exponents * b.floquet[3].period),
-                                   ref.multipliers[3], rtol=1e-9)
+                                   b.multipliers[3], rtol=1e-9)
     else:
         assert b.special is None and b.floquet is None
         assert [p.kind for p in b.special_points()] == [Kind.FOLD] * 2

@@ -23,7 +23,7 @@ LAYERS = [
     ("quadratic system", ["anm.quadratic", "anm.natural"]),
     ("harmonic balance", ["anm.hbm"]),
     ("jacobian structure", ["anm.sparse"]),
-    ("problem", ["anm.problem", "anm.floquet"]),
+    ("problem", ["anm.problem", "anm.monodromy", "anm.floquet"]),
     ("linear solvers", ["anm.linsolve"]),
     ("anm step", ["anm.taylor", "anm.series", "anm.newton"]),
     ("events", ["anm.events", "anm.bifurcations"]),
