@@ -290,7 +290,7 @@ class Branch:
         """Floquet multipliers at each point, (P, n_states) complex."""
         return np.array([f.multipliers for f in self.stability()])
 
-    def special_points(self, samples_per_step: int = 4) -> list:
+    def special_points(self, samples_per_step: int = 1) -> list:
         """Folds, period doublings, Neimark-Sacker and simple branch points, located on the
         series (see anm.bifurcations.special_points): :class:`anm.events.SpecialPoint` records;
         computed once (:attr:`special`) and stored in the HDF5 file."""

@@ -25,7 +25,8 @@ mean harmonic index of the natural state components, weights |p_k|^2).  The sele
 reported as not clean (with a warning) when the n_d-th and the next candidate are nearly as central.
 
 Floquet multipliers are exp(mu T), T = period 2 pi / omega; a point is stable when every
-multiplier lies inside the unit circle (to `tol`).
+multiplier lies inside the unit circle (to `tol`; a limit cycle's trivial multiplier, the one
+nearest 1, excepted).
 
 A branch solved on a harmonic lattice of g (``branch.stride``, :func:`anm.hbm.lattice`) has the
 period T/g: Hill's method runs on the lattice (base frequency g omega/period), and the exponents
@@ -157,6 +158,16 @@ def _omega(problem, U) -> float:
     return float(omega)
 
 
+def _unstable(mult, tol: float, autonomous: bool) -> int:
+    """How many multipliers lie outside the unit circle (by more than `tol`); a limit cycle's
+    trivial multiplier (the one nearest 1: the phase direction, exactly 1 for an exact orbit,
+    1 + the truncation error for a harmonic-balance one) is not counted."""
+    out = np.abs(mult) > 1 + tol
+    if autonomous and mult.size:
+        out[int(np.argmin(np.abs(mult - 1)))] = False
+    return int(np.sum(out))
+
+
 def floquets(branch, Us, tol: float = 1e-7, method: str = "auto") -> list[Floquet]:
     """:func:`floquet` at every point of Us (P, full size), the monodromy matrices of all of
     them computed together."""
@@ -181,7 +192,7 @@ def floquets(branch, Us, tol: float = 1e-7, method: str = "auto") -> list[Floque
                 mult = np.linalg.eigvals(Phi[i]).astype(complex)
                 with np.errstate(divide="ignore"):
                     mu = np.log(mult) / T
-                n_unstable = int(np.sum(np.abs(mult) > 1 + tol))
+                n_unstable = _unstable(mult, tol, hb.qs.phase is not None)
                 out[i] = Floquet(exponents=mu, multipliers=mult, stable=n_unstable == 0,
                                  n_unstable=n_unstable, clean=True, period=T,
                                  method="monodromy")
@@ -265,6 +276,6 @@ def _hill(problem, U, tol: float) -> Floquet:
     mu = w[chosen]
     mu = mu.real + 1j * (np.mod(mu.imag + half, 2 * half) - half)
     mult = np.exp(mu * T)
-    n_unstable = int(np.sum(np.abs(mult) > 1 + tol))
+    n_unstable = _unstable(mult, tol, qs.phase is not None)
     return Floquet(exponents=mu, multipliers=mult, stable=n_unstable == 0,
                    n_unstable=n_unstable, clean=clean, period=T)

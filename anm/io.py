@@ -80,11 +80,12 @@ def read_branch(f, path):
     if "series" in g:
         series = g["series"][()]
         slots = g["slots"][()] if "slots" in g else None
+        signs = g["det_sign"][()] if "det_sign" in g else np.full(series.shape[0], np.nan)
         for k in range(series.shape[0]):
             steps.append(Step(series=series[k], length=float(g["length"][k]),
                               s0=float(s0[k]), corrected=bool(g["corrected"][k]),
                               residual=float(g["residual"][k]), U_end=U[k + 1],
-                              slots=slots, full_size=U.shape[1]))
+                              slots=slots, full_size=U.shape[1], det_sign=float(signs[k])))
     stats = {k: (v.item() if hasattr(v, "item") else v) for k, v in f["stats"].attrs.items()}
     b = Branch(system=system, variables=json.loads(f.attrs["variables"]), H=H,
                parameter=str(f.attrs["parameter"]), steps=steps, points=U,

@@ -199,7 +199,8 @@ class Continuation:
             if ds < self.options.min_step:     # no corrected end: the driver's correction
                 series = np.stack([U, t, 0 * t, 0 * t])    # fails too, and says so
                 return (1, False, U + ds * t, t, series[None], np.array([ds]),
-                        np.array([True]), np.array([np.inf]), (U + ds * t)[None], t[None])
+                        np.array([True]), np.array([np.inf]), (U + ds * t)[None], t[None],
+                        np.array([np.nan]))
         V = np.asarray(V)
         e = np.zeros(hb.size)
         e[-1] = 1.0
@@ -211,9 +212,10 @@ class Continuation:
         c3 = (2 * (U - V) / ds + m0 + m1) / ds ** 2
         series = np.stack([U, m0, c2, c3])
         self._ds = min(ds * 1.5, alg.ds_max) if it <= 2 else ds / 1.5 if it >= 5 else ds
+        # (the sign of det [J; t] is the start's: unknown here, found from the points later)
         return (1, False, V, t1, series[None], np.array([ds]), np.array([True]),
                 np.array([float(relative_residual_jit(hb.ops, jnp.asarray(V)))]), V[None],
-                t1[None])
+                t1[None], np.array([np.nan]))
 
     def _refill(self):
         """The next batch of kernel steps into the buffer (launching the call after it)."""
@@ -241,7 +243,7 @@ class Continuation:
         self._pending = None
         self._buffer = [tuple(b[j] for b in batch) for j in range(count)]
 
-    def _take(self, series, a_max, ok, res, U_a, t_a):
+    def _take(self, series, a_max, ok, res, U_a, t_a, sign=np.nan):
         """Finish one kernel step (cut, correct, record, events); (status, context) if it ends
         the branch, else None, with U0 and t_prev moved to its end."""
         problem, options, alg = self.problem, self.options, self.algorithm
@@ -258,6 +260,7 @@ class Continuation:
             return Status.CORRECTION_FAILED, {"value": self.U0[-1]}
         self.stats["newton_iterations"] += iters
         self.stats["newton_corrections"] += step.corrected
+        step.det_sign = float(sign)
         if problem.stride > 1:
             step = dataclasses.replace(step, U_end=problem.expand(step.U_end),
                                        slots=problem.hb.slots, full_size=problem.full_size)

@@ -21,6 +21,9 @@ Rules for implementers (a new solver is a subclass with these):
   limit of its own: no other layer enforces it).
 - ``describe(hb) -> str``: one line for summaries and files.
 - ``pays(hb) -> bool``: whether ``linear_solver: auto`` should take it for ``hb``.
+- optionally, the factorisation's ``sign() -> float``: the sign of det ``[J; b^T]`` (the
+  branch-point test; NaN or absent where the factorisation does not know it:
+  :func:`det_sign` then asks a solver that does).
 """
 
 from __future__ import annotations
@@ -40,6 +43,14 @@ LINEAR_SOLVERS = ("auto", "dense", "sparse")
 def dense_factor(ops, U, border):
     """LU of ``[J(U); border^T]`` (traceable: used inside the compiled kernels)."""
     return lu_factor(jnp.vstack([jacobian_matrix(ops, U), border[None, :]]))
+
+
+def lu_sign(lu):
+    """The sign of the determinant of a :func:`dense_factor` factorisation (traceable): of
+    U's diagonal, times the parity of the row interchanges."""
+    m, piv = lu
+    swaps = jnp.sum(piv != jnp.arange(piv.shape[0]))
+    return jnp.prod(jnp.sign(jnp.diag(m))) * (1.0 - 2.0 * (swaps % 2))
 
 
 def dense_solve(lu, b):
@@ -85,6 +96,10 @@ class _DenseFactorisation:
 
     def solve(self, b) -> np.ndarray:
         return np.asarray(_dense_solve(self.lu, jnp.asarray(b)))
+
+    def sign(self) -> float:
+        """sign det [J; b^T] (the branch-point test)."""
+        return float(lu_sign(self.lu))
 
 
 class DenseLU(LinearSolver):
@@ -179,3 +194,13 @@ def linear_solver(hb: HarmonicBalance, choice: "str | LinearSolver" = "auto") ->
                          f"anm.linsolve.LinearSolver, got {choice!r}", where="continuation")
     solver.check(hb)
     return solver
+
+
+def det_sign(hb: HarmonicBalance, U, border) -> float:
+    """sign det [J(U); border^T] by the solver `auto` takes for `hb` (the dense LU, or the
+    sparse LU by bordering, whose SuperLU factors know their determinant's sign)."""
+    solver = linear_solver(hb)
+    if isinstance(solver, SparseLU):
+        solver = SparseLU("bordered")
+    return float(solver.factor(hb, np.asarray(U, dtype=float),
+                               np.asarray(border, dtype=float)).sign())

@@ -30,7 +30,7 @@ from .functions import REGISTRY
 from .functions.base import RemainderContext
 from .hbm import (HarmonicBalance, Operators, anchor_function, anchor_values,
                   relative_residual, signals, to_coefficients)
-from .linsolve import LinearSolver, dense_factor, dense_solve
+from .linsolve import LinearSolver, dense_factor, dense_solve, lu_sign
 
 #: How many times each kernel has been traced (compiled); tests use it to prove no retracing.
 TRACES: collections.Counter = collections.Counter()
@@ -45,7 +45,7 @@ def anm_steps(ops: Operators, U0, t_prev, tolerance, max_step, residual_tol, lo,
     itself: not finite, a residual at the end above `residual_tol` (a Newton correction), or a
     parameter range that may leave [lo, hi] (the boundary cut).  Returns (count, clean, U_end,
     tangent, series (capacity, N+1, size), a_max, ok, residual, U_end, unit tangent at the
-    end): the first `count` entries of the stacked outputs are valid; `clean` says that the
+    end, sign of det [J; t_prev] at the start): the first `count` entries of the stacked outputs are valid; `clean` says that the
     last step needs no driver work, and (U_end, tangent) are its end, where the next batch
     starts (the driver launches it before it has looked at this one).  One call and one
     transfer for many steps, so the fixed cost of a call (dispatch, transfer, the driver's
@@ -56,7 +56,7 @@ def anm_steps(ops: Operators, U0, t_prev, tolerance, max_step, residual_tol, lo,
     ks = jnp.arange(order + 1)
     out = (jnp.zeros((capacity, order + 1, size)), jnp.zeros(capacity),
            jnp.zeros(capacity, dtype=bool), jnp.zeros(capacity), jnp.zeros((capacity, size)),
-           jnp.zeros((capacity, size)))
+           jnp.zeros((capacity, size)), jnp.zeros(capacity))
 
     def cond(state):
         i, go, *_ = state
@@ -65,7 +65,7 @@ def anm_steps(ops: Operators, U0, t_prev, tolerance, max_step, residual_tol, lo,
     def body(state):
         i, _, U0, t_prev, out = state
         step = anm_series(ops, U0, t_prev, tolerance, max_step, order)
-        series, a_max, ok, res, U_end, tangent = step
+        series, a_max, ok, res, U_end, tangent, _ = step
         lam = series[:, -1]
         reach = jnp.sum(jnp.abs(lam[1:]) * a_max ** ks[1:])
         inside = (lo < lam[0] - reach) & (lam[0] + reach < hi)
@@ -81,11 +81,14 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
     """Taylor series of the branch through U0 (one step; traced inside :func:`anm_steps`).
 
     Returns (series (N+1, size), a_max (at most `max_step`), ok (all finite), relative residual
-    at the series end, the end U(a_max), the unit tangent there).
+    at the series end, the end U(a_max), the unit tangent there, the sign of det [J(U0);
+    t_prev] from the step's LU: the branch-point test, which a simple branch point changes and
+    a fold does not).
     """
     size = U0.shape[0]
     lu = dense_factor(ops, U0, t_prev)
     t = dense_solve(lu, jnp.zeros(size).at[-1].set(1.0))
+    sign = lu_sign(lu)
     U1 = t / jnp.linalg.norm(t)
     ut = U1 @ t
     series = jnp.zeros((order + 1, size)).at[0].set(U0).at[1].set(U1)
@@ -99,7 +102,7 @@ def anm_series(ops: Operators, U0, t_prev, tolerance, max_step, order: int):
 
     state = _recursion_start(ops, U0, U1, order)
     series, _ = jax.lax.fori_loop(2, order + 1, body, (series, state))
-    return (series, *_series_end(ops, series, ut, tolerance, max_step, order))
+    return (series, *_series_end(ops, series, ut, tolerance, max_step, order), sign)
 
 
 # The order recursion, shared by the compiled kernel (anm_series, dense LU) and the host step
@@ -198,6 +201,7 @@ def host_series(hb: HarmonicBalance, solver: LinearSolver, U0, t_prev, tolerance
     ops = hb.ops
     U0 = np.asarray(U0, dtype=float)
     lu = solver.factor(hb, U0, t_prev)
+    sign = getattr(lu, "sign", lambda: np.nan)()
     e = np.zeros(hb.size)
     e[-1] = 1.0
     t = lu.solve(e)
@@ -213,7 +217,7 @@ def host_series(hb: HarmonicBalance, solver: LinearSolver, U0, t_prev, tolerance
             state, (rhs, rem) = _host_next(ops, state, series[p], rem, p, order)
     a_max, ok, res, U_end, tangent = jax.device_get(_host_end(ops, series, ut, tolerance,
                                                               max_step, order))
-    return series, a_max, ok, res, U_end, tangent
+    return series, a_max, ok, res, U_end, tangent, sign
 
 
 def anchor_remainder(ops: Operators, p, Bs, Fs, mask, ks, order):

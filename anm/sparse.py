@@ -341,6 +341,23 @@ def _values(ops: Operators, U, gathers):
     return (table[i1] * s1.astype(U.dtype) + table[i2] * s2.astype(U.dtype)).sum(axis=0)
 
 
+def _parity(perm) -> float:
+    """+1 or -1: the sign of a permutation (given as an index array)."""
+    perm = np.asarray(perm)
+    seen = np.zeros(perm.size, dtype=bool)
+    transpositions = 0
+    for i in range(perm.size):
+        if seen[i]:
+            continue
+        j, length = i, 0
+        while not seen[j]:
+            seen[j] = True
+            j = perm[j]
+            length += 1
+        transpositions += length - 1
+    return -1.0 if transpositions % 2 else 1.0
+
+
 class BorderedLU:
     """Solves [J; t^T] x = b with a sparse LU of J without its column c = argmax |t_c|.
 
@@ -370,6 +387,17 @@ class BorderedLU:
     def fill(self) -> float:
         """Nonzeros of the factors L + U (infinite when J_c is singular)."""
         return np.inf if self.lu is None else float(self.lu.L.nnz + self.lu.U.nnz)
+
+    def sign(self) -> float:
+        """sign det [J; t^T]: det [J_c, j; t_r, t_c] = det J_c * denom, times the parity of
+        moving column c last; det J_c from SuperLU's U (L has a unit diagonal) and its row and
+        column permutations."""
+        if self.lu is None or self.denom == 0.0:
+            return np.nan
+        d = np.sign(self.lu.U.diagonal()).prod()
+        cols = np.r_[self.keep, self.c]
+        return float(d * _parity(self.lu.perm_r) * _parity(self.lu.perm_c) * _parity(cols)
+                     * np.sign(self.denom))
 
     def solve(self, b) -> np.ndarray:
         b = np.asarray(b, dtype=float)

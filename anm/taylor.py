@@ -50,6 +50,9 @@ class Step:
     U_end: np.ndarray
     slots: np.ndarray | None = None
     full_size: int = 0
+    #: sign of det [J(U0); t] from the step's own factorisation (NaN where unknown): a simple
+    #: branch point between two steps changes it, a fold does not
+    det_sign: float = np.nan
 
     def expand(self, x) -> np.ndarray:
         """Entries of the solved vector(s) as full vectors (identity without `slots`)."""

@@ -94,6 +94,7 @@ def write_branch(f, branch, run: dict) -> None:
     g.create_dataset("s0", data=np.array([s.s0 for s in branch.steps], dtype=float))
     g.create_dataset("corrected", data=np.array([s.corrected for s in branch.steps], dtype=bool))
     g.create_dataset("residual", data=np.array([s.residual for s in branch.steps], dtype=float))
+    g.create_dataset("det_sign", data=np.array([s.det_sign for s in branch.steps], dtype=float))
     if branch.has_stability():
         g = f["points"]
         fl = branch.floquet

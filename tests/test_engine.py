@@ -201,6 +201,16 @@ def test_special_points_are_typed_records_and_round_trip(duffing_branch, tmp_pat
         np.testing.assert_array_equal(q.multipliers, p.multipliers)
         assert q.interval == pytest.approx(p.interval)
     np.testing.assert_array_equal(c.stable, b.stable)
+    # each step's branch-point test from its own LU: the same through both folds (a fold
+    # does not change sign det [J; t]), equal to a separate LAPACK determinant, kept in files
+    signs = [st.det_sign for st in b.steps]
+    assert set(signs) == {1.0} or set(signs) == {-1.0}
+    hb = b.problem.hb
+    for st in (b.steps[0], b.steps[len(b.steps) // 2]):
+        K = np.vstack([np.asarray(hb.jacobian(st.series[0])), st.series[1]])
+        assert np.linalg.slogdet(K)[0] == st.det_sign
+    assert [st.det_sign for st in c.steps] == signs
+    assert {f.method for f in c.floquet} == {"monodromy"}
     for f, g in zip(c.floquet, b.floquet):
         np.testing.assert_array_equal(f.exponents, g.exponents)
         assert f.clean == g.clean and f.period == g.period

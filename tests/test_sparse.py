@@ -255,10 +255,16 @@ def test_sparse_step_is_the_dense_step(condense):
     jacobian_pattern(hb).factorisations.update(condensed=0, bordered=0)
     t = np.zeros(hb.size)
     t[-1] = 1.0
-    series, a, ok, res, _, _ = host_series(hb, SparseLU(), U0, t, s.tolerance, s.max_step,
-                                           s.order)
-    ref, a_ref, *_ = anm_series(hb.ops, jnp.asarray(U0), jnp.asarray(t), s.tolerance,
-                                s.max_step, order=s.order)
+    series, a, ok, res, _, _, sign = host_series(hb, SparseLU(), U0, t, s.tolerance,
+                                                 s.max_step, s.order)
+    ref, a_ref, *_, ref_sign = anm_series(hb.ops, jnp.asarray(U0), jnp.asarray(t), s.tolerance,
+                                          s.max_step, order=s.order)
+    # the branch-point test's sign det [J; t]: SuperLU's factors (bordered) give LAPACK's;
+    # the condensed LU does not know it
+    if condense:
+        assert np.isnan(sign)
+    else:
+        assert sign == float(ref_sign) and abs(sign) == 1.0
     assert jacobian_pattern(hb).factorisations["condensed" if condense else "bordered"] == 1
     ref = np.asarray(ref)
     assert ok and float(a) == pytest.approx(float(a_ref), rel=1e-8)
