@@ -11,29 +11,45 @@ Quick start::
 
 from __future__ import annotations
 
-import jax as _jax
+import importlib
 
-_jax.config.update("jax_enable_x64", True)
+from .version import __version__
 
-from .branch import Branch, Step  # noqa: E402
-from .continuation import continuation, periodic_solution  # noqa: E402
-from .errors import AnmError, ConvergenceError, InputError  # noqa: E402
-from .events import Event, Fold, Kind, Point, SpecialPoint  # noqa: E402
-from .hbm import HarmonicBalance  # noqa: E402
-from .io import load  # noqa: E402
-from .iterate import Continuation, steps  # noqa: E402
-from .linsolve import DenseLU, LinearSolver, SparseLU  # noqa: E402
-from .options import ANM, PALC, Options  # noqa: E402
-from .problem import PeriodicProblem  # noqa: E402
-from .quadratic import QuadraticSystem, build  # noqa: E402
-from .status import Status  # noqa: E402
-from .system import ContinuationSettings, System, load_system  # noqa: E402
+#: the public names and the modules they live in: imported on first use, so that `import anm`
+#: (and `anm --help`) loads neither JAX nor matplotlib
+_PUBLIC = {
+    "Branch": "branch", "Step": "branch",
+    "continuation": "continuation", "periodic_solution": "continuation",
+    "AnmError": "errors", "ConvergenceError": "errors", "InputError": "errors",
+    "Event": "events", "Fold": "events", "Kind": "events", "Point": "events",
+    "SpecialPoint": "events",
+    "HarmonicBalance": "hbm",
+    "load": "io",
+    "Continuation": "iterate", "steps": "iterate",
+    "DenseLU": "linsolve", "LinearSolver": "linsolve", "SparseLU": "linsolve",
+    "ANM": "options", "PALC": "options", "Options": "options",
+    "PeriodicProblem": "problem",
+    "QuadraticSystem": "quadratic", "build": "quadratic",
+    "Status": "status",
+    "ContinuationSettings": "system", "System": "system", "load_system": "system",
+}
 
-from .version import __version__  # noqa: E402
-from . import gears  # noqa: E402,F401  (registers the `gears:` system files)
+__all__ = sorted(_PUBLIC) + ["__version__"]
 
-__all__ = ["ANM", "AnmError", "Branch", "Continuation", "ContinuationSettings",
-           "ConvergenceError", "DenseLU", "Event", "Fold", "HarmonicBalance", "InputError",
-           "Kind", "LinearSolver", "Options", "PALC", "PeriodicProblem", "Point", "QuadraticSystem",
-           "SparseLU", "SpecialPoint", "Status", "Step", "System", "build", "continuation",
-           "load", "load_system", "periodic_solution", "steps", "__version__"]
+
+def __getattr__(name: str):
+    module = _PUBLIC.get(name)
+    if module is None:
+        try:        # a submodule (anm.stability, anm.gears, ...), as after `import anm.<name>`
+            return importlib.import_module(f"{__name__}.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":
+                raise
+            raise AttributeError(f"module 'anm' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return __all__

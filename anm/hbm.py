@@ -41,12 +41,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import jaxconfig  # noqa: F401  (float64, the compilation cache)
 from .errors import InputError
 from .fourier import scatter, slot_harmonics
 from .functions import BY_NAME, KINDS, REGISTRY
 from .quadratic import ONE, QuadraticSystem, trig_samples
 
-jax.config.update("jax_enable_x64", True)
 
 #: the anchors' functions (anm.functions), an anchor's kind being its index here
 ANCHOR_KINDS = KINDS

@@ -43,11 +43,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import jaxconfig  # noqa: F401  (float64, the compilation cache)
 from .branch import synthesize
 from .errors import ConvergenceError, InputError
 from .system import System
 
-jax.config.update("jax_enable_x64", True)
 
 BAR = 1e5          # Pa per model pressure unit
 MS = 1e-3          # s per model time unit

@@ -315,6 +315,7 @@ class System:
         """Read a system from YAML text."""
         data, lines = load_yaml(text, source)
         if isinstance(data, Mapping) and "equations" not in data:
+            load_subsystems()
             for key, loader in LOADERS.items():
                 if key in data:      # a subsystem's description, e.g. a geartrain (`gears:`)
                     return loader(data, source=source, text=text, lines=lines)
@@ -428,6 +429,30 @@ LOADERS: dict = {}
 def register_loader(key: str, loader) -> None:
     """Make files with the top-level `key` (and no `equations`) load through `loader`."""
     LOADERS[key] = loader
+
+
+#: the subsystems shipped with anm, imported (so that they register their loaders) where the
+#: package's metadata, which names them as entry points of the group "anm.subsystems", is
+#: absent (a source tree on the path, not installed)
+SHIPPED_SUBSYSTEMS = ("anm.gears",)
+_SUBSYSTEMS_LOADED = []
+
+
+def load_subsystems() -> None:
+    """Import every subsystem once (each registers its loader): the entry points of the group
+    ``anm.subsystems`` (a third-party package adds its own there), else the shipped ones."""
+    if _SUBSYSTEMS_LOADED:
+        return
+    import importlib
+    from importlib.metadata import entry_points
+
+    found = list(entry_points(group="anm.subsystems"))
+    for ep in found:
+        ep.load()
+    if not found:
+        for name in SHIPPED_SUBSYSTEMS:
+            importlib.import_module(name)
+    _SUBSYSTEMS_LOADED.append(True)
 
 
 def read_text(path: str | Path, what: str = "system") -> str:

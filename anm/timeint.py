@@ -27,10 +27,10 @@ import jax.numpy as jnp
 import numpy as np
 import sympy as sp
 
+from . import jaxconfig  # noqa: F401  (float64, the compilation cache)
 from .errors import ConvergenceError, InputError
 from .system import System
 
-jax.config.update("jax_enable_x64", True)
 
 
 @dataclasses.dataclass(frozen=True)

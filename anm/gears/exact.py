@@ -17,8 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-
-jax.config.update("jax_enable_x64", True)
+from .. import jaxconfig  # noqa: F401  (float64, the compilation cache)
 
 
 def mesh_stiffness(gm, mesh, phase, derivative=False, xp=np):

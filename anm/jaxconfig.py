@@ -1,0 +1,48 @@
+"""JAX's settings for anm, applied once, before any array is made: float64 everywhere, and
+the persistent compilation cache, so that a fresh process reuses the kernels an earlier one
+compiled (`anm continue` on a system it has run before skips most of its compilation).
+
+The cache lives in ``$ANM_JAX_CACHE_DIR``, else ``$XDG_CACHE_HOME/anm/jax`` (``~/.cache/anm/jax``);
+``ANM_JAX_CACHE=0`` turns it off; a cache directory the user gave JAX itself
+(``JAX_COMPILATION_CACHE_DIR``) is left as it is.  Kernels that compile in under
+:data:`MIN_COMPILE_SECONDS` are not written (they cost less to compile than to read).
+"""
+
+from __future__ import annotations
+
+import os
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+#: compilations shorter than this are not cached
+MIN_COMPILE_SECONDS = 0.1
+
+
+def cache_dir() -> str | None:
+    """Where compiled kernels are kept (None: not kept)."""
+    if os.environ.get("ANM_JAX_CACHE", "1").strip().lower() in ("0", "off", "false", "no"):
+        return None
+    path = os.environ.get("ANM_JAX_CACHE_DIR")
+    if not path:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join("~", ".cache")
+        path = os.path.join(base, "anm", "jax")
+    return os.path.expanduser(path)
+
+
+def _configure() -> None:
+    if os.environ.get("JAX_COMPILATION_CACHE_DIR") or jax.config.jax_compilation_cache_dir:
+        return
+    path = cache_dir()
+    if path is None:
+        return
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError:         # a read-only home: compile every time, as before
+        return
+    jax.config.update("jax_compilation_cache_dir", path)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_SECONDS)
+
+
+_configure()

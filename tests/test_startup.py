@@ -1,0 +1,47 @@
+"""Cold start: `import anm` and `anm --help` load neither JAX nor matplotlib (the engine's
+modules are imported on first use), subsystems are found through their entry points, and the
+persistent compilation cache goes where the environment says (or nowhere)."""
+
+import os
+import subprocess
+import sys
+
+from conftest import ROOT
+
+
+def run(code, **env):
+    e = {**os.environ, **env}
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT, env=e, timeout=300)
+
+
+def test_import_and_help_load_no_jax_or_matplotlib():
+    r = run("import sys, anm, anm.cli\n"
+            "try:\n    anm.cli.main(['--help'])\nexcept SystemExit:\n    pass\n"
+            "print('jax' in sys.modules, 'matplotlib' in sys.modules, 'sympy' in sys.modules)")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip().splitlines()[-1] == "False False False"
+
+
+def test_public_names_and_submodules_load_on_first_use():
+    r = run("import sys, anm\n"
+            "s = anm.load_system('systems/trains/table1_pair.yaml')   # a gears: file\n"
+            "print(type(s).__name__, 'anm.gears' in sys.modules)\n"
+            "print(anm.stability.check_stability.__module__, anm.Kind.FOLD.value)\n"
+            "import jax; print(jax.config.jax_enable_x64)\n"
+            "try:\n    anm.nope\nexcept AttributeError as e:\n    print(e)")
+    assert r.returncode == 0, r.stderr
+    out = r.stdout.strip().splitlines()
+    assert out[0] == "System True"
+    assert out[1] == "anm.stability fold"
+    assert out[2] == "True"                     # float64 on, whichever module loads JAX first
+    assert out[3] == "module 'anm' has no attribute 'nope'"
+
+
+def test_the_compilation_cache_follows_the_environment(tmp_path):
+    code = ("import anm.hbm, jax; print(jax.config.jax_compilation_cache_dir)")
+    r = run(code, ANM_JAX_CACHE_DIR=str(tmp_path / "c"), JAX_COMPILATION_CACHE_DIR="")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == str(tmp_path / "c") and (tmp_path / "c").is_dir()
+    r = run(code, ANM_JAX_CACHE="0", JAX_COMPILATION_CACHE_DIR="")
+    assert r.stdout.strip() in ("None", "")
