@@ -12,6 +12,8 @@ Quick start::
 from __future__ import annotations
 
 import importlib
+import sys
+import types
 
 from .version import __version__
 
@@ -53,3 +55,18 @@ def __getattr__(name: str):
 
 def __dir__():
     return __all__
+
+
+class _Package(types.ModuleType):
+    """The package module: a public name that is also a submodule's (``continuation``) stays
+    the public object when the submodule is imported later (the import system would otherwise
+    set the attribute to the module)."""
+
+    def __setattr__(self, name, value):
+        if (name in _PUBLIC and isinstance(value, types.ModuleType)
+                and value.__name__ == f"{__name__}.{name}"):
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package

@@ -42,7 +42,7 @@ def _tests(branch, U, tangent=None, need=("fold", "pd", "ns", "det")):
     if "det" in need:
         out["det"] = np.nan
         if tangent is not None:
-            hb = branch.problem.hb
+            hb = getattr(branch, "problem", branch).hb
             with blas_threads(hb.size):
                 out["det"] = det_sign(hb, hb.compress(U), hb.compress(tangent))
     return out, fl
@@ -71,12 +71,142 @@ def _distance(a, b) -> float:
     return float(max(d.min(axis=1).max(), d.min(axis=0).max()))
 
 
-def _multipliers_at(branch, samples) -> None:
+def _multipliers_at(of, samples) -> None:
     """Fill in the multipliers of the samples that have none (one batched computation)."""
     todo = [smp for smp in samples if smp[4] is None]
     if todo:
-        for smp, f in zip(todo, floquets(branch, np.array([smp[2] for smp in todo]))):
+        for smp, f in zip(todo, floquets(of, np.array([smp[2] for smp in todo]))):
             smp[4] = f.multipliers
+
+
+_LABELS = {"pd": (Kind.PERIOD_DOUBLING, "prod(mu + 1) = 0"),
+           "ns": (Kind.NEIMARK_SACKER, "prod(mu_i mu_j - 1) = 0"),
+           "det": (Kind.BRANCH_POINT, "det [J; tangent] changes sign")}
+
+
+class Monitor:
+    """The Floquet test functions of period doubling, Neimark-Sacker and branch points, step
+    by step: the iterator runs one while it continues (``stability=True``), and
+    :func:`special_points` runs one over a finished branch's steps, so both find the same
+    points.
+
+    :meth:`push` takes a finished step with the multipliers at both its ends; the step is
+    examined when the next one arrives (whose LU says the sign of det [J; t] at this one's
+    end), or at :meth:`finish`.  Each returns the special points it located.
+    """
+
+    def __init__(self, of, samples_per_step: int = 1):
+        self.of = of
+        self.problem = getattr(of, "problem", of)
+        self.inner = max(int(samples_per_step), 1)
+        self.autonomous = self.problem.qs.phase is not None
+        self._pending = None
+
+    def push(self, k: int, step, U0, m0, U1, m1, folds=()) -> list[SpecialPoint]:
+        """Step k from U0 (multipliers m0) to U1 (multipliers m1, the corrected end); `folds`:
+        the folds located on it."""
+        out = self._flush(step.det_sign)
+        self._pending = (k, step, U0, m0, U1, m1, list(folds))
+        return out
+
+    def finish(self) -> list[SpecialPoint]:
+        return self._flush(np.nan)
+
+    def _flush(self, det_end) -> list[SpecialPoint]:
+        if self._pending is None:
+            return []
+        pending, self._pending = self._pending, None
+        return self._examine(*pending, det_end)
+
+    def _examine(self, k, step, U0, m0, U1, m1, folds, det_end) -> list[SpecialPoint]:
+        of = self.of
+
+        def sample(a, asked=False):
+            smp = _Sample([k, a, step.evaluate(a), _unit(step.derivative(a)), None, np.nan])
+            smp.asked = asked
+            return smp
+
+        first, last = sample(0.0), sample(step.length)
+        first[2], first[4], first[5] = U0, m0, step.det_sign
+        last[2], last[4], last[5] = U1, m1, det_end
+        samples = [first] + [sample(a, True) for a in np.linspace(
+            0.0, step.length, self.inner, endpoint=False)[1:]] + [last]
+        _multipliers_at(of, samples)
+        # refine where the multipliers move by more than RESOLUTION between two samples (a
+        # test that changes sign twice there would cancel at its ends)
+        for _ in range(MAX_REFINE):
+            new = [(j, sample(0.5 * (samples[j][1] + samples[j + 1][1])))
+                   for j in range(len(samples) - 1)
+                   if _distance(samples[j][4], samples[j + 1][4]) > RESOLUTION]
+            if not new:
+                break
+            _multipliers_at(of, [smp for _, smp in new])
+            for j, smp in reversed(new):
+                samples.insert(j + 1, smp)
+        vals = []
+        for j, (_, a, U, t, mult, sign) in enumerate(samples):
+            v = _multiplier_tests(mult)
+            # the determinant's sign at the step's ends (the LUs') and at the samples asked
+            # for, not at the refinements (which follow the multipliers)
+            if not np.isfinite(sign) and (j == len(samples) - 1 or samples[j].asked):
+                sign = _tests(of, U, t, need=("det",))[0]["det"]
+            v["det"] = sign
+            vals.append(v)
+
+        def det_at(j):
+            if not np.isfinite(vals[j]["det"]):
+                vals[j]["det"] = _tests(of, samples[j][2], samples[j][3],
+                                        need=("det",))[0]["det"]
+
+        # where the sign differs between two samples that know it, ask the ones between
+        known = [j for j, v in enumerate(vals) if np.isfinite(v["det"])]
+        for j0, j1 in zip(known, known[1:]):
+            if j1 > j0 + 1 and vals[j0]["det"] * vals[j1]["det"] < 0:
+                for j in range(j0 + 1, j1):
+                    det_at(j)
+
+        def g(key, a):
+            return _tests(of, step.evaluate(a), _unit(step.derivative(a)), need=(key,))[0][key]
+
+        fold_a = [f.s - step.s0 for f in folds]
+        out = []
+        for j in range(len(samples) - 1):
+            lo, hi = samples[j][1], samples[j + 1][1]
+            fold_inside = any(lo <= a <= hi for a in fold_a)
+            # a simple branch point also takes a multiplier through +1 (prod(mu - 1) changes
+            # sign where no fold is): the determinant's sign is asked at the interval's ends
+            if (not self.autonomous and vals[j]["fold"] * vals[j + 1]["fold"] < 0
+                    and not fold_inside):
+                det_at(j), det_at(j + 1)
+            for key, (kind, test) in _LABELS.items():
+                va, vb = vals[j][key], vals[j + 1][key]
+                if not (np.isfinite(va) and np.isfinite(vb)) or va * vb >= 0:
+                    continue
+                if key == "det" and fold_inside:
+                    continue   # a fold inside: the tangent flips with the determinant's factor
+                if not g(key, lo) * g(key, hi) < 0:     # the bracket on the series itself
+                    continue
+                a = brentq(lambda x: g(key, x), lo, hi,
+                           xtol=1e-12 * max(1.0, step.s0 + step.length))
+                U = step.evaluate(a)
+                fl = floquet(of, U)
+                if key == "ns" and not np.any(np.abs(fl.multipliers.imag)
+                                              > 1e-9 * np.abs(fl.multipliers)):
+                    continue   # a neutral saddle: real multipliers with product 1
+                out.append(SpecialPoint(
+                    kind=kind, step=k, s=float(step.s0 + a), param=float(U[-1]), U=U,
+                    omega=_omega(self.problem, U), multipliers=fl.multipliers, label=test,
+                    test=_multiplier_tests(fl.multipliers)[key] if key != "det" else 0.0,
+                    interval=(step.s0 + lo, step.s0 + hi)))
+        return out
+
+
+def with_multipliers(of, fold: SpecialPoint) -> SpecialPoint:
+    """A fold record with its multipliers and omega."""
+    problem = getattr(of, "problem", of)
+    return dataclasses.replace(fold, omega=_omega(problem, fold.U),
+                               multipliers=floquet(of, fold.U).multipliers,
+                               label="d(parameter)/ds = 0")
 
 
 def special_points(branch, samples_per_step: int = 1) -> list[SpecialPoint]:
@@ -95,123 +225,24 @@ def special_points(branch, samples_per_step: int = 1) -> list[SpecialPoint]:
     changes the sign of prod(mu + 1); a Neimark-Sacker point (a complex pair through the unit
     circle) that of prod(mu_i mu_j - 1) while no real multiplier is at +-1 (a neutral saddle,
     mu_i mu_j = 1 with real mu, is skipped); a simple branch point that of det [J; tangent].
+    The step-by-step work is :class:`Monitor`'s (the iterator's, with ``stability=True``).
     Each record: an :class:`anm.events.SpecialPoint` (kind, param, omega, s, step,
     multipliers, U, label: the test, test: its value there, interval).
     """
-    out = []
-    for f in branch.folds():
-        fl = floquet(branch, f.U)
-        out.append(dataclasses.replace(f, omega=_omega(branch, f.U),
-                                       multipliers=fl.multipliers,
-                                       label="d(parameter)/ds = 0"))
-    steps = branch.steps
-    if not steps:
+    folds = branch.folds()
+    out = [with_multipliers(branch, f) for f in folds]
+    if not branch.steps:
         return out
-    # samples: [step, arclength, U, unit tangent, multipliers or None, det sign or NaN]
-    fl_points = branch.stability()
-    inner = max(int(samples_per_step), 1)
-
-    def sample(k, a, asked=False):
-        st = steps[k]
-        smp = _Sample([k, st.s0 + a, st.evaluate(a), _unit(st.derivative(a)), None, np.nan])
-        smp.asked = asked
-        return smp
-
-    samples = []
-    for k, st in enumerate(steps):
-        first = sample(k, 0.0)
-        first[2], first[4], first[5] = branch.points[k], fl_points[k].multipliers, st.det_sign
-        samples.append(first)
-        samples += [sample(k, a, True) for a in np.linspace(0.0, st.length, inner,
-                                                            endpoint=False)[1:]]
-    end = sample(len(steps) - 1, steps[-1].length)
-    end[2], end[4] = branch.points[len(steps)], fl_points[len(steps)].multipliers
-    samples.append(end)
-    _multipliers_at(branch, samples)
-    # refine where the multipliers move by more than RESOLUTION between two samples of a
-    # step (a test that changes sign twice there would cancel at its ends)
-    for _ in range(MAX_REFINE):
-        new = []
-        for j in range(len(samples) - 1):
-            lo, hi = samples[j], samples[j + 1]       # inside step lo[0]
-            if _distance(lo[4], hi[4]) > RESOLUTION:
-                k = lo[0]
-                new.append((j, sample(k, 0.5 * (lo[1] + hi[1]) - steps[k].s0)))
-        if not new:
-            break
-        _multipliers_at(branch, [smp for _, smp in new])
-        for j, smp in reversed(new):
-            samples.insert(j + 1, smp)
-    vals = []
-    for j, (k, s, U, t, mult, sign) in enumerate(samples):
-        v = _multiplier_tests(mult)
-        # the determinant's sign at the step ends (their own LUs; the last end's computed) and
-        # at the samples asked for (not at the refinements, which follow the multipliers)
-        if not np.isfinite(sign) and (j == len(samples) - 1 or getattr(samples[j], "asked",
-                                                                        False)):
-            sign = _tests(branch, U, t, need=("det",))[0]["det"]
-        v["det"] = sign
-        vals.append(v)
-
-    def g(key, s):
-        kk = min(np.searchsorted([st.s0 for st in steps], s, side="right") - 1, len(steps) - 1)
-        a = s - steps[kk].s0
-        U = steps[kk].evaluate(a)
-        return _tests(branch, U, _unit(steps[kk].derivative(a)), need=(key,))[0][key]
-
-    labels = {"pd": (Kind.PERIOD_DOUBLING, "prod(mu + 1) = 0"),
-              "ns": (Kind.NEIMARK_SACKER, "prod(mu_i mu_j - 1) = 0"),
-              "det": (Kind.BRANCH_POINT, "det [J; tangent] changes sign")}
-    autonomous = branch.problem.qs.phase is not None
-
-    def det_at(j):
-        if not np.isfinite(vals[j]["det"]):
-            vals[j]["det"] = _tests(branch, samples[j][2], samples[j][3], need=("det",))[0]["det"]
-        return vals[j]["det"]
-
-    # where the sign differs between two samples that know it, ask the ones between
-    known = [j for j, v in enumerate(vals) if np.isfinite(v["det"])]
-    for j0, j1 in zip(known, known[1:]):
-        if j1 > j0 + 1 and vals[j0]["det"] * vals[j1]["det"] < 0:
-            for j in range(j0 + 1, j1):
-                det_at(j)
-    for j in range(len(samples) - 1):
-        # a simple branch point also takes a multiplier through +1 (prod(mu - 1) changes sign
-        # where no fold is): there the determinant's sign is asked at the interval's ends
-        # too, where the refinement left it unknown
-        lo, hi = samples[j][1], samples[j + 1][1]
-        fa, fb = vals[j]["fold"], vals[j + 1]["fold"]
-        if (not autonomous and fa * fb < 0
-                and not any(lo <= f.s <= hi for f in out if f.kind is Kind.FOLD)):
-            det_at(j), det_at(j + 1)
-        for key, (kind, test) in labels.items():
-            a, b = vals[j][key], vals[j + 1][key]
-            if not (np.isfinite(a) and np.isfinite(b)) or a * b >= 0:
-                continue
-            lo, hi = samples[j][1], samples[j + 1][1]
-            if key == "det" and any(lo <= f.s <= hi for f in out if f.kind is Kind.FOLD):
-                continue   # a fold inside: the tangent flips with the determinant's factor
-            # the bracket on the series itself (a point is the corrected step end)
-            ga, gb = g(key, lo), g(key, hi)
-            if not ga * gb < 0:
-                continue
-            s = brentq(lambda x: g(key, x), lo, hi, xtol=1e-12 * max(1.0, branch.length))
-            U = branch.evaluate(s)
-            fl = floquet(branch, U)
-            if key == "ns":
-                m = fl.multipliers
-                if not np.any(np.abs(m.imag) > 1e-9 * np.abs(m)):
-                    continue   # a neutral saddle: real multipliers with product 1
-            out.append(SpecialPoint(kind=kind, step=samples[j][0], s=float(s),
-                                    param=float(U[-1]), U=U, omega=_omega(branch, U),
-                                    multipliers=fl.multipliers, label=test,
-                                    test=_multiplier_tests(fl.multipliers)[key]
-                                    if key != "det" else 0.0,
-                                    interval=(lo, hi)))
+    fl = branch.stability()
+    monitor = Monitor(branch, samples_per_step)
+    for k, st in enumerate(branch.steps):
+        out += monitor.push(k, st, branch.points[k], fl[k].multipliers, branch.points[k + 1],
+                            fl[k + 1].multipliers, [f for f in folds if f.step == k])
+    out += monitor.finish()
     out.sort(key=lambda r: r.s)
     return out
 
 
-def _omega(branch, U):
-    return float(U[-1]) if branch.parameter == "omega" else float(
-        branch.system.parameters.get("omega", np.nan))
+def _omega(problem, U):
+    return float(U[-1]) if problem.parameter == "omega" else float(
+        problem.system.parameters.get("omega", np.nan))

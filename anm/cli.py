@@ -392,7 +392,12 @@ def _continue(args) -> int:
                         **overrides)
         system = branch.system
     else:
-        branch = continuation(system, progress=not args.no_progress, **overrides)
+        # stability while continuing (the points and special points as they come)
+        parameter = overrides.get("parameter") or getattr(system.continuation, "parameter",
+                                                          None)
+        live = not args.no_stability and parameter in system.parameters
+        branch = continuation(system, progress=not args.no_progress, stability=live,
+                              **overrides)
     settings = {"command": "anm continue", "overrides": overrides}
     branch.save(out, settings=settings)       # written before the stability pass: never lost
     stability_note, stability_interrupted = None, False

@@ -40,7 +40,7 @@ def problem_of(system: System, U_start=None, stride: int | None = None) -> Perio
 def continuation(system: System, *, progress: bool = False,
                  callback: Callable[[Step], None] | None = None, U_start=None,
                  stride: int | None = None, events=(), algorithm=None,
-                 **overrides) -> Branch:
+                 stability: bool = False, **overrides) -> Branch:
     """Continue the periodic solutions of `system` over its continuation range.
 
     Parameters
@@ -57,6 +57,10 @@ def continuation(system: System, *, progress: bool = False,
         found in ``branch.events``.
     algorithm: the algorithm instead of the settings' ANM (e.g. ``anm.PALC(ds_max=0.1)``,
         the Newton predictor-corrector).
+    stability: compute the Floquet multipliers and locate the period doublings,
+        Neimark-Sacker and branch points while continuing (``branch.floquet`` and
+        ``branch.special`` filled; otherwise :meth:`Branch.stability` and
+        :meth:`Branch.special_points` compute them afterwards, the same way).
     overrides: ``harmonics=`` and any field of :class:`ContinuationSettings`
         (``parameter, start, end, order, tolerance, max_steps, lattice, linear_solver, ...``).
 
@@ -80,7 +84,7 @@ def continuation(system: System, *, progress: bool = False,
                       "the start point converges to (typically an equilibrium)",
                       stacklevel=2)
     run = Continuation(problem, settings.algorithm if algorithm is None else algorithm,
-                       settings.options, U_start=U_start, events=events)
+                       settings.options, U_start=U_start, events=events, stability=stability)
     bar = _progress_bar(progress)
     try:
         for step in run:

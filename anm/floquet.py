@@ -205,6 +205,13 @@ def floquets(branch, Us, tol: float = 1e-7, method: str = "auto") -> list[Floque
     for i, f in enumerate(out):
         if f is None:
             out[i] = _hill(problem, Uc[i], tol)
+    unclear = [i for i, f in enumerate(out) if f.method == "hill" and not f.clean]
+    if unclear:
+        warnings.warn(f"Hill's method: the choice of the Floquet exponents among their "
+                      f"harmonic copies is ambiguous at {len(unclear)} of {len(out)} points "
+                      f"(first: point {unclear[0]}); check those with "
+                      "anm.stability.check_stability(branch, i), or raise `harmonics`",
+                      stacklevel=2)
     return out
 
 
@@ -267,11 +274,7 @@ def _hill(problem, U, tol: float) -> Floquet:
         # an ambiguity between two copies of the same multiplier is harmless
         nxt = abs(np.exp(w[order[n_d]] * T))
         same = np.any(np.abs(np.abs(np.exp(w[chosen] * T)) - nxt) < 1e-6 * max(1.0, nxt))
-        clean = bool(gap > 0.25 or same)
-        if not clean:
-            warnings.warn("Hill's method: the selection of the Floquet exponents is not clean "
-                          f"(central-harmonic gap {gap:.2g}); check with check_stability()",
-                          stacklevel=2)
+        clean = bool(gap > 0.25 or same)     # not clean: said once per call by floquets
     # fold each exponent into the fundamental strip |Im mu| <= base/2
     mu = w[chosen]
     mu = mu.real + 1j * (np.mod(mu.imag + half, 2 * half) - half)

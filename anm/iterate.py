@@ -35,7 +35,10 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .branch import Branch, Step, horner, series_derivative
-from .events import Event, Fold, locate_events
+from .bifurcations import Monitor, with_multipliers
+from .errors import InputError
+from .events import Event, Fold, Kind, locate_events
+from .floquet import floquet
 from .linsolve import linear_solver
 from .newton import converged, correct, relative_residual_jit, solve_start
 from .options import ANM, PALC, Options
@@ -68,6 +71,11 @@ class Continuation:
     events: :class:`anm.events.Event` objects (e.g. user test functions) located on every
         step's series as it is taken, besides the fold (:class:`anm.events.Fold`), which is
         always located.
+    stability: also compute the Floquet multipliers at every point as it is reached and
+        locate the period doublings, Neimark-Sacker and branch points on each step's series
+        (:class:`anm.bifurcations.Monitor`; a step is examined when the next one is taken,
+        whose LU gives the branch-point test at its end): the Branch then has its
+        ``floquet`` and ``special`` fields filled, also when the run is stopped.
 
     The instance is an iterator of :class:`anm.Step`; :attr:`status` and :attr:`message` say
     why it stopped (None while it runs), :attr:`special_points` holds the events found,
@@ -77,7 +85,7 @@ class Continuation:
 
     def __init__(self, problem: PeriodicProblem, algorithm: ANM | None = None,
                  options: Options | None = None, *, U_start=None, tangent=None,
-                 events=()):
+                 events=(), stability: bool = False):
         if options is None:
             raise TypeError("give the options (at least the range: anm.Options(start=..., "
                             "end=...))")
@@ -120,6 +128,17 @@ class Continuation:
         self._last = None
         self._limit = 1
         self._t_call = 0.0
+        #: Floquet results at the points so far and the special points of the Floquet tests
+        #: (stability=True), else None
+        self.floquet = self.stability_points = None
+        self._monitor = None
+        if stability:
+            try:
+                self.floquet = [floquet(problem, self.start)]
+                self._monitor, self.stability_points = Monitor(problem), []
+            except (InputError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+                self.floquet = None          # the branch goes on without it
+                self.stats["stability_error"] = f"{type(exc).__name__}: {exc}"
 
     # -- the iterator ------------------------------------------------------------------------
 
@@ -153,6 +172,11 @@ class Continuation:
         self.status = Status(status)
         self.message = self.status.message(**context)
         self._buffer, self._pending, self._speculative = [], None, None
+        if self._monitor is not None:
+            try:
+                self.stability_points += self._monitor.finish()
+            except KeyboardInterrupt:      # the points found so far are kept
+                pass
 
     def branch(self) -> Branch:
         """The :class:`anm.Branch` of the steps taken so far (postprocess)."""
@@ -170,7 +194,18 @@ class Continuation:
                                  steps=self.steps, start=self.start, status=status,
                                  message=message, stats=stats, stride=self.problem.stride,
                                  problem=self.problem, algorithm=self.algorithm,
-                                 options=self.options, events=list(self.special_points))
+                                 options=self.options, events=list(self.special_points),
+                                 floquet=None if self.floquet is None else list(self.floquet),
+                                 special=self._special())
+
+    def _special(self):
+        """The complete special-point record (folds with their multipliers, the Floquet tests'
+        points), where stability was asked for."""
+        if self.stability_points is None:
+            return None
+        folds = [with_multipliers(self.problem, p) for p in self.special_points
+                 if p.kind is Kind.FOLD]
+        return sorted(folds + self.stability_points, key=lambda p: p.s)
 
     # -- one kernel call: several steps --------------------------------------------------------
 
@@ -269,7 +304,20 @@ class Continuation:
         if len(steps) > len(self._starts):              # the step starts, one row each
             self._starts = np.concatenate([self._starts, np.empty_like(self._starts)])
         self._starts[len(steps) - 1] = series[0]
-        self._locate_events(len(steps) - 1, step)
+        found = self._locate_events(len(steps) - 1, step)
+        if self._monitor is not None:
+            try:
+                fl = floquet(problem, step.U_end)
+                k = len(steps) - 1
+                self.stability_points += self._monitor.push(
+                    k, step, steps[-2].U_end if k else self.start,
+                    self.floquet[-1].multipliers, step.U_end, fl.multipliers,
+                    [p for p in found if p.kind is Kind.FOLD])
+                self.floquet.append(fl)
+            except (InputError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+                # the branch goes on without it; Branch.stability() says why if asked
+                self._monitor = self.floquet = self.stability_points = None
+                self.stats["stability_error"] = f"{type(exc).__name__}: {exc}"
         self._s0 += step.length
         if cut is not None and step.length == a_max:
             end = abs(U_end[-1] - options.end) <= abs(U_end[-1] - options.start)
@@ -286,11 +334,12 @@ class Continuation:
         self.U0 = U_end
         return None
 
-    def _locate_events(self, k: int, step: Step) -> None:
+    def _locate_events(self, k: int, step: Step) -> list:
         if not self.events:
-            return
+            return []
         found, self._event_state = locate_events(self.events, k, step, self._event_state)
         self.special_points.extend(found)
+        return found
 
 
 def steps(problem: PeriodicProblem, algorithm: ANM | None = None, options: Options | None = None,

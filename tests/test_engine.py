@@ -298,3 +298,39 @@ def test_a_restart_needs_a_point_and_tangent_of_the_problems_size(duffing_branch
     with pytest.raises(anm.InputError, match="need 46 entries each .*got 3 and 46"):
         anm.steps(problem, s.algorithm, s.options, U_start=np.ones(3),
                   tangent=np.ones(problem.size))
+
+
+@pytest.mark.parametrize("lattice", ["auto", "full"])
+def test_stability_in_the_loop_is_the_post_run_analysis(lattice):
+    # Mathieu-Duffing pumped at 2 omega: on the lattice the rest state loses stability by
+    # period doubling, on the full balance at branch points; found while continuing
+    # (stability=True, one step late) they are the post-run analysis' points
+    s = anm.System(name="md", parameters={"zeta": 0.02, "eps": 0.3, "gamma": 0.5, "omega": 0.75},
+                   equations={"x": "x'' = -2*zeta*x' - (1 + eps*cos(2*omega*t))*x - gamma*x**3"},
+                   harmonics=8, continuation={"parameter": "omega", "start": 0.75, "end": 1.25})
+    live = anm.continuation(s, lattice=lattice, stability=True)
+    assert live.floquet is not None and len(live.floquet) == len(live)
+    assert live.special is not None
+    post = anm.continuation(s, lattice=lattice)
+    ref = post.special_points()
+    kind = Kind.PERIOD_DOUBLING if lattice == "auto" else Kind.BRANCH_POINT
+    assert [p.kind for p in live.special] == [p.kind for p in ref] == [kind, kind]
+    for p, q in zip(live.special, ref):
+        assert p.param == pytest.approx(q.param, abs=1e-12) and p.step == q.step
+    np.testing.assert_allclose(live.multipliers, post.multipliers, atol=1e-12)
+
+
+def test_stability_in_the_loop_survives_a_stop(duffing):
+    # stopped by the caller mid-branch: every point so far has its multipliers, and the
+    # folds found so far have theirs
+    problem = anm.PeriodicProblem.from_system(duffing)
+    s = duffing.continuation
+    run = anm.steps(problem, s.algorithm, s.options, stability=True)
+    for _ in range(12):
+        next(run)
+    run.terminate(anm.Status.INTERRUPTED)
+    b = run.branch()
+    assert len(b.floquet) == len(b) == 13
+    assert all(p.multipliers is not None for p in b.special)
+    full = anm.continuation(duffing)
+    np.testing.assert_allclose(b.multipliers, full.multipliers[:13], atol=1e-12)
