@@ -16,6 +16,7 @@ import dataclasses
 import numpy as np
 from scipy.optimize import brentq
 
+from .errors import InputError
 from .events import Kind, SpecialPoint
 from .floquet import blas_threads, floquet, floquets
 from .linsolve import det_sign
@@ -29,7 +30,7 @@ def _multiplier_tests(m) -> dict:
                 ns=float(np.real(np.prod(pairs))) if pairs else 1.0)
 
 
-def _tests(branch, U, tangent=None, need=("fold", "pd", "ns", "det")):
+def _tests(branch, U, tangent=None, need=("fold", "pd", "ns", "det"), method="auto"):
     """Test functions at U: fold prod(mu - 1), period doubling prod(mu + 1), Neimark-Sacker
     prod_{i<j}(mu_i mu_j - 1) (real: the multipliers are closed under conjugation), and the
     sign of det [J; tangent] (a simple branch point changes it, a fold does not).  Only those in
@@ -37,7 +38,7 @@ def _tests(branch, U, tangent=None, need=("fold", "pd", "ns", "det")):
     problem's linear solver) for the last (with a tangent)."""
     out, fl = {}, None
     if {"fold", "pd", "ns"} & set(need):
-        fl = floquet(branch, U)
+        fl = floquet(branch, U, method=method)
         out.update(_multiplier_tests(fl.multipliers))
     if "det" in need:
         out["det"] = np.nan
@@ -63,6 +64,7 @@ class _Sample(list):
     asked for, not a refinement)."""
 
     asked = False
+    method = "auto"
 
 
 def _distance(a, b) -> float:
@@ -76,7 +78,7 @@ def _multipliers_at(of, samples) -> None:
     todo = [smp for smp in samples if smp[4] is None]
     if todo:
         for smp, f in zip(todo, floquets(of, np.array([smp[2] for smp in todo]))):
-            smp[4] = f.multipliers
+            smp[4], smp.method = f.multipliers, f.method
 
 
 _LABELS = {"pd": (Kind.PERIOD_DOUBLING, "prod(mu + 1) = 0"),
@@ -103,8 +105,8 @@ class Monitor:
         self._pending = None
 
     def push(self, k: int, step, U0, m0, U1, m1, folds=()) -> list[SpecialPoint]:
-        """Step k from U0 (multipliers m0) to U1 (multipliers m1, the corrected end); `folds`:
-        the folds located on it."""
+        """Step k from U0 (Floquet result m0) to U1 (m1, at the corrected end); `folds`: the
+        folds located on it."""
         out = self._flush(step.det_sign)
         self._pending = (k, step, U0, m0, U1, m1, list(folds))
         return out
@@ -127,8 +129,9 @@ class Monitor:
             return smp
 
         first, last = sample(0.0), sample(step.length)
-        first[2], first[4], first[5] = U0, m0, step.det_sign
-        last[2], last[4], last[5] = U1, m1, det_end
+        first[2], first[4], first[5] = U0, m0.multipliers, step.det_sign
+        last[2], last[4], last[5] = U1, m1.multipliers, det_end
+        first.method, last.method = m0.method, m1.method
         samples = [first] + [sample(a, True) for a in np.linspace(
             0.0, step.length, self.inner, endpoint=False)[1:]] + [last]
         _multipliers_at(of, samples)
@@ -165,8 +168,12 @@ class Monitor:
                 for j in range(j0 + 1, j1):
                     det_at(j)
 
-        def g(key, a):
-            return _tests(of, step.evaluate(a), _unit(step.derivative(a)), need=(key,))[0][key]
+        def g(key, a, method="auto"):
+            return _tests(of, step.evaluate(a), _unit(step.derivative(a)), need=(key,),
+                          method=method)[0][key]
+
+        def hill_tests(j):
+            return _multiplier_tests(floquet(of, samples[j][2], method="hill").multipliers)
 
         fold_a = [f.s - step.s0 for f in folds]
         out = []
@@ -178,18 +185,32 @@ class Monitor:
             if (not self.autonomous and vals[j]["fold"] * vals[j + 1]["fold"] < 0
                     and not fold_inside):
                 det_at(j), det_at(j + 1)
+            # the multipliers' tests of an interval compare one method's values: where the
+            # two ends' methods differ (the monodromy not trusted at one), Hill's at both
+            method = "monodromy" if samples[j].method == samples[j + 1].method == \
+                "monodromy" else "hill"
+            ends = (vals[j], vals[j + 1])
+            if method == "hill" and "monodromy" in (samples[j].method, samples[j + 1].method):
+                ends = tuple({**v, **hill_tests(i)} if samples[i].method != "hill" else v
+                             for i, v in ((j, vals[j]), (j + 1, vals[j + 1])))
             for key, (kind, test) in _LABELS.items():
-                va, vb = vals[j][key], vals[j + 1][key]
+                va, vb = ends[0][key], ends[1][key]
                 if not (np.isfinite(va) and np.isfinite(vb)) or va * vb >= 0:
                     continue
                 if key == "det" and fold_inside:
                     continue   # a fold inside: the tangent flips with the determinant's factor
-                if not g(key, lo) * g(key, hi) < 0:     # the bracket on the series itself
+                how = "auto" if key == "det" else method
+
+                def h(x):
+                    try:
+                        return g(key, x, how)
+                    except InputError:        # the monodromy not trusted inside: Hill's
+                        return g(key, x, "hill")
+                if not h(lo) * h(hi) < 0:     # the bracket on the series itself
                     continue
-                a = brentq(lambda x: g(key, x), lo, hi,
-                           xtol=1e-12 * max(1.0, step.s0 + step.length))
+                a = brentq(h, lo, hi, xtol=1e-12 * max(1.0, step.s0 + step.length))
                 U = step.evaluate(a)
-                fl = floquet(of, U)
+                fl = floquet(of, U, method=how)
                 if key == "ns" and not np.any(np.abs(fl.multipliers.imag)
                                               > 1e-9 * np.abs(fl.multipliers)):
                     continue   # a neutral saddle: real multipliers with product 1
@@ -236,8 +257,8 @@ def special_points(branch, samples_per_step: int = 1) -> list[SpecialPoint]:
     fl = branch.stability()
     monitor = Monitor(branch, samples_per_step)
     for k, st in enumerate(branch.steps):
-        out += monitor.push(k, st, branch.points[k], fl[k].multipliers, branch.points[k + 1],
-                            fl[k + 1].multipliers, [f for f in folds if f.step == k])
+        out += monitor.push(k, st, branch.points[k], fl[k], branch.points[k + 1], fl[k + 1],
+                            [f for f in folds if f.step == k])
     out += monitor.finish()
     out.sort(key=lambda r: r.s)
     return out

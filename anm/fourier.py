@@ -17,6 +17,38 @@ def slot_harmonics(H: int) -> np.ndarray:
     return np.r_[0, np.repeat(np.arange(1, H + 1), 2)]
 
 
+def synthesis_matrices(H: int, tau, scale: float = 1.0):
+    """E (m, 2H+1) and Ed: ``E @ X`` samples the series X at the phases `tau`, ``Ed @ X`` its
+    tau-derivative times `scale` (a lattice's stride g: d/dtau of harmonic k is g k)."""
+    tau = np.asarray(tau, dtype=float)
+    k = np.arange(1, H + 1)
+    ct, st = np.cos(np.outer(tau, k)), np.sin(np.outer(tau, k))
+    E = np.empty((tau.size, 2 * H + 1))
+    E[:, 0], E[:, 1::2], E[:, 2::2] = 1.0, ct, st
+    Ed = np.zeros_like(E)
+    Ed[:, 1::2], Ed[:, 2::2] = -st * k * scale, ct * k * scale
+    return E, Ed
+
+
+def stretch(X, factor: int) -> np.ndarray:
+    """Series X (..., 2H+1) as series of factor*H harmonics whose harmonic factor*k is X's k:
+    the same function of time written on a base frequency `factor` times lower."""
+    X = np.asarray(X)
+    H = (X.shape[-1] - 1) // 2
+    out = np.zeros(X.shape[:-1] + (2 * factor * H + 1,))
+    out[..., 0] = X[..., 0]
+    k = np.arange(1, H + 1)
+    out[..., 2 * factor * k - 1] = X[..., 2 * k - 1]
+    out[..., 2 * factor * k] = X[..., 2 * k]
+    return out
+
+
+def harmonic_amplitudes(X) -> np.ndarray:
+    """max(|ck|, |sk|) of each harmonic k = 1..H of series X (..., 2H+1)."""
+    X = np.abs(np.asarray(X))
+    return np.maximum(X[..., 1::2], X[..., 2::2])
+
+
 def scatter(x, slots: np.ndarray | None, size: int) -> np.ndarray:
     """Entries `x` (last axis) placed at `slots` of vectors of `size` zeros (x itself when
     `slots` is None): a harmonic-lattice vector in the full layout."""

@@ -43,7 +43,7 @@ import numpy as np
 
 from . import jaxconfig  # noqa: F401  (float64, the compilation cache)
 from .errors import InputError
-from .fourier import scatter, slot_harmonics
+from .fourier import scatter, slot_harmonics, synthesis_matrices
 from .functions import BY_NAME, KINDS, REGISTRY
 from .quadratic import ONE, QuadraticSystem, trig_samples
 
@@ -98,14 +98,7 @@ class Operators(NamedTuple):
 def fourier_matrices(H: int, M: int):
     """Synthesis ``E`` (M x 2H+1), derivative synthesis ``Ed`` and analysis ``A`` matrices."""
     tau = 2 * np.pi * np.arange(M) / M
-    k = np.arange(1, H + 1)
-    E = np.zeros((M, 2 * H + 1))
-    E[:, 0] = 1.0
-    E[:, 1::2] = np.cos(np.outer(tau, k))
-    E[:, 2::2] = np.sin(np.outer(tau, k))
-    Ed = np.zeros_like(E)
-    Ed[:, 1::2] = np.sin(np.outer(tau, k)) * (-k)
-    Ed[:, 2::2] = np.cos(np.outer(tau, k)) * k
+    E, Ed = synthesis_matrices(H, tau)
     A = E.T * (2.0 / M)
     A[0] /= 2.0
     return E, Ed, A, tau

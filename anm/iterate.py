@@ -311,7 +311,7 @@ class Continuation:
                 k = len(steps) - 1
                 self.stability_points += self._monitor.push(
                     k, step, steps[-2].U_end if k else self.start,
-                    self.floquet[-1].multipliers, step.U_end, fl.multipliers,
+                    self.floquet[-1], step.U_end, fl,
                     [p for p in found if p.kind is Kind.FOLD])
                 self.floquet.append(fl)
             except (InputError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:

@@ -20,7 +20,9 @@ once (one batched solve) and multiplied by pairwise products, so a point costs O
 instead of O((m (2H+1))^3), and there is no selection of m exponents among m(2H+1) candidates.
 N is chosen from the orbit's spectrum and the coefficients' size, and checked: the matrix is
 computed with N and N/2 steps and accepted when the two differ by less than ``TOLERANCE``
-(the N result is then about 2^8 times closer); else N is doubled.
+(the N result is then about 2^8 times closer); else N is doubled, as long as each doubling
+cuts the difference at least 8 times (where it does not, from 256 steps on, the coefficients
+are not resolved: a pointwise block nearly singular somewhere along the orbit).
 
 Where the method does not apply it says so (:func:`monodromy` returns None): the structure does
 not pair derivative rows with derivative unknowns one to one, a pointwise block is singular, the
@@ -34,6 +36,7 @@ import functools
 
 import numpy as np
 
+from .fourier import harmonic_amplitudes, synthesis_matrices
 from .functions import REGISTRY
 
 #: accept the monodromy matrix when its N- and N/2-step values differ by less than this
@@ -116,12 +119,7 @@ class Linearisation:
         hit = self._grids.get(key)
         if hit is not None:
             return hit
-        k = np.arange(1, self.H + 1)
-        ct, st = np.cos(np.outer(theta, k)), np.sin(np.outer(theta, k))
-        E = np.empty((theta.size, 2 * self.H + 1))
-        E[:, 0], E[:, 1::2], E[:, 2::2] = 1.0, ct, st
-        Ed = np.zeros_like(E)
-        Ed[:, 1::2], Ed[:, 2::2] = -st * k * self.g, ct * k * self.g
+        E, Ed = synthesis_matrices(self.H, theta, self.g)
         W = (self.Wc @ np.exp(1j * np.outer(np.arange(self.K + 1), theta))).real   # (T, nt)
         if len(self._grids) > 8:
             self._grids.clear()
@@ -177,9 +175,9 @@ class Linearisation:
     def spectrum_width(self, U) -> int:
         """The highest harmonic the coefficients carry: the orbit's significant harmonics
         (relative 1e-14) plus the known functions'."""
-        X = np.abs(U[:-1].reshape(self.n, -1))
-        amp = np.maximum(X[:, 1::2], X[:, 2::2]).max(axis=0) if self.H else np.zeros(0)
-        sig = np.flatnonzero(amp > 1e-14 * max(X.max(), 1e-300))
+        X = U[:-1].reshape(self.n, -1)
+        amp = harmonic_amplitudes(X).max(axis=0) if self.H else np.zeros(0)
+        sig = np.flatnonzero(amp > 1e-14 * max(np.abs(X).max(), 1e-300))
         return int(sig.max() + 1 if sig.size else 0) * 2 + self.K
 
 
@@ -271,13 +269,19 @@ def monodromy(hb, U):
         N *= 2
     todo = np.arange(P)
     half = monodromy_matrix(lin, U, N // 2)
+    before = np.full(P, np.inf)
     while todo.size and N <= MAX_STEPS:
         full = monodromy_matrix(lin, U[todo], N)
         size = np.maximum(1.0, np.nanmax(np.abs(full), axis=(1, 2), initial=0.0))
         diff = np.max(np.abs(full - half), axis=(1, 2)) / size
         done = (diff < TOLERANCE) & (size <= MAX_NORM)
-        lost = ~np.isfinite(diff) | (size > MAX_NORM)
+        # an order-8 method cuts the difference about 256 times per doubling once it is in
+        # its range; where a doubling does not cut it 8 times the coefficients are not
+        # resolved (a pointwise block near singular along the orbit): Hill's method there
+        stalled = (N >= 256) & (diff > before[todo] / 8)
+        lost = ~np.isfinite(diff) | (size > MAX_NORM) | stalled
         Phi[todo[done]], steps[todo[done]], err[todo[done]] = full[done], N, diff[done] / 255
+        before[todo] = diff
         keep = ~(done | lost)
         todo, half, N = todo[keep], full[keep], 2 * N
     if one:

@@ -13,20 +13,14 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import InputError
+from .fourier import stretch
 
 
 def embed_period(branch, U, factor: int = 2):
     """U of period n (H harmonics) as a vector of the period factor*n system with factor*H
     harmonics: harmonic k becomes harmonic factor*k."""
     n = len(branch.variables)
-    H = branch.H
-    X = np.asarray(U[:-1]).reshape(n, 2 * H + 1)
-    H2 = factor * H
-    X2 = np.zeros((n, 2 * H2 + 1))
-    X2[:, 0] = X[:, 0]
-    for k in range(1, H + 1):
-        X2[:, 2 * (factor * k) - 1] = X[:, 2 * k - 1]
-        X2[:, 2 * (factor * k)] = X[:, 2 * k]
+    X2 = stretch(np.asarray(U[:-1]).reshape(n, 2 * branch.H + 1), factor)
     return np.concatenate([X2.reshape(-1), [U[-1]]])
 
 

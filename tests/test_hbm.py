@@ -201,3 +201,26 @@ def test_fft_transforms_equal_the_matrix_products(monkeypatch):
     ref = g @ duffing.ops.Ag.T
     np.testing.assert_allclose(np.asarray(hbm._gamma(duffing.ops, g)), np.asarray(ref), rtol=0,
                                atol=1e-13 * float(np.abs(ref).max()))
+
+
+def test_layout_helpers():
+    # the [c0, c1, s1, ...] layout's helpers (anm.fourier) against the series written out
+    from anm.fourier import harmonic_amplitudes, stretch, synthesis_matrices
+
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(2, 9))                         # H = 4
+    tau = rng.uniform(0, 2 * np.pi, 7)
+    E, Ed = synthesis_matrices(4, tau, scale=3.0)
+    k = np.arange(1, 5)
+    for r in range(2):
+        ref = X[r, 0] + sum(X[r, 2 * j - 1] * np.cos(j * tau) + X[r, 2 * j] * np.sin(j * tau)
+                            for j in k)
+        dref = sum(3 * j * (-X[r, 2 * j - 1] * np.sin(j * tau) + X[r, 2 * j] * np.cos(j * tau))
+                   for j in k)
+        np.testing.assert_allclose(E @ X[r], ref, atol=1e-13)
+        np.testing.assert_allclose(Ed @ X[r], dref, atol=1e-12)
+    # stretched: the same function of a base frequency twice lower
+    E2, _ = synthesis_matrices(8, tau / 2)
+    np.testing.assert_allclose(E2 @ stretch(X, 2).T, E @ X.T, atol=1e-13)
+    np.testing.assert_array_equal(harmonic_amplitudes(X),
+                                  np.maximum(np.abs(X[:, 1::2]), np.abs(X[:, 2::2])))
