@@ -22,6 +22,7 @@ import numpy as np
 
 from .branch import Branch, Step
 from .errors import InputError
+from .floquet import blas_threads
 from .iterate import Continuation
 from .linsolve import linear_solver
 from .newton import solve_start
@@ -87,12 +88,14 @@ def continuation(system: System, *, progress: bool = False,
                        settings.options, U_start=U_start, events=events, stability=stability)
     bar = _progress_bar(progress)
     try:
-        for step in run:
-            if callback is not None:
-                callback(step)
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix_str(f"{problem.parameter}={step.U_end[-1]:.6g}")
+        # one BLAS thread for the small dense LUs (the threads policy: anm.floquet.blas_threads)
+        with blas_threads(problem.hb.size):
+            for step in run:
+                if callback is not None:
+                    callback(step)
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix_str(f"{problem.parameter}={step.U_end[-1]:.6g}")
     except KeyboardInterrupt:
         run.terminate(Status.INTERRUPTED)
     except Exception as exc:  # noqa: BLE001 - never lose the steps already computed

@@ -110,10 +110,15 @@ def hill_eig(J, B, size: int):
     return scipy.linalg.eig(J, B)
 
 
-# numpy and scipy each bundle an OpenBLAS with its own threads.  Hill's method mixes them, and
-# at a few hundred unknowns the idle threads of one spin while the other works: on 2 cores
-# its problems ran 2-5x slower than on one thread (`anm continue systems/gear_pair.yaml`,
-# 306 unknowns: 30 s against 14 s).  From about a thousand unknowns the threads pay again.
+# The threads policy.  numpy and scipy each bundle an OpenBLAS with its own threads, and
+# JAX's CPU LU calls scipy's.  On a machine whose other cores are busy (a laptop at work, CI,
+# a Dask worker beside others) their spinning threads collapse small dense work: the forced
+# Duffing's branch at H = 25 took 1.55 s with default threads and the other core busy against
+# 57 ms on one thread (H = 100: 3.6 s against 0.66 s; idle, one thread costs 20 % there), and
+# Hill's problems of a few hundred unknowns ran 2-5x slower (benchmarks/bench_core.py --busy,
+# bench_stability.py).  So below ONE_BLAS_THREAD_BELOW unknowns anm.continuation and Hill's
+# method run on one BLAS thread; from about a thousand the threads pay again.  XLA's own
+# threads matter less here (measured); set XLA_FLAGS to bound them.
 ONE_BLAS_THREAD_BELOW = 1000
 
 

@@ -45,3 +45,26 @@ def test_the_compilation_cache_follows_the_environment(tmp_path):
     assert r.stdout.strip() == str(tmp_path / "c") and (tmp_path / "c").is_dir()
     r = run(code, ANM_JAX_CACHE="0", JAX_COMPILATION_CACHE_DIR="")
     assert r.stdout.strip() in ("None", "")
+
+
+def test_the_continuation_runs_small_problems_on_one_blas_thread():
+    # the threads policy (anm.floquet.blas_threads): OpenBLAS's threads spin against other
+    # work on a busy machine; a small problem's continuation holds them to one, and gives them
+    # back afterwards (in a process of its own: the suite's workers are on one thread anyway)
+    code = ("import os\n"
+            "from threadpoolctl import threadpool_info\n"
+            "import numpy, scipy.linalg, anm\n"
+            "blas = lambda: max(i['num_threads'] for i in threadpool_info()\n"
+            "                   if i['user_api'] == 'blas')\n"
+            "before, seen = blas(), []\n"
+            "anm.continuation(anm.load_system('systems/duffing.yaml'), max_steps=3,\n"
+            "                 callback=lambda st: seen.append(blas()))\n"
+            "print(before, set(seen), blas())")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
+                       env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    parts = r.stdout.strip().splitlines()[-1].split()
+    assert parts[1] == "{1}"                      # one thread while continuing
+    assert parts[2] == parts[0]                   # the library's own setting again after
