@@ -2,7 +2,8 @@
 the persistent compilation cache, so that a fresh process reuses the kernels an earlier one
 compiled (`anm continue` on a system it has run before skips most of its compilation).
 
-The cache lives in ``$ANM_JAX_CACHE_DIR``, else ``$XDG_CACHE_HOME/anm/jax`` (``~/.cache/anm/jax``);
+The cache lives in ``$ANM_JAX_CACHE_DIR``, else ``$XDG_CACHE_HOME/anm/jax`` (``~/.cache/anm/jax``), in a
+folder per setting of ``XLA_FLAGS``;
 ``ANM_JAX_CACHE=0`` turns it off; a cache directory the user gave JAX itself
 (``JAX_COMPILATION_CACHE_DIR``) is left as it is.  Kernels that compile in under
 :data:`MIN_COMPILE_SECONDS` are not written (they cost less to compile than to read).
@@ -10,6 +11,7 @@ The cache lives in ``$ANM_JAX_CACHE_DIR``, else ``$XDG_CACHE_HOME/anm/jax`` (``~
 
 from __future__ import annotations
 
+import hashlib
 import os
 
 import jax
@@ -21,14 +23,19 @@ MIN_COMPILE_SECONDS = 0.1
 
 
 def cache_dir() -> str | None:
-    """Where compiled kernels are kept (None: not kept)."""
+    """Where compiled kernels are kept (None: not kept): one folder per setting of XLA_FLAGS,
+    which JAX's cache key does not include (kernels compiled for one thread, as in the test
+    suite's workers, would otherwise be reused by a run with the default threads, 20-40 %
+    slower at H = 100)."""
     if os.environ.get("ANM_JAX_CACHE", "1").strip().lower() in ("0", "off", "false", "no"):
         return None
     path = os.environ.get("ANM_JAX_CACHE_DIR")
     if not path:
         base = os.environ.get("XDG_CACHE_HOME") or os.path.join("~", ".cache")
         path = os.path.join(base, "anm", "jax")
-    return os.path.expanduser(path)
+    flags = os.environ.get("XLA_FLAGS", "").strip()
+    key = hashlib.sha1(flags.encode()).hexdigest()[:12] if flags else "default"
+    return os.path.join(os.path.expanduser(path), key)
 
 
 def _configure() -> None:

@@ -40,9 +40,15 @@ def test_public_names_and_submodules_load_on_first_use():
 
 def test_the_compilation_cache_follows_the_environment(tmp_path):
     code = ("import anm.hbm, jax; print(jax.config.jax_compilation_cache_dir)")
-    r = run(code, ANM_JAX_CACHE_DIR=str(tmp_path / "c"), JAX_COMPILATION_CACHE_DIR="")
+    r = run(code, ANM_JAX_CACHE_DIR=str(tmp_path / "c"), JAX_COMPILATION_CACHE_DIR="",
+            XLA_FLAGS="")
     assert r.returncode == 0, r.stderr
-    assert r.stdout.strip() == str(tmp_path / "c") and (tmp_path / "c").is_dir()
+    assert r.stdout.strip() == str(tmp_path / "c" / "default")
+    assert (tmp_path / "c" / "default").is_dir()
+    # kernels compiled under other XLA flags (one thread) are kept apart
+    r = run(code, ANM_JAX_CACHE_DIR=str(tmp_path / "c"), JAX_COMPILATION_CACHE_DIR="",
+            XLA_FLAGS="intra_op_parallelism_threads=1")
+    assert r.stdout.strip().startswith(str(tmp_path / "c")) and "default" not in r.stdout
     r = run(code, ANM_JAX_CACHE="0", JAX_COMPILATION_CACHE_DIR="")
     assert r.stdout.strip() in ("None", "")
 
