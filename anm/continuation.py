@@ -41,7 +41,8 @@ def problem_of(system: System, U_start=None, stride: int | None = None) -> Perio
 def continuation(system: System, *, progress: bool = False,
                  callback: Callable[[Step], None] | None = None, U_start=None,
                  stride: int | None = None, events=(), algorithm=None,
-                 stability: bool = False, **overrides) -> Branch:
+                 stability: bool = False, problem: PeriodicProblem | None = None,
+                 **overrides) -> Branch:
     """Continue the periodic solutions of `system` over its continuation range.
 
     Parameters
@@ -58,6 +59,9 @@ def continuation(system: System, *, progress: bool = False,
         found in ``branch.events``.
     algorithm: the algorithm instead of the settings' ANM (e.g. ``anm.PALC(ds_max=0.1)``,
         the Newton predictor-corrector).
+    problem: the problem to continue, already built (e.g. an earlier branch's
+        ``branch.problem``: branch switching continues on it instead of building it again);
+        its system, parameter and harmonics must be those of the settings.
     stability: compute the Floquet multipliers and locate the period doublings,
         Neimark-Sacker and branch points while continuing (``branch.floquet`` and
         ``branch.special`` filled; otherwise :meth:`Branch.stability` and
@@ -74,7 +78,14 @@ def continuation(system: System, *, progress: bool = False,
     """
     system = _with_overrides(system, overrides)
     settings = system.continuation
-    problem = problem_of(system, U_start, stride)
+    if problem is None:
+        problem = problem_of(system, U_start, stride)
+    elif (problem.parameter != settings.parameter or problem.H != system.harmonics
+          or problem.system.period != system.period):
+        raise InputError(f"the problem given ({problem!r}) is not the one of the settings "
+                         f"(parameter {settings.parameter!r}, H = {system.harmonics}, period "
+                         f"{system.period}): build it from them, or leave `problem` out",
+                         where="continuation")
     if U_start is not None:
         U_start = problem.compress(problem.full_vector(U_start, "the start vector"))
     qs = problem.qs

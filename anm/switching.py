@@ -38,6 +38,7 @@ def switch(branch, point: dict, delta: float | None = None, end: float | None = 
 
     from .continuation import continuation
     from .newton import newton
+    from .problem import PeriodicProblem
     from .hbm import HarmonicBalance, jacobian
     from .quadratic import build
 
@@ -86,5 +87,8 @@ def switch(branch, point: dict, delta: float | None = None, end: float | None = 
     if end is None:
         lo, hi = sorted((settings.start, settings.end))
         end = hi if lam >= lam0 else lo
+    # continued on the problem already built (the branch's own at a branch point)
+    problem = branch.problem if kind == "branch_point" else PeriodicProblem(
+        system, hb, branch.parameter)
     return continuation(system, harmonics=H, U_start=hb.expand(Uc), start=lam, end=end,
-                        stride=stride, **options)
+                        problem=problem, **options)
