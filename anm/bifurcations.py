@@ -146,20 +146,18 @@ class Monitor:
             _multipliers_at(of, [smp for _, smp in new])
             for j, smp in reversed(new):
                 samples.insert(j + 1, smp)
-        vals = []
-        for j, (_, a, U, t, mult, sign) in enumerate(samples):
-            v = _multiplier_tests(mult)
-            # the determinant's sign at the step's ends (the LUs') and at the samples asked
-            # for, not at the refinements (which follow the multipliers)
-            if not np.isfinite(sign) and (j == len(samples) - 1 or samples[j].asked):
-                sign = _tests(of, U, t, need=("det",))[0]["det"]
-            v["det"] = sign
-            vals.append(v)
+        vals = [{**_multiplier_tests(smp[4]), "det": smp[5]} for smp in samples]
 
         def det_at(j):
             if not np.isfinite(vals[j]["det"]):
                 vals[j]["det"] = _tests(of, samples[j][2], samples[j][3],
                                         need=("det",))[0]["det"]
+
+        # the determinant's sign at the step's ends (the LUs') and at the samples asked for,
+        # not at the refinements (which follow the multipliers)
+        for j, smp in enumerate(samples):
+            if j == len(samples) - 1 or smp.asked:
+                det_at(j)
 
         # where the sign differs between two samples that know it, ask the ones between
         known = [j for j, v in enumerate(vals) if np.isfinite(v["det"])]

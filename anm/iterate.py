@@ -36,7 +36,6 @@ from scipy.optimize import brentq
 
 from .branch import Branch, Step, horner, series_derivative
 from .bifurcations import Monitor, with_multipliers
-from .errors import InputError
 from .events import Event, Fold, Kind, locate_events
 from .floquet import floquet
 from .linsolve import linear_solver
@@ -136,9 +135,8 @@ class Continuation:
             try:
                 self.floquet = [floquet(problem, self.start)]
                 self._monitor, self.stability_points = Monitor(problem), []
-            except (InputError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
-                self.floquet = None          # the branch goes on without it
-                self.stats["stability_error"] = f"{type(exc).__name__}: {exc}"
+            except _STABILITY_ERRORS as exc:
+                self._drop_stability(exc)
 
     # -- the iterator ------------------------------------------------------------------------
 
@@ -314,10 +312,8 @@ class Continuation:
                     self.floquet[-1], step.U_end, fl,
                     [p for p in found if p.kind is Kind.FOLD])
                 self.floquet.append(fl)
-            except (InputError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
-                # the branch goes on without it; Branch.stability() says why if asked
-                self._monitor = self.floquet = self.stability_points = None
-                self.stats["stability_error"] = f"{type(exc).__name__}: {exc}"
+            except _STABILITY_ERRORS as exc:
+                self._drop_stability(exc)
         self._s0 += step.length
         if cut is not None and step.length == a_max:
             end = abs(U_end[-1] - options.end) <= abs(U_end[-1] - options.start)
@@ -334,12 +330,22 @@ class Continuation:
         self.U0 = U_end
         return None
 
+    def _drop_stability(self, exc) -> None:
+        """Go on without the in-loop stability (Branch.stability() says why if asked)."""
+        self._monitor = self.floquet = self.stability_points = None
+        self.stats["stability_error"] = f"{type(exc).__name__}: {exc}"
+
     def _locate_events(self, k: int, step: Step) -> list:
         if not self.events:
             return []
         found, self._event_state = locate_events(self.events, k, step, self._event_state)
         self.special_points.extend(found)
         return found
+
+
+#: what a Floquet computation raises on a system it cannot take (InputError and numpy's
+#: LinAlgError are ValueErrors)
+_STABILITY_ERRORS = (ValueError, ArithmeticError)
 
 
 def steps(problem: PeriodicProblem, algorithm: ANM | None = None, options: Options | None = None,

@@ -342,20 +342,16 @@ def _values(ops: Operators, U, gathers):
 
 
 def _parity(perm) -> float:
-    """+1 or -1: the sign of a permutation (given as an index array)."""
+    """+1 or -1: the sign of a permutation (an index array), (-1)^(n - its cycles).  Each
+    cycle is found by its smallest index, spread along it by pointer doubling (log2 n numpy
+    passes: SuperLU's permutations of every sparse step are thousands long)."""
     perm = np.asarray(perm)
-    seen = np.zeros(perm.size, dtype=bool)
-    transpositions = 0
-    for i in range(perm.size):
-        if seen[i]:
-            continue
-        j, length = i, 0
-        while not seen[j]:
-            seen[j] = True
-            j = perm[j]
-            length += 1
-        transpositions += length - 1
-    return -1.0 if transpositions % 2 else 1.0
+    low, step = np.arange(perm.size), perm.copy()
+    for _ in range(max(int(perm.size).bit_length(), 1)):
+        low = np.minimum(low, low[step])
+        step = step[step]
+    cycles = int(np.count_nonzero(low == np.arange(perm.size)))
+    return -1.0 if (perm.size - cycles) % 2 else 1.0
 
 
 class BorderedLU:

@@ -270,3 +270,16 @@ def test_sparse_step_is_the_dense_step(condense):
     assert ok and float(a) == pytest.approx(float(a_ref), rel=1e-8)
     err = np.abs(series - ref).max(axis=1) / np.abs(ref).max(axis=1)
     assert err.max() < 1e-10, err
+
+
+def test_permutation_parity_against_inversion_counting():
+    # the sign of SuperLU's permutations (anm.sparse._parity, by cycles) against the
+    # parity of the number of inversions
+    from anm.sparse import _parity
+
+    rng = np.random.default_rng(1)
+    for n in (1, 2, 3, 5, 8, 17, 64):
+        for _ in range(10):
+            p = rng.permutation(n)
+            inversions = sum(int(p[i] > p[j]) for i in range(n) for j in range(i + 1, n))
+            assert _parity(p) == (-1.0) ** inversions
