@@ -455,16 +455,81 @@ def load_subsystems() -> None:
     _SUBSYSTEMS_LOADED.append(True)
 
 
+#: the largest input file read (system, train, pump or study file): hand-written files are a few
+#: kB, the quadratic form `anm recast -o` writes of the planar idler train 60 kB; a bigger file
+#: is a mistake (a data file, a device), and parsing it would take long before any error
+MAX_FILE_BYTES = 4 * 1024 * 1024
+
+
 def read_text(path: str | Path, what: str = "system") -> str:
-    """The text of an input file, with errors that name it."""
+    """The text of an input file, with errors that name it.
+
+    Only a regular file of at most :data:`MAX_FILE_BYTES` is read: the type and the size are
+    checked before opening (a directory, a FIFO or a device such as the zero device is refused
+    with what it is), the file is opened non-blocking (a FIFO put in its place cannot block)
+    and at most the limit is read.  The text must be UTF-8 (a byte-order mark is dropped);
+    line ends are normalised to ``\\n`` as in text mode.
+    """
+    import os
+    import stat
+
     path = Path(path)
+    source = str(path)
+
+    def fail(message):
+        return InputError(message, source=source)
+
+    def kind(mode):
+        for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+                           (stat.S_ISCHR, "a character device"),
+                           (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
+            if test(mode):
+                return name
+        return "not a regular file"
+
+    limit = f"the limit of {MAX_FILE_BYTES} bytes ({MAX_FILE_BYTES // 2**20} MiB)"
     try:
-        return path.read_text()
+        st = os.stat(path)
+        if not stat.S_ISREG(st.st_mode):
+            raise fail(f"the {what} path is {kind(st.st_mode)}, not a regular file: give the "
+                       f"path of a YAML file")
+        if st.st_size > MAX_FILE_BYTES:
+            raise fail(f"the {what} file has {st.st_size} bytes, above {limit}: a {what} file "
+                       "is a few kB of YAML; check the path")
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0)
+                     | getattr(os, "O_CLOEXEC", 0))
+        try:
+            st = os.fstat(fd)          # the file opened, not the one looked at
+            if not stat.S_ISREG(st.st_mode):
+                raise fail(f"the {what} path is {kind(st.st_mode)}, not a regular file: give "
+                           "the path of a YAML file")
+            chunks, size = [], 0
+            while size <= MAX_FILE_BYTES:
+                chunk = os.read(fd, min(1 << 20, MAX_FILE_BYTES + 1 - size))
+                if not chunk:
+                    break
+                chunks.append(chunk)
+                size += len(chunk)
+        finally:
+            os.close(fd)
+    except InputError:
+        raise
     except OSError as exc:
-        raise InputError(f"cannot read the {what} file: {exc.strerror or exc}",
-                         source=str(path)) from None
-    except UnicodeDecodeError:
-        raise InputError(f"the {what} file is not UTF-8 text", source=str(path)) from None
+        raise fail(f"cannot read the {what} file: {exc.strerror or exc}") from None
+    except ValueError as exc:                         # a path with a NUL character
+        raise fail(f"cannot read the {what} file: {exc}") from None
+    if size > MAX_FILE_BYTES:
+        raise fail(f"the {what} file is longer than {limit}: a {what} file is a few kB of YAML; "
+                   "check the path")
+    data = b"".join(chunks)
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise InputError(f"the {what} file is not UTF-8 text (byte 0x{data[exc.start]:02x} at "
+                         f"byte {exc.start}): save it as UTF-8", source=source,
+                         line=line) from None
+    return text.replace("\r\n", "\n").replace("\r", "\n")
 
 
 def read_yaml(path: str | Path, what: str = "system") -> tuple[Any, dict, str]:
@@ -539,56 +604,123 @@ def _plain(obj):
 # YAML with line numbers
 
 
-class _Loader(yaml.SafeLoader):
-    """SafeLoader that also reads ``1e-8`` as a float (YAML 1.2; PyYAML's 1.1 rules need a dot)."""
+class _Values:
+    """Constructor errors of one value (``!!bool maybe``, ``!!int 0x``, an integer of 5000
+    digits, a document nested too deeply) as YAML errors at the value's line, not as the
+    KeyError or ValueError of the constructor."""
+
+    def construct_object(self, node, deep=False):
+        try:
+            return super().construct_object(node, deep)
+        except yaml.YAMLError:
+            raise
+        except RecursionError:
+            raise yaml.constructor.ConstructorError(
+                None, None, "the document is nested too deeply", node.start_mark) from None
+        except Exception:  # noqa: BLE001 - any failure of a constructor is a bad value
+            tag = str(node.tag).rsplit(":", 1)[-1]
+            value = node.value if isinstance(node, yaml.ScalarNode) else None
+            if isinstance(value, str):
+                shown = repr(value) if len(value) <= 40 else \
+                    f"{value[:40]!r}... ({len(value)} characters)"
+                if tag == "int" and len(value) > 1000:
+                    problem = f"an integer of {len(value)} characters is too long"
+                else:
+                    problem = f"{shown} is not a valid !!{tag}" + (
+                        " (true or false)" if tag == "bool" else "")
+            else:
+                problem = f"this {type(node).__name__.removesuffix('Node').lower()} cannot be " \
+                          f"read as !!{tag}"
+            raise yaml.constructor.ConstructorError(None, None, problem,
+                                                    node.start_mark) from None
 
 
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+_FLOAT_12 = re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
                   |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
                   |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
                   |[-+]?\.(?:inf|Inf|INF)
-                  |\.(?:nan|NaN|NAN))$""", re.X),
-    list("-+0123456789."))
+                  |\.(?:nan|NaN|NAN))$""", re.X)
+
+
+class _Loader(_Values, yaml.SafeLoader):
+    """SafeLoader that also reads ``1e-8`` as a float (YAML 1.2; PyYAML's 1.1 rules need a dot)."""
+
+
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
+
+if getattr(yaml, "__with_libyaml__", False):
+    class _FastLoader(_Values, yaml.CSafeLoader):
+        """The same on libyaml's parser (ten times faster: 0.4 s for 4 MiB, against 4-30 s)."""
+
+    _FastLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12,
+                                      list("-+0123456789."))
+else:                                              # pragma: no cover - PyYAML without libyaml
+    _FastLoader = _Loader
+
+
+#: the deepest nesting of mappings and lists read (a system file has three levels)
+MAX_YAML_DEPTH = 32
 
 
 def load_yaml(text: str, source: str) -> tuple[Any, dict[str, int]]:
-    """Parse YAML safely, returning the data and the 1-based line of every mapping key path."""
+    """Parse YAML safely, returning the data and the 1-based line of every mapping key path.
+
+    The text is parsed by libyaml where PyYAML has it (the events once, to refuse aliases,
+    then the node tree, from which the data is constructed), else by PyYAML's own parser."""
+    loader = None
     try:
-        for event in yaml.parse(text, Loader=_Loader):
+        for event in yaml.parse(text, Loader=_FastLoader):
             if isinstance(event, yaml.AliasEvent):
                 raise InputError("YAML aliases (*name) are not supported in system files: "
                                  "write the value out", source=source,
                                  line=event.start_mark.line + 1)
-        node = yaml.compose(text, Loader=_Loader)
-        data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+        loader = _FastLoader(text)
+        node = loader.get_single_node()
+        data = loader.construct_document(node) if node is not None else None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         context = getattr(exc, "context", None)
-        msg = f"YAML syntax error: {problem}" + (f" ({context})" if context else "")
-        raise InputError(msg, source=source,
-                         line=mark.line + 1 if mark is not None else None) from None
+        kind = "YAML value error" if isinstance(exc, yaml.constructor.ConstructorError) else \
+            "YAML syntax error"
+        msg = f"{kind}: {problem}" + (f" ({context})" if context else "")
+        line = mark.line + 1 if mark is not None else None
+        position = getattr(exc, "position", None)      # a reader error: a bad character
+        if line is None and isinstance(position, int):   # libyaml counts bytes of UTF-8
+            before = text.encode("utf-8", "replace")[:position] if _FastLoader is not _Loader \
+                else text[:position]
+            line = before.count(b"\n" if isinstance(before, bytes) else "\n") + 1
+        raise InputError(msg, source=source, line=line) from None
     except InputError:
         raise
-    except (RecursionError, ValueError, TypeError) as exc:
+    except (RecursionError, MemoryError):
+        raise InputError("the YAML is nested too deeply to be read", source=source) from None
+    except (ValueError, TypeError) as exc:
         raise InputError(f"YAML could not be read: {exc}", source=source) from None
+    finally:
+        if loader is not None:
+            loader.dispose()
     lines: dict[str, int] = {}
     if node is not None:
         # iterative, each node once: aliases (even recursive ones) cannot make it loop
-        stack, seen = [(node, "")], set()
+        stack, seen = [(node, "", 0)], set()
         while stack:
-            n, prefix = stack.pop()
+            n, prefix, depth = stack.pop()
             if id(n) in seen:
                 continue
             seen.add(id(n))
+            if depth > MAX_YAML_DEPTH:
+                raise InputError(f"the YAML is nested more than {MAX_YAML_DEPTH} levels deep "
+                                 "here; a system file needs a few levels", source=source,
+                                 line=n.start_mark.line + 1)
             if isinstance(n, yaml.MappingNode):
                 for k, v in n.value:
                     key = str(k.value)
                     path = f"{prefix}.{key}" if prefix else key
                     lines.setdefault(path, k.start_mark.line + 1)
-                    stack.append((v, path))
+                    stack.append((v, path, depth + 1))
+            elif isinstance(n, yaml.SequenceNode):
+                stack.extend((v, prefix, depth + 1) for v in n.value)
         # duplicate keys are a classic YAML typo: PyYAML silently keeps the last one
         _check_duplicates(node, source)
     if data is None:
