@@ -34,7 +34,7 @@ from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from .errors import InputError
 from .functions import REGISTRY, matching
-from .recast import Auxiliary, Recaster
+from .recast import Auxiliary, Recaster, monomials
 from .system import System
 
 ONE = 0  # index of the constant signal
@@ -80,7 +80,14 @@ def _smooth_expr(fname, args, exact=False):
     x, h, eta = args   # deadzone, thesis eq. 25 with half gap h
     return x + (sp.sqrt((x - h) ** 2 + 4 * eta**2) - sp.sqrt((x + h) ** 2 + 4 * eta**2)) / 2
 _CONSTANTS = {"pi": sp.pi}
-_MAX_LEN = 20000
+# Sizes beyond any sensible equation, refused before the symbolic work (which would take
+# minutes on them): the longest equation of the bundled systems (the planar idler train) has
+# 1674 characters and expands into 158 terms of degree 2.
+_MAX_LEN = 20000          # characters of one equation or definition
+_MAX_DEPTH = 60           # nesting of parentheses, powers, calls and signs (a long sum is flat)
+_MAX_TERMS = 10000        # terms of one equation once expanded
+_MAX_WORK = 20000         # the same times their degree in the unknowns (sympy's expansion of
+                          # (x + 1 + F)**40, 861 terms of degree 40, takes 8 s)
 _MAX_POWER = 64
 _MAX_HARMONIC = 10000
 
@@ -141,6 +148,10 @@ class QuadraticSystem:
     #: cyclic sums ``y = cyclic_sum(x, N)``: (row unknown y, unknown x, N); y's residual is
     #: ``y - sum_k x(t - k T/N)``, whose second part harmonic balance adds as a linear operator
     cyclic: tuple[tuple[int, int, int], ...] = ()
+    #: the file the system came from and the line of each unknown's equation, for messages
+    source: str | None = dataclasses.field(default=None, compare=False)
+    lines: Mapping[str, int] = dataclasses.field(default_factory=dict, compare=False,
+                                                 repr=False)
 
     @property
     def anchors(self) -> list[tuple[int, str, int, float]]:
@@ -204,11 +215,10 @@ class QuadraticSystem:
                 why = ""
             if not np.isfinite(c[k]):
                 var = self.variables[t.equation]
-                err = InputError(f"the coefficient {sp.sstr(sp.nsimplify(t.coefficient))} of a "
-                                 f"term is not a finite number with the given parameter values"
-                                 f"{why}: check the parameters", where=f"equation {var!r}")
-                err.equation = var
-                raise err
+                raise InputError(f"the coefficient {_show(t.coefficient)} of a term is not a "
+                                 f"finite number with the given parameter values{why}: check "
+                                 "the parameters", source=self.source,
+                                 line=self.lines.get(var), where=f"equation {var!r}")
         return c.reshape(len(self.terms))
 
     def evaluate(self, values: Mapping[str, float], parameters: Mapping[str, float] | None = None):
@@ -289,7 +299,9 @@ class QuadraticSystem:
             lhs = rate * (omega / self.period if form == "differential" else 1)
             rhs = sp.expand(lhs - R)
             if rate in rhs.free_symbols:
-                raise InputError(f"cannot write the equation of {var!r} as {var}' = ...")
+                raise InputError(f"cannot write the equation of {var!r} as {var}' = ...",
+                                 source=self.source, line=self.lines.get(var),
+                                 where=f"equation {var!r}")
             eqs[var] = f"{var}' = {_printable(rhs, self.period)}"
         defs = {a.name: _printable(a.definition, self.period)
                 for a in (*self.definitions, *self.auxiliaries)}
@@ -372,12 +384,24 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
         parameter = system.continuation.parameter
     if parameter not in system.parameters:
         raise InputError(f"continuation parameter {parameter!r} is not a parameter",
-                         source=system.source)
+                         source=system.source, line=system.lines.get("continuation.parameter")
+                         or None)
     for name in (*system.parameters, *system.equations):
+        kind = "unknown" if name in system.equations else "parameter"
+        line = system.equation_line(name) if kind == "unknown" else \
+            system.lines.get(f"parameters.{name}")
+        where = None if line else f"{kind} {name!r}"
+        if not name.isascii():
+            raise InputError(f"the {kind} name {name!r} is not an ASCII identifier: names are "
+                             "ASCII letters, digits and _ (unicode letters, Greek ones "
+                             f"included, are not allowed): rename it{_ascii_hint(name)}",
+                             source=system.source, line=line, where=where)
         if keyword.iskeyword(name) or name in _FUNCS or name in _CONSTANTS or name in _SMOOTH \
-                or name in _NONSMOOTH or name == "cyclic_sum" or "__cyclic" in name:
-            raise InputError(f"{name!r} is a reserved word (Python keyword, function or "
-                             "constant): rename it", source=system.source)
+                or name in _NONSMOOTH or name == "cyclic_sum" or "__cyclic" in name \
+                or name.endswith(_RATE):
+            raise InputError(f"{name!r} is a reserved word (Python keyword, function, constant "
+                             "or an internal name): rename it", source=system.source, line=line,
+                             where=where)
     orders = {var: _equation_order(system, var) for var in system.equations}
     variables = []
     for var in system.equations:
@@ -400,7 +424,8 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
     if free:
         if free in variables:
             raise InputError(f"`{free}` is solved for (autonomous/free); do not give it an "
-                             "equation", source=system.source)
+                             "equation", source=system.source,
+                             line=system.equation_line(free) or None)
         variables.append(free)
     parser = _Parser(system, parameter, variables, orders)
     natural, residuals, differential = [], [], []
@@ -428,7 +453,10 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
                              source=system.source, line=system.lines.get(f"definitions.{name}"))
         expr = parser.expr(name, text)
         anchor = parser.definition_anchor(name, expr) if name in parser.rate_vars else None
-        defined.append(Auxiliary(name, expr, sp.Integer(0), "definition", anchor=anchor))
+        line = system.lines.get(f"definitions.{name}")
+        defined.append(Auxiliary(name, expr, sp.Integer(0), "definition", anchor=anchor,
+                                 source=system.source, line=line,
+                                 where=None if line else f"definition of {name!r}"))
     recaster = Recaster(unknowns=[parser.sym[v] for v in variables] + [parser.params[parameter]]
                         + [parser.sym[v + "'"] for v in variables],
                         known=parser.trig_syms, taken=[*variables, *system.parameters],
@@ -438,6 +466,7 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
             parser.strict(var, r)
             residuals.append(sp.expand(r))
             continue
+        recaster.origin = (system.source, system.equation_line(var), f"equation {var!r}")
         try:
             residuals.append(recaster.recast(r))
         except InputError as exc:
@@ -484,15 +513,19 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
                          definitions=tuple(defined), forms=tuple(forms),
                          natural=tuple(v for v in variables if not v.startswith("aux_")),
                          phase=(variables.index(free), 0) if free else None,
-                         cyclic=cyclic)
-    try:
-        qs.coefficients()  # fail now, naming the term, if a coefficient is not finite
-    except InputError as exc:
-        var = getattr(exc, "equation", None)
-        line = system.equation_line(var) if var in system.equations else None
-        raise InputError(exc.message, source=system.source, line=line,
-                         where=exc.where) from None
+                         cyclic=cyclic, source=system.source, lines=_equation_lines(system))
+    qs.coefficients()  # fail now, naming the term, if a coefficient is not finite
     return qs
+
+
+def _equation_lines(system: System) -> dict[str, int]:
+    """The YAML line of the equation of each unknown (a velocity x_dot: that of x)."""
+    out = {}
+    for var in system.equations:
+        line = system.equation_line(var)
+        if line:
+            out[var] = out[var + "_dot"] = line
+    return out
 
 
 def _equation_order(system: System, var: str) -> int:
@@ -537,10 +570,12 @@ def _check_structure(system: System, variables, incidence):
     match = maximum_bipartite_matching(csr_matrix(incidence.astype(np.int8)), perm_type="column")
     unmatched = [variables[i] for i in np.flatnonzero(match < 0)]
     if unmatched:
+        line = next((system.equation_line(v) for v in unmatched if system.equation_line(v)),
+                    None)
         raise InputError(f"the equations of {', '.join(map(repr, unmatched))} cannot determine "
                          "all unknowns: some unknowns appear in too few equations (structurally "
                          "singular system); check which unknown each algebraic equation fixes",
-                         source=system.source)
+                         source=system.source, line=line)
 
 
 class _Parser:
@@ -579,7 +614,8 @@ class _Parser:
     def equation(self, var: str, text: str) -> list[tuple[str, sp.Expr, bool]]:
         """Residuals (name, residual, differential?) of one equation: one, or two for x''."""
         if len(text) > _MAX_LEN:
-            raise self.error(var, f"the equation is longer than {_MAX_LEN} characters")
+            raise self.error(var, f"the equation has {len(text)} characters, above the limit of "
+                             f"{_MAX_LEN}: split it with auxiliary unknowns (\"0 = u - ...\")")
         lhs, sep, rhs = text.partition("=")
         if not sep:
             raise self.error(var, f"{text!r} has no '=': write \"{var}' = ...\" (differential) "
@@ -621,6 +657,9 @@ class _Parser:
         except ValueError:
             zero = None
         if zero != 0.0:
+            if not lhs.isascii():
+                raise self.error(var, f"the left side {lhs!r} is not ASCII: names are ASCII "
+                                 "letters, digits and _ (unicode letters are not allowed)")
             raise self.error(var, f"the left side must be \"{var}'\" (differential equation), "
                              f"\"{var}''\" (second order) or \"0\" (algebraic equation), got "
                              f"{lhs!r}")
@@ -704,27 +743,82 @@ class _Parser:
         text = text.strip()
         if not text:
             raise self.error(var, "the right side is empty")
+        if len(text) > _MAX_LEN:
+            raise self.error(var, f"the expression has {len(text)} characters, above the limit "
+                             f"of {_MAX_LEN}: split it with auxiliary unknowns")
+        if not text.isascii():
+            k, ch = next((k, ch) for k, ch in enumerate(text) if not ch.isascii())
+            raise self.error(var, f"the character {ch!r} ({_char_name(ch)}) at column {k + 1} of "
+                             f"{_short(text)} is not allowed: equations are ASCII (names are "
+                             "ASCII letters, digits and _; operators + - * / **)")
         try:
             tree = ast.parse(text, mode="eval")
+            e = self.node(var, tree.body)
+        except InputError:
+            raise
         except SyntaxError as exc:
             col = f" at column {exc.offset}" if exc.offset else ""
             raise self.error(var, f"cannot parse {_short(text)}{col}: {exc.msg}") from None
         except (RecursionError, MemoryError):
-            raise self.error(var, "the expression is too long or nested too deeply to parse: "
-                             "split it with auxiliary unknowns or parameters") from None
+            # a sum of thousands of terms is nested that deep in Python's syntax tree: parse
+            # its top-level terms one by one
+            e = self._long_sum(var, text)
         except ValueError as exc:
             raise self.error(var, f"cannot parse {_short(text)}: {exc}") from None
-        try:
-            e = self.node(var, tree.body)
-        except RecursionError:
-            raise self.error(var, "the expression is nested too deeply") from None
         if e.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
-            raise self.error(var, f"{text!r} evaluates to an infinite or undefined value "
+            raise self.error(var, f"{_short(text)} evaluates to an infinite or undefined value "
                              "(division by zero?)")
+        terms, degree = _expanded_size(e, self.unknown_syms | set(self.trig_syms))
+        if terms > _MAX_TERMS:
+            raise self.error(var, f"{_short(text)} expands into {_count(terms)} terms, above the "
+                             f"limit of {_MAX_TERMS}: give the factors that multiply out (sums "
+                             "raised to powers, products of sums) auxiliary unknowns")
+        if terms * max(degree, 1) > _MAX_WORK:
+            raise self.error(var, f"{_short(text)} expands into {_count(terms)} terms of degree "
+                             f"up to {degree} in the unknowns, above the limit of {_MAX_WORK} "
+                             "for terms times degree: give the factors that multiply out "
+                             "auxiliary unknowns, or lower the powers")
         return e
 
+    def _long_sum(self, var, text) -> sp.Expr:
+        """A sum too long for Python's parser as one tree, term by term (its top-level + and
+        -); anything else that deep is refused as nested too deeply."""
+        parts = _top_level_terms(text)
+        if len(parts) < 2:
+            raise self.error(var, f"{_short(text)} is nested too deeply to parse (the limit is "
+                             f"{_MAX_DEPTH} levels of parentheses, powers, calls and signs): "
+                             "split it with auxiliary unknowns or parameters")
+        out = []
+        for sign, start, chunk in parts:
+            try:
+                tree = ast.parse(chunk, mode="eval")
+                e = self.node(var, tree.body)
+            except InputError:
+                raise
+            except SyntaxError as exc:
+                col = f" at column {start + exc.offset}" if exc.offset else ""
+                raise self.error(var, f"cannot parse {_short(text)}{col}: {exc.msg}") from None
+            except (RecursionError, MemoryError):
+                raise self.error(var, f"the term {_short(chunk)} at column {start + 1} is "
+                                 f"nested too deeply to parse (the limit is {_MAX_DEPTH} levels "
+                                 "of parentheses, powers, calls and signs): split it with "
+                                 "auxiliary unknowns or parameters") from None
+            out.append(-e if sign == "-" else e)
+        return sp.Add(*out)
+
     def node(self, var, n) -> sp.Expr:
-        src = ast.unparse(n) if hasattr(ast, "unparse") else "?"
+        self._depth = getattr(self, "_depth", 0) + 1
+        try:
+            if self._depth > _MAX_DEPTH:
+                raise self.error(var, f"the expression is nested more than {_MAX_DEPTH} levels "
+                                 "deep (parentheses, powers, function calls, signs): split it "
+                                 "with auxiliary unknowns or parameters")
+            return self._node(var, n)
+        finally:
+            self._depth -= 1
+
+    def _node(self, var, n) -> sp.Expr:
+        src = _Src(n)
         if isinstance(n, ast.Constant):
             if isinstance(n.value, bool) or not isinstance(n.value, (int, float)):
                 raise self.error(var, f"{n.value!r} is not a number")
@@ -743,16 +837,24 @@ class _Parser:
                 raise self.error(var, f"`^` in {src!r}: use ** for powers")
             if not isinstance(n.op, (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow)):
                 raise self.error(var, f"operator in {src!r} is not supported (use + - * / **)")
-            a, b = self.node(var, n.left), self.node(var, n.right)
-            if isinstance(n.op, ast.Add):
-                return a + b
-            if isinstance(n.op, ast.Sub):
-                return a - b
-            if isinstance(n.op, ast.Mult):
-                return a * b
-            if isinstance(n.op, ast.Div):
-                return self.divide(var, a, b, src)
-            return self.power(var, a, b, src)
+            if isinstance(n.op, ast.Pow):
+                return self.power(var, self.node(var, n.left), self.node(var, n.right), src)
+            # a chain a + b - c + ... (or a*b/c*...) is one flat level, however long
+            group = (ast.Add, ast.Sub) if isinstance(n.op, (ast.Add, ast.Sub)) else \
+                (ast.Mult, ast.Div)
+            chain = []
+            while isinstance(n, ast.BinOp) and isinstance(n.op, group):
+                chain.append((n.op, n.right, _Src(n)))
+                n = n.left
+            first = self.node(var, n)
+            if group[0] is ast.Add:
+                return sp.Add(first, *[self.node(var, r) if isinstance(op, ast.Add)
+                                       else -self.node(var, r) for op, r, _ in reversed(chain)])
+            out = first
+            for op, r, where in reversed(chain):
+                b = self.node(var, r)
+                out = out * b if isinstance(op, ast.Mult) else self.divide(var, out, b, where)
+            return out
         if isinstance(n, ast.Call):
             return self.call(var, n, src)
         what = {ast.Compare: "a comparison", ast.BoolOp: "a logical operator",
@@ -863,9 +965,15 @@ class _Parser:
             if fname == "sqrt":
                 return sp.sqrt(arg)
             return self.transcendental(var, fname, arg, src)
+        if arg.is_number and _float(arg) is None:
+            raise self.error(var, f"{src!r}: the argument {_show(arg)} is not a finite real "
+                             "number")
         e = _FUNCS[fname](arg)
         if e.is_number and not e.is_real:
             raise self.error(var, f"{src!r} is not a real number")
+        if e.is_number and _float(e) is None:
+            raise self.error(var, f"{src!r} overflows: its value is beyond the range of "
+                             "floating-point numbers (about 1.8e308)")
         return e
 
     def transcendental(self, var, fname, arg, src):
@@ -917,7 +1025,32 @@ class _Parser:
             if self._depends(c) or self._timed(c):
                 raise self.error(var, f"{src!r}: the regularisation parameter (and the half gap "
                                  "of deadzone) must be constants, not unknowns or time functions")
+        self._check_smooth_constants(var, fname, consts, src)
         return _smooth_expr(fname, args, exact=self.exact)
+
+    def _check_smooth_constants(self, var, fname, consts, src):
+        """The constants of a smoothed form in their ranges, with the parameters' values:
+        the half gap h of deadzone(x, h, eta) (the dead zone is -h < x < h) and every
+        smoothing eta must be positive (eta = 0 is the non-smooth form itself, which harmonic
+        balance cannot treat; a negative eta is a sign slip), eta small or large enough that
+        eta**2 is a normal float."""
+        sig = {"deadzone": "deadzone(x, half_gap, eta)", "smooth_abs": "smooth_abs(x, eta)",
+               "smooth_sign": "smooth_sign(x, eta)", "smooth_max": "smooth_max(x, y, eta)",
+               "smooth_min": "smooth_min(x, y, eta)"}[fname]
+        names = ["half_gap", "eta"] if fname == "deadzone" else ["eta"]
+        vals = {self.params[p]: v for p, v in self.system.parameters.items()}
+        for c, what in zip(consts, names):
+            v = _float(c.xreplace(vals))
+            given = f"{src!r}: the {what} of {sig}"
+            if v is None:
+                raise self.error(var, f"{given} is not a finite real number ({_show(c)})")
+            if what == "half_gap" and not v > 0:
+                raise self.error(var, f"{given} must be positive (half_gap > 0: x is inside "
+                                 f"the dead zone for -half_gap < x < half_gap), got {v:g}")
+            if what == "eta" and not 1e-150 <= v <= 1e150:
+                raise self.error(var, f"{given} must be positive, from 1e-150 to 1e150 (eta > 0 "
+                                 "smooths the corner; eta = 0 is the non-smooth form, which "
+                                 f"harmonic balance cannot treat), got {v:g}")
 
     def trig(self, var, fname, arg, src):
         """cos/sin(k*omega*t + phase): a known periodic signal."""
@@ -975,13 +1108,11 @@ class _Parser:
         if self.t in r.free_symbols:
             raise self.error(var, "time t appears outside cos(k*omega*t)/sin(k*omega*t)")
         trig_syms = sorted(self.trig_syms, key=str)
-        gens = [*sig_sym, *trig_syms]
-        try:
-            poly = sp.Poly(sp.expand(r), *gens) if gens else None
-        except sp.PolynomialError as exc:
-            raise self.error(var, f"the equation is not polynomial in the unknowns: {exc}") from None
+        pairs = monomials(sp.expand(r), [*sig_sym, *trig_syms])
+        if isinstance(pairs, sp.Expr):
+            raise self.error(var, f"the equation is not polynomial in the unknowns: "
+                             f"{_show(pairs)} contains an unknown")
         out = []
-        pairs = poly.terms() if poly is not None else [((), r)]
         nsig = len(sig_sym)
         for monom, coeff in pairs:
             if coeff == 0:
@@ -1008,8 +1139,157 @@ class _Parser:
         return out
 
 
+def _ascii_hint(name: str) -> str:
+    """' (e.g. 'xi')' for a name of letters with Unicode names (GREEK SMALL LETTER XI), else ''."""
+    import unicodedata
+
+    out = []
+    for ch in name:
+        if ch.isascii():
+            out.append(ch)
+            continue
+        words = unicodedata.name(ch, "").split()
+        if "LETTER" not in words or words.index("LETTER") + 1 >= len(words):
+            return ""
+        w = words[words.index("LETTER") + 1].lower()
+        out.append(w.capitalize() if "CAPITAL" in words else w)
+    guess = "".join(out)
+    return f" (e.g. {guess!r})" if guess.isascii() and guess.isidentifier() else ""
+
+
+def _float(e) -> float | None:
+    """A sympy number as a finite float, else None (complex, infinite, beyond the float range)."""
+    try:
+        v = float(e)
+    except (TypeError, ValueError, OverflowError, ZeroDivisionError, RecursionError):
+        return None
+    return v if math.isfinite(v) else None
+
+
 def _short(text: str, n: int = 80) -> str:
     return repr(text) if len(text) <= n else repr(text[:n]) + f"... ({len(text)} characters)"
+
+
+class _Src:
+    """The source text of a syntax-tree node for messages, unparsed only when one needs it (at
+    every node of a long expression it made the parse quadratic in its length)."""
+
+    __slots__ = ("node",)
+
+    def __init__(self, node):
+        self.node = node
+
+    def text(self) -> str:
+        try:
+            return ast.unparse(self.node)
+        except (RecursionError, ValueError):
+            return "the expression"
+
+    def __str__(self) -> str:
+        t = self.text()
+        return t if len(t) <= 80 else t[:80] + f"... ({len(t)} characters)"
+
+    def __repr__(self) -> str:
+        return _short(self.text())
+
+
+def _show(e, n: int = 80) -> str:
+    """A sympy expression for a message, at most about `n` characters (sympy's own printing of
+    a number of thousands of digits fails)."""
+    try:
+        text = sp.sstr(e)
+    except (ValueError, RecursionError):
+        return "a number too large to print"
+    return text if len(text) <= n else text[:n] + f"... ({len(text)} characters)"
+
+
+def _char_name(ch: str) -> str:
+    import unicodedata
+
+    return f"U+{ord(ch):04X}" + (f" {unicodedata.name(ch)}" if unicodedata.name(ch, "") else "")
+
+
+def _count(n: int) -> str:
+    return f"more than {_SIZE_CAP}" if n >= _SIZE_CAP else f"up to {n}"
+
+
+_SIZE_CAP = 10**9
+
+
+def _expanded_size(e, gens) -> tuple[int, int]:
+    """Upper bounds of the number of terms and of the degree in `gens` of `e` once expanded,
+    from its tree (without expanding it).  A function or a non-integer or negative power is one
+    factor (the recast gives it an auxiliary); its argument, expanded on its own, counts apart."""
+    memo: dict = {}
+    apart = [0]
+
+    def size(x):
+        if x in memo:
+            return memo[x]
+        if x.is_Atom:
+            r = (1, int(x in gens))
+        elif x.is_Add or x.is_Mul:
+            parts = [size(a) for a in x.args]
+            if x.is_Add:
+                r = (min(_SIZE_CAP, sum(t for t, _ in parts)), max(d for _, d in parts))
+            else:
+                t = 1
+                for ti, _ in parts:
+                    t = min(_SIZE_CAP, t * ti)
+                r = (t, sum(d for _, d in parts))
+        elif x.is_Pow and x.exp.is_Integer and x.exp > 0:
+            tb, db = size(x.base)
+            p = int(x.exp)
+            # at most C(tb + p - 1, p) monomials: bounded through logarithms, never computed
+            if tb <= 1:
+                t = 1
+            else:
+                log_t = math.lgamma(tb + p) - math.lgamma(p + 1) - math.lgamma(tb)
+                t = _SIZE_CAP if log_t > math.log(_SIZE_CAP) else round(math.exp(log_t))
+            r = (t, db * p)
+        else:
+            for a in x.args:
+                apart[0] = max(apart[0], size(a)[0])
+            r = (1, int(bool(x.free_symbols & gens)))
+        memo[x] = r
+        return r
+
+    t, d = size(e)
+    return max(t, apart[0]), d
+
+
+def _top_level_terms(text: str) -> list[tuple[str, int, str]]:
+    """(sign, column, text) of the terms of `text` at its top-level binary + and - (none if
+    it does not tokenize: the parser then says what is wrong)."""
+    import io
+    import tokenize
+
+    try:
+        tokens = list(tokenize.generate_tokens(io.StringIO(text).readline))
+    except (tokenize.TokenError, SyntaxError):
+        return []
+    starts = [0] + [k + 1 for k, ch in enumerate(text) if ch == "\n"]
+    skip = {tokenize.NL, tokenize.NEWLINE, tokenize.COMMENT, tokenize.ENDMARKER,
+            tokenize.INDENT, tokenize.DEDENT}
+    cuts, depth, prev = [], 0, None
+    for tok in tokens:
+        if tok.type in skip:
+            continue
+        if tok.type == tokenize.OP and tok.string in "([{":
+            depth += 1
+        elif tok.type == tokenize.OP and tok.string in ")]}":
+            depth -= 1
+        elif (tok.type == tokenize.OP and tok.string in ("+", "-") and depth == 0
+              and prev is not None and (prev.type in (tokenize.NAME, tokenize.NUMBER)
+                                        or prev.string in (")", "]", "}"))):
+            cuts.append((starts[tok.start[0] - 1] + tok.start[1], tok.string))
+        prev = tok
+    out, sign, begin = [], "+", 0
+    for at, op in [*cuts, (len(text), "+")]:
+        chunk = text[begin:at]
+        out.append((sign, begin + len(chunk) - len(chunk.lstrip()), chunk.strip()))
+        sign, begin = op, at + 1
+    return out
 
 
 def _degree_name(d):

@@ -49,6 +49,15 @@ class Auxiliary:
     #: constant of its differential relation is fixed by the anchor z(tau=0) = f(B(tau=0)),
     #: which replaces the mean-value row of the relation in the harmonic balance
     anchor: tuple | None = None
+    #: where it comes from, for messages: the file, the line and the place (the equation that
+    #: first needed it, e.g. "equation 'v'", or "definition of 'r'")
+    source: str | None = dataclasses.field(default=None, compare=False)
+    line: int | None = dataclasses.field(default=None, compare=False)
+    where: str | None = dataclasses.field(default=None, compare=False)
+
+    def error(self, message: str) -> InputError:
+        """An InputError about this auxiliary, naming its file, line and equation."""
+        return InputError(message, source=self.source, line=self.line, where=self.where)
 
 
 class Recaster:
@@ -62,6 +71,9 @@ class Recaster:
     taken: names already used (unknowns, parameters); auxiliary names avoid them.
     error: callable(message) -> Exception, for messages that name the equation.
     lam: the continuation parameter's symbol: product auxiliaries pair other factors first.
+
+    The attribute `origin`, (source, line, where), is recorded in the auxiliaries created from
+    then on (set it to the equation being recast), for the messages about them.
     """
 
     def __init__(self, unknowns, known, taken, error: Callable[[str], Exception], lam=None):
@@ -75,6 +87,7 @@ class Recaster:
         self._cache: dict[sp.Expr, sp.Symbol] = {}
         self._products: dict[tuple[sp.Symbol, sp.Symbol], sp.Symbol] = {}
         self._definition: dict[sp.Symbol, sp.Expr] = {}
+        self.origin: tuple = (None, None, None)
 
     # -- public -----------------------------------------------------------------------------
 
@@ -115,7 +128,9 @@ class Recaster:
         self.unknowns.add(sp.Symbol(name + "'"))
         self._definition[s] = definition
         relation = relation_of(s)
-        self.aux.append(Auxiliary(name, definition, relation, kind, positive_root, anchor))
+        source, line, where = self.origin
+        self.aux.append(Auxiliary(name, definition, relation, kind, positive_root, anchor,
+                                  source=source, line=line, where=where))
         return s
 
     def _fresh(self, stem: str) -> str:
@@ -149,7 +164,9 @@ class Recaster:
                 if p >= 0:
                     return rb ** p
                 return self._inverse(rb, base) ** (-p)
-            q = sp.nsimplify(p, rational=True, tolerance=1e-12) if p.is_Float else p
+            q = sp.nsimplify(p, rational=True, tolerance=1e-12 * abs(p)) if p.is_Float else p
+            if q.is_Integer:                                  # x**2.0
+                return rb ** q if q >= 0 else self._inverse(rb, base) ** (-q)
             if q.is_Rational and q.q <= _MAX_ROOT:
                 root = self._root(rb, base, int(q.q))
                 m = int(q.p)
@@ -304,11 +321,13 @@ class Recaster:
         gens = sorted(e.free_symbols & self._deg_symbols(), key=str)
         if not gens:
             return e
-        poly = sp.Poly(e, *gens)
-        if poly.total_degree() <= 2:
+        terms = monomials(e, gens)
+        if isinstance(terms, sp.Expr):          # not polynomial: as sympy says it
+            terms = sp.Poly(e, *gens).terms()
+        if max(sum(m) for m, _ in terms) <= 2:
             return e
         out = []
-        for monom, coeff in poly.terms():
+        for monom, coeff in terms:
             factors = [g for g, p in zip(gens, monom) for _ in range(p)]
             while len(factors) > 2:
                 factors = self._pair(factors)
@@ -317,17 +336,48 @@ class Recaster:
 
     def _pair(self, factors):
         """Replace two factors by their product auxiliary, preferring existing products and
-        factors other than the continuation parameter."""
-        best = None
+        factors other than the continuation parameter (ties: the first pair in the order of
+        the factors).  The score is that of the pair of values, so a power x**64 of one
+        unknown costs one look-up per pairing, not one per pair of its 64 factors."""
+        names = {f: str(f) for f in factors}
+        score = {}
+        for a in names:
+            for b in names:
+                if names[a] <= names[b] and (a != b or factors.count(a) > 1):
+                    key = (a, b)
+                    score[key] = (key in self._products, self.lam not in key, a == b)
+        best = max(score.values())
         for i in range(len(factors)):
             for j in range(i + 1, len(factors)):
-                key = tuple(sorted((factors[i], factors[j]), key=str))
-                score = (key in self._products, self.lam not in key, factors[i] == factors[j])
-                if best is None or score > best[0]:
-                    best = (score, i, j, key)
-        _, i, j, key = best
-        rest = [f for k, f in enumerate(factors) if k not in (i, j)]
-        return rest + [self._product(*key)]
+                a, b = factors[i], factors[j]
+                key = (a, b) if names[a] <= names[b] else (b, a)
+                if score[key] == best:
+                    rest = [f for k, f in enumerate(factors) if k not in (i, j)]
+                    return rest + [self._product(*key)]
+        raise AssertionError("no pair")  # pragma: no cover - len(factors) > 2
+
+
+def monomials(e, gens):
+    """(exponents, coefficient) of the expanded polynomial `e` in `gens`, in the order of
+    ``sympy.Poly(e, *gens).terms()`` (lexicographic, descending), or the first factor of a term
+    that is not polynomial in them.  Sparse, one pass over the terms: Poly's dense recursive
+    form took 52 s for an equation with 400 time functions (a mesh stiffness of 200
+    harmonics) and overflowed the stack at 800."""
+    index = {g: k for k, g in enumerate(gens)}
+    found: dict[tuple, list] = {}
+    for term in sp.Add.make_args(e):
+        monom = [0] * len(gens)
+        rest = []
+        for factor in sp.Mul.make_args(term):
+            base, p = factor.as_base_exp()
+            if base in index and p.is_Integer and p >= 0:
+                monom[index[base]] += int(p)
+            elif factor.free_symbols & index.keys():
+                return factor
+            else:
+                rest.append(factor)
+        found.setdefault(tuple(monom), []).append(sp.Mul(*rest))
+    return [(m, sp.Add(*found[m])) for m in sorted(found, reverse=True)]
 
 
 def _stem(e, names=None) -> str:
@@ -360,31 +410,33 @@ def evaluate_auxiliaries(auxiliaries, values: dict, describe=str):
         syms = tuple(sorted(aux.definition.free_symbols, key=str))
         missing = [str(s) for s in syms if str(s) not in values]
         if missing:
-            raise InputError(f"cannot evaluate the auxiliary {aux.name} = {aux.definition}: "
-                             f"no value for {', '.join(missing)}")
+            raise aux.error(f"cannot evaluate the auxiliary {aux.name} = {aux.definition}: "
+                            f"no value for {', '.join(missing)}")
         args = [np.asarray(values[str(s)], dtype=float) for s in syms]
-        if aux.kind == "root":
-            radicand = aux.definition.base if aux.definition.is_Pow else aux.definition
-            r = _numpy_function(syms, radicand)(*args)
-            if np.min(r) <= 0:
-                raise InputError(f"singular recast: {describe(radicand)} reaches "
-                                 f"{np.min(r):.3g} <= 0 at the start guess, so its root "
-                                 f"{aux.name} = {aux.definition} is not real or has a singular "
-                                 "relation there; give an `initial_guess` where it stays positive")
-        if aux.kind == "inverse":
-            den = 1 / aux.definition
-            d = np.asarray(_numpy_function(syms, den)(*args), dtype=float)
-            if np.min(np.abs(d)) < 1e-12 * max(1.0, np.max(np.abs(d))) or \
-                    (np.min(d) < 0 < np.max(d)):
-                raise InputError(f"singular recast: the denominator {describe(den)} reaches "
-                                 "zero at the start guess; give an `initial_guess` where it "
-                                 "keeps one sign")
-        with np.errstate(all="ignore"):
+        with np.errstate(all="ignore"):     # non-finite samples are refused below, by name
+            if aux.kind == "root":
+                radicand = aux.definition.base if aux.definition.is_Pow else aux.definition
+                r = np.asarray(_numpy_function(syms, radicand)(*args), dtype=float)
+                if np.min(r) <= 0:
+                    raise aux.error(f"singular recast: {describe(radicand)} reaches "
+                                    f"{np.min(r):.3g} <= 0 at the start guess, so its root "
+                                    f"{aux.name} = {aux.definition} is not real or has a "
+                                    "singular relation there; give an `initial_guess` where it "
+                                    "stays positive")
+            if aux.kind == "inverse":
+                den = 1 / aux.definition
+                d = np.asarray(_numpy_function(syms, den)(*args), dtype=float)
+                if np.min(np.abs(d)) < 1e-12 * max(1.0, np.max(np.abs(d))) or \
+                        (np.min(d) < 0 < np.max(d)):
+                    raise aux.error(f"singular recast: the denominator {describe(den)} reaches "
+                                    "zero at the start guess; give an `initial_guess` where it "
+                                    "keeps one sign")
             v = _numpy_function(syms, aux.definition)(*args)
-        v = np.broadcast_to(np.asarray(v, dtype=float), np.broadcast(*args).shape if args else ())
+            v = np.broadcast_to(np.asarray(v, dtype=float),
+                                np.broadcast(*args).shape if args else ())
         if not np.all(np.isfinite(v)):
-            raise InputError(f"singular recast: the auxiliary {aux.name} = {aux.definition} is "
-                             "not finite at the start guess; give an `initial_guess`")
+            raise aux.error(f"singular recast: the auxiliary {aux.name} = {aux.definition} is "
+                            "not finite at the start guess; give an `initial_guess`")
         out[aux.name] = v
         values = {**values, aux.name: v}
     return out
