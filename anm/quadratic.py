@@ -29,6 +29,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 import sympy as sp
+from sympy.printing.str import StrPrinter
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching
 
@@ -303,7 +304,11 @@ class QuadraticSystem:
                                  source=self.source, line=self.lines.get(var),
                                  where=f"equation {var!r}")
             eqs[var] = f"{var}' = {_printable(rhs, self.period)}"
-        defs = {a.name: _printable(a.definition, self.period)
+        # an anchored auxiliary is written as f(B) of its argument's unknown B: the form a
+        # definition of a relation between rates must have (its natural definition is f of an
+        # expression when B is a linear auxiliary)
+        defs = {a.name: _printable(_anchored_form(a) if a.anchor else a.definition,
+                                   self.period)
                 for a in (*self.definitions, *self.auxiliaries)}
         d = {"name": f"{system.name}_quadratic",
              "description": f"quadratic form of {system.name!r}, written by `anm recast`"
@@ -339,7 +344,24 @@ def _printable(e, period: int) -> str:
         if "#" in name:
             kind, m = name.split("#")
             subs[s] = getattr(sp, kind)(sp.Integer(int(m)) / period * omega * t)
-    return sp.sstr(e.xreplace(subs))
+    return _EquationPrinter().doprint(e.xreplace(subs))
+
+
+class _EquationPrinter(StrPrinter):
+    """sympy's text with the names the equation parser reads: abs (sympy's Abs) and exp(1)
+    (sympy's E), so that `anm recast -o` writes a file `anm check` reads back."""
+
+    def _print_Abs(self, e):
+        return f"abs({self._print(e.args[0])})"
+
+    def _print_Exp1(self, e):
+        return "exp(1)"
+
+
+def _anchored_form(a: Auxiliary) -> sp.Expr:
+    """f(B) of an anchored auxiliary, B the unknown its anchor names."""
+    f, B, p = a.anchor
+    return sp.Symbol(B) ** sp.Float(p, 17) if f == "pow" else getattr(sp, f)(sp.Symbol(B))
 
 
 def _trig_harmonic(trig) -> int:
@@ -386,23 +408,8 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
         raise InputError(f"continuation parameter {parameter!r} is not a parameter",
                          source=system.source, line=system.lines.get("continuation.parameter")
                          or None)
-    for name in (*system.parameters, *system.equations):
-        kind = "unknown" if name in system.equations else "parameter"
-        line = system.equation_line(name) if kind == "unknown" else \
-            system.lines.get(f"parameters.{name}")
-        where = None if line else f"{kind} {name!r}"
-        if not name.isascii():
-            raise InputError(f"the {kind} name {name!r} is not an ASCII identifier: names are "
-                             "ASCII letters, digits and _ (unicode letters, Greek ones "
-                             f"included, are not allowed): rename it{_ascii_hint(name)}",
-                             source=system.source, line=line, where=where)
-        if keyword.iskeyword(name) or name in _FUNCS or name in _CONSTANTS or name in _SMOOTH \
-                or name in _NONSMOOTH or name == "cyclic_sum" or "__cyclic" in name \
-                or name.endswith(_RATE):
-            raise InputError(f"{name!r} is a reserved word (Python keyword, function, constant "
-                             "or an internal name): rename it", source=system.source, line=line,
-                             where=where)
     orders = {var: _equation_order(system, var) for var in system.equations}
+    _check_names(system, orders)
     variables = []
     for var in system.equations:
         if var.startswith("aux_") and system.recast:
@@ -412,14 +419,7 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
                              source=system.source, line=system.equation_line(var))
         variables.append(var)
         if orders[var] == 2:
-            dot = var + "_dot"
-            if dot in system.equations or dot in system.parameters:
-                raise InputError(f"the second-order equation of {var!r} introduces its velocity "
-                                 f"{dot!r}, but {dot!r} is already a user name: rename it or "
-                                 f"write the first-order form yourself",
-                                 source=system.source, line=system.equation_line(var),
-                                 where=None if system.equation_line(var) else f"equation {var!r}")
-            variables.append(dot)
+            variables.append(var + "_dot")
     free = "omega" if system.autonomous else system.free
     if free:
         if free in variables:
@@ -451,12 +451,16 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
         if name not in variables:
             raise InputError(f"`definitions` names {name!r}, which is not an unknown",
                              source=system.source, line=system.lines.get(f"definitions.{name}"))
-        expr = parser.expr(name, text)
-        anchor = parser.definition_anchor(name, expr) if name in parser.rate_vars else None
-        line = system.lines.get(f"definitions.{name}")
+        parser.definition_of = name
+        try:
+            expr = parser.expr(name, text)
+            anchor = parser.definition_anchor(name, expr) if name in parser.rate_vars else None
+        finally:
+            parser.definition_of = None
         defined.append(Auxiliary(name, expr, sp.Integer(0), "definition", anchor=anchor,
-                                 source=system.source, line=line,
-                                 where=None if line else f"definition of {name!r}"))
+                                 source=system.source,
+                                 line=system.lines.get(f"definitions.{name}") or None,
+                                 where=f"definition of {name!r}"))
     recaster = Recaster(unknowns=[parser.sym[v] for v in variables] + [parser.params[parameter]]
                         + [parser.sym[v + "'"] for v in variables],
                         known=parser.trig_syms, taken=[*variables, *system.parameters],
@@ -538,19 +542,64 @@ def _equation_order(system: System, var: str) -> int:
 def natural_parser(system: System, exact: bool = False):
     """(parser, names) for the natural equations, without recast: names are the unknowns with
     the velocity ``x_dot`` after each second-order unknown.  Used by the time integrator and
-    :func:`anm.natural.natural_rhs`."""
+    :func:`anm.natural.natural_rhs`.  The names and the `definitions` are checked here as by
+    :func:`build` (errors name their file and line)."""
     orders = {v: _equation_order(system, v) for v in system.equations}
+    _check_names(system, orders)
     names = []
     for v in system.equations:
         names.append(v)
         if orders[v] == 2:
             names.append(v + "_dot")
+    if not system.parameters:
+        raise InputError("the system has no parameters: time integration needs `omega`, the "
+                         "frequency of the periodic solution, among them",
+                         source=system.source, line=system.lines.get("parameters") or None)
     parameter = system.continuation.parameter if system.continuation else "omega"
     if parameter not in system.parameters:
         parameter = next(iter(system.parameters))
     parser = _Parser(system, parameter, names, orders, exact=exact)
     parser.time_domain = True
+    free = "omega" if system.autonomous else system.free
+    for name, text in (system.definitions or {}).items():   # refused here, by their lines
+        if name not in names and name != free:
+            raise InputError(f"`definitions` names {name!r}, which is not an unknown",
+                             source=system.source, line=system.lines.get(f"definitions.{name}"))
+        parser.definition_of = name
+        try:
+            parser.expr(name, text)
+        finally:
+            parser.definition_of = None
     return parser, names
+
+
+def _check_names(system: System, orders) -> None:
+    """The names of the unknowns and parameters: ASCII identifiers, not reserved, and no
+    velocity x_dot of a second-order unknown already a user name."""
+    for name in (*system.parameters, *system.equations):
+        kind = "unknown" if name in system.equations else "parameter"
+        line = system.equation_line(name) if kind == "unknown" else \
+            system.lines.get(f"parameters.{name}")
+        where = None if line else f"{kind} {name!r}"
+        if not name.isascii():
+            raise InputError(f"the {kind} name {name!r} is not an ASCII identifier: names are "
+                             "ASCII letters, digits and _ (unicode letters, Greek ones "
+                             f"included, are not allowed): rename it{_ascii_hint(name)}",
+                             source=system.source, line=line, where=where)
+        if keyword.iskeyword(name) or name in _FUNCS or name in _CONSTANTS or name in _SMOOTH \
+                or name in _NONSMOOTH or name == "cyclic_sum" or "__cyclic" in name \
+                or name.endswith(_RATE):
+            raise InputError(f"{name!r} is a reserved word (Python keyword, function, constant "
+                             "or an internal name): rename it", source=system.source, line=line,
+                             where=where)
+    for var in system.equations:
+        dot = var + "_dot"
+        if orders[var] == 2 and (dot in system.equations or dot in system.parameters):
+            raise InputError(f"the second-order equation of {var!r} introduces its velocity "
+                             f"{dot!r}, but {dot!r} is already a user name: rename it or "
+                             f"write the first-order form yourself",
+                             source=system.source, line=system.equation_line(var),
+                             where=None if system.equation_line(var) else f"equation {var!r}")
 
 
 def _check_structure(system: System, variables, incidence):
@@ -601,10 +650,16 @@ class _Parser:
         self.rate_vars: set[str] = set()
         #: cyclic sums met: internal unknown name -> (summed unknown, N)
         self.cyclic: dict[str, tuple[str, int]] = {}
+        #: the unknown whose `definitions` entry is being read (its errors name that line)
+        self.definition_of: str | None = None
 
     # -- errors --------------------------------------------------------------------------
 
     def error(self, var, msg) -> InputError:
+        if var == self.definition_of:
+            return InputError(msg, source=self.system.source,
+                              line=self.system.lines.get(f"definitions.{var}") or None,
+                              where=f"definition of {var!r}")
         line = self.system.equation_line(var)
         return InputError(msg, source=self.system.source, line=line,
                           where=f"equation {var!r}")
@@ -826,6 +881,11 @@ class _Parser:
                 if not math.isfinite(n.value):
                     raise self.error(var, f"{src} is not a finite number")
                 return sp.Float(n.value, 17)
+            if _huge_rational(sp.Integer(n.value)):
+                if _float(n.value) is None:
+                    raise self.error(var, f"the number {_show(sp.Integer(n.value))} is beyond "
+                                     "the range of floating-point numbers (about 1.8e308)")
+                return sp.Float(float(n.value), 17)
             return sp.Integer(n.value)
         if isinstance(n, ast.Name):
             return self.name(var, n.id)
@@ -854,6 +914,12 @@ class _Parser:
             for op, r, where in reversed(chain):
                 b = self.node(var, r)
                 out = out * b if isinstance(op, ast.Mult) else self.divide(var, out, b, where)
+                c, rest = out.as_coeff_Mul()
+                if c.is_Number and _float(c) is None:
+                    raise self.error(var, f"{where!r}: the number {_show(c)} is beyond the "
+                                     "range of floating-point numbers (about 1.8e308)")
+                if _huge_rational(c):
+                    out = sp.Float(float(c), 17) * rest
             return out
         if isinstance(n, ast.Call):
             return self.call(var, n, src)
@@ -919,6 +985,8 @@ class _Parser:
                 raise self.error(var, f"{src!r} cannot be evaluated") from None
             if isinstance(val, complex) or not math.isfinite(val):
                 raise self.error(var, f"{src!r} is not a finite real number")
+            exact = a ** b
+            return sp.Float(val, 17) if _huge_rational(exact) else exact
         return a ** b
 
     def _evaluate(self, var, e, src):
@@ -1075,7 +1143,9 @@ class _Parser:
             raise self.error(var, f"{src!r}: cannot evaluate the harmonic multiple") from None
         m = k * self.system.period
         if math.isfinite(m) and abs(m) > _MAX_HARMONIC:
-            raise self.error(var, f"{src!r}: the harmonic multiple {m:g} is above "
+            per = f" (k = {k:g} times the period {self.system.period})" \
+                if self.system.period != 1 else ""
+            raise self.error(var, f"{src!r}: the harmonic multiple {m:g}{per} is above "
                              f"{_MAX_HARMONIC}; such a fast function cannot be balanced")
         if not math.isfinite(m) or abs(m - round(m)) > 1e-9 * max(1.0, abs(m)) or \
                 (round(m) == 0 and m != 0):
@@ -1155,6 +1225,12 @@ def _ascii_hint(name: str) -> str:
         out.append(w.capitalize() if "CAPITAL" in words else w)
     guess = "".join(out)
     return f" (e.g. {guess!r})" if guess.isascii() and guess.isidentifier() else ""
+
+
+def _huge_rational(c) -> bool:
+    """An exact number beyond 64-bit integers (numerator or denominator): kept as a float, as
+    the computation goes on in floats anyway (JAX refuses such a Python integer)."""
+    return bool(getattr(c, "is_Rational", False)) and (abs(c.p) >= 2**63 or c.q >= 2**63)
 
 
 def _float(e) -> float | None:
