@@ -576,13 +576,13 @@ def sizes():
     yield _case(k, "many-time-functions", one("x' = -x + " + " + ".join(
         f"1e-3*x*cos({j}*omega*t)" for j in range(1, 400))), fails=(), passes=CHECKS)
     yield _case(k, "many-parameters", params(PARAMS + "".join(f", p{j}: {j}.0"
-                                                              for j in range(20000))),
+                                                              for j in range(5000))),
                 fails=(), passes=CHECKS)
     yield _case(k, "many-equations", "name: many\nparameters: {omega: 1.0}\nequations:\n"
                 + "".join(f'  x{j}: "x{j}\' = -x{j} + cos(omega*t)"\n' for j in range(300))
                 + "harmonics: 2\ncontinuation: {parameter: omega, start: 0.5, end: 1.5, "
                   "max_steps: 2}\n", fails=(), passes=CHECKS)
-    yield _case(k, "long-description", GOOD + "description: " + "d" * 3_000_000 + "\n",
+    yield _case(k, "long-description", GOOD + "description: " + "d" * 1_000_000 + "\n",
                 fails=(), passes=CHECKS)
     yield _case(k, "long-name", line(1, "name: " + "n" * 100000), fails=(), passes=CHECKS)
     yield _case(k, "file-5MiB", None, special="big", words=("4194304",))

@@ -215,3 +215,108 @@ def test_the_checks_can_fail(tmp_path):
     assert run(["check", "--help"], 5).rc == 0
     with _time_limit(0.2), pytest.raises(_Stopped):
         time.sleep(5)
+
+
+# -- the readers (anm.system.read_text, load_yaml), directly ---------------------------------
+
+def test_read_text_refuses_a_fifo_without_blocking(tmp_path, monkeypatch):
+    from anm.system import read_text
+
+    fifo = tmp_path / "fifo.yaml"
+    os.mkfifo(fifo)
+    with _time_limit(5), pytest.raises(corpus_errors()) as exc:
+        read_text(fifo)
+    assert "a FIFO (named pipe), not a regular file" in str(exc.value)
+    # a FIFO put in place of a file between the look and the open: the non-blocking open
+    # returns at once (no writer) and the opened file is checked again
+    real = os.stat
+    monkeypatch.setattr(os, "stat", lambda p, *a, **k: _Regular(real(p, *a, **k)))
+    with _time_limit(5), pytest.raises(corpus_errors(), match="FIFO"):
+        read_text(fifo)
+
+
+class _Regular:
+    """A stat result that claims a small regular file."""
+
+    def __init__(self, st):
+        self.st_mode = 0o100644
+        self.st_size = 10
+
+
+def corpus_errors():
+    from anm import InputError
+
+    return InputError
+
+
+def test_read_text_caps_what_it_reads(tmp_path, monkeypatch):
+    from anm.system import MAX_FILE_BYTES, read_text
+
+    big = tmp_path / "sparse.yaml"
+    with open(big, "wb") as f:
+        f.truncate(16 * MAX_FILE_BYTES)                # zeros, as the zero device gives
+    t0 = time.perf_counter()
+    with pytest.raises(corpus_errors()) as exc:
+        read_text(big)
+    assert time.perf_counter() - t0 < 1
+    assert f"above the limit of {MAX_FILE_BYTES} bytes (4 MiB)" in str(exc.value)
+    # a file that grows after its size was looked at: at most the limit (and a byte) is read
+    real = os.stat
+    monkeypatch.setattr(os, "stat", lambda p, *a, **k: _Regular(real(p, *a, **k)))
+    reads = []
+    real_read = os.read
+    monkeypatch.setattr(os, "read", lambda fd, n: reads.append(n) or real_read(fd, n))
+    with pytest.raises(corpus_errors(), match="longer than the limit of"):
+        read_text(big)
+    assert sum(reads) <= MAX_FILE_BYTES + 1
+
+
+def test_read_text_names_the_line_of_bad_utf8_and_drops_a_bom(tmp_path):
+    from anm.system import read_text
+
+    p = tmp_path / "latin.yaml"
+    p.write_bytes(b"name: a\r\ndescription: caf\xe9\n")
+    with pytest.raises(corpus_errors()) as exc:
+        read_text(p)
+    assert str(exc.value).startswith(f"{p}:2: the system file is not UTF-8 text (byte 0xe9")
+    p.write_bytes(b"\xef\xbb\xbfname: a\r\nb: 1\rc: 2\n")
+    assert read_text(p) == "name: a\nb: 1\nc: 2\n"
+
+
+@pytest.mark.parametrize("text, line, words", [
+    ("a: !!bool maybe\n", 1, "'maybe' is not a valid !!bool (true or false)"),
+    ("a: 1\nb: !!int 0x\n", 2, "'0x' is not a valid !!int"),
+    ("a: 1\nb: " + "7" * 5000 + "\n", 2, "an integer of 5000 characters is too long"),
+    ("a: " + "[" * 40 + "]" * 40 + "\n", 1, "nested more than 32 levels"),
+    ("a: 1\nb: \x07\n", 2, "control characters are not allowed"),
+])
+def test_yaml_values_that_cannot_be_constructed_name_their_line(text, line, words):
+    """`a: !!bool maybe` was an internal KeyError."""
+    from anm.system import load_yaml
+
+    with pytest.raises(corpus_errors()) as exc:
+        load_yaml(text, "f.yaml")
+    assert str(exc.value).startswith(f"f.yaml:{line}: ") and words in str(exc.value), \
+        str(exc.value)
+
+
+def test_libyaml_and_pyyaml_read_the_same(monkeypatch):
+    """The fast loader (libyaml) gives the data and the lines PyYAML's own parser gives."""
+    from conftest import SYSTEMS
+
+    import anm.system as system
+
+    texts = [p.read_text() for p in sorted(SYSTEMS.rglob("*.yaml"))] + [corpus.GOOD]
+    fast = [system.load_yaml(t, "s") for t in texts]
+    bad = ["a: {b: 1\n", "a: 1\n  b: 2\n", "a: &x [*x]\n", "a: 1\na: 2\n", "a: !!bool nope\n"]
+    fast_lines = []
+    for t in bad:
+        with pytest.raises(corpus_errors()) as exc:
+            system.load_yaml(t, "s")
+        fast_lines.append(exc.value.line)
+    monkeypatch.setattr(system, "_FastLoader", system._Loader)
+    assert [system.load_yaml(t, "s") for t in texts] == fast
+    for t, line in zip(bad, fast_lines):
+        with pytest.raises(corpus_errors()) as exc:
+            system.load_yaml(t, "s")
+        assert exc.value.line == line, t

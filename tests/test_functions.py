@@ -135,3 +135,36 @@ def test_atan_system_matches_shooting():
     k = len(b) // 2
     chk = check_stability(b, k)
     assert chk["difference"] < 1e-5
+
+
+# -- the constants of the smoothed forms in their ranges (issue 22) ---------------------------
+
+@pytest.mark.parametrize("call, what", [
+    ("deadzone(x, 1, 0)", "eta"), ("deadzone(x, 1, -0.1)", "eta"),
+    ("deadzone(x, -1, 0.1)", "half_gap"), ("deadzone(x, 0, 0.1)", "half_gap"),
+    ("deadzone(x, 1, 1e-200)", "eta"), ("deadzone(x, h, e)", "eta"),
+    ("deadzone(x, -h, 0.1)", "half_gap"), ("smooth_abs(x, 0)", "eta"),
+    ("smooth_abs(x, -e)", "eta"), ("smooth_sign(x, 0)", "eta"), ("smooth_max(x, 1, 0)", "eta"),
+    ("smooth_min(x, 1, -0.5)", "eta"), ("smooth_abs(x, 1e200)", "eta"),
+])
+def test_smoothed_forms_refuse_constants_out_of_range(call, what):
+    """eta = 0 is the non-smooth form itself, a negative eta or half gap a sign slip: refused,
+    naming the equation and the allowed range (the parameters' values count: e = 0 here)."""
+    s = anm.System(name="r", parameters={"omega": 1.0, "h": 0.5, "e": 0.0},
+                   equations={"x": f"x' = -x + {call} + cos(omega*t)"},
+                   continuation={"parameter": "omega", "start": 0.5, "end": 1.5})
+    with pytest.raises(anm.InputError) as exc:
+        anm.build(s)
+    msg = str(exc.value)
+    assert "equation 'x'" in msg and f"the {what} of" in msg and "must be positive" in msg, msg
+    if what == "eta":
+        assert "from 1e-150 to 1e150" in msg, msg
+
+
+@pytest.mark.parametrize("call", ["deadzone(x, 1, 0.1)", "deadzone(x, h, e)",
+                                  "smooth_abs(x, 1e-100)", "smooth_max(x, 0, h*e)"])
+def test_smoothed_forms_accept_positive_constants(call):
+    s = anm.System(name="r", parameters={"omega": 1.0, "h": 0.5, "e": 0.05},
+                   equations={"x": f"x' = -x + {call} + cos(omega*t)"},
+                   continuation={"parameter": "omega", "start": 0.5, "end": 1.5})
+    assert anm.build(s).auxiliaries

@@ -13,7 +13,10 @@ TOKENS = ["x", "v", "r", "zeta", "F", "omega", "t", "gamma", "foo", "pi", "1", "
           "1e999", "(", ")", "+", "-", "*", "/", "**", "^", "%", "//", "cos(", "sin(", "sqrt(",
           "exp(", "log(", "tanh(", "abs(", "max(", "sign(", "foo(", ",", "'", "=", "==", " ",
           "x.y", "[", "]", "lambda", "if", "else", "\\", '"', "#", "\n", "\x00", "é", "@", "{",
-          "}", ":", ";", "*omega*t", "cos(omega*t)", "x*x", "**3", "**0.5", "**-1", "1j"]
+          "}", ":", ";", "*omega*t", "cos(omega*t)", "x*x", "**3", "**0.5", "**-1", "1j",
+          # issue 22: unicode names, overflowing constants, smoothed forms' constants, sizes
+          "ξ", "ｘ", "exp(1e6)", "exp(1000)", "2**999", "9" * 30, "deadzone(x, 1, ",
+          "smooth_abs(x, ", "smooth_max(x, v, ", "**64", "**1e-13", "**2.0", "1e308", "-" * 70]
 
 expressions = st.one_of(
     st.lists(st.sampled_from(TOKENS), min_size=0, max_size=14).map("".join),
@@ -108,7 +111,7 @@ def test_malformed_yaml_raises_input_error(text):
 def test_cli_gives_one_line_errors(text, tmp_path, capsys):
     p = tmp_path / "fuzz.yaml"
     p.write_text(text)
-    for argv in (["check", str(p)],
+    for argv in (["check", str(p)], ["recast", str(p), "-o", str(tmp_path / "q.yaml")],
                  ["continue", str(p), "--no-plot", "--no-progress", "--max-steps", "2",
                   "-o", str(tmp_path / "o.h5")]):
         rc = main(argv)

@@ -329,3 +329,177 @@ def test_natural_rhs_rejects_daes():
 
     with pytest.raises(InputError, match="algebraic"):
         natural_rhs(anm.load_system(SYSTEMS / "duffing.yaml"))
+
+
+# -- sizes, sparse monomials, names, messages (issue 22) -------------------------------------
+
+def _one(eq, parameters=None, **kw):
+    return anm.System(name="s", parameters=parameters or {"omega": 1.0, "F": 0.1},
+                      equations={"x": eq}, continuation={"parameter": "omega", "start": 0.5,
+                                                         "end": 1.5}, **kw)
+
+
+def test_a_flat_sum_of_thousands_of_terms_is_read():
+    """A flat sum is one level of the expression, not 1000 (or 4000: Python's own parser
+    cannot hold that as one tree, so its terms are read one by one)."""
+    for n, sep in ((1000, " + "), (4000, "+")):
+        qs = anm.build(_one("x' = -x + " + sep.join(["F*x"] * n) + " + cos(omega*t)"))
+        coef = dict(zip([t.factors for t in qs.terms], qs.coefficients()))
+        assert coef[(0, 1)] == pytest.approx(1 - n * 0.1)           # -x + n*F*x
+    # an error in the last of 4000 terms is still found, with its column
+    with pytest.raises(InputError, match="unknown name 'foo'"):
+        anm.build(_one("x' = -x + " + "+".join(["x"] * 4000) + " + foo"))
+
+
+@pytest.mark.parametrize("eq, words", [
+    ("x' = -x + " + "x" * 20001, ["20011 characters, above the limit of 20000"]),
+    ("x' = -x + " + "exp(" * 70 + "x" + ")" * 70, ["nested more than 60 levels"]),
+    ("x' = -x + " + "-" * 15000 + "x", ["nested too deeply", "60 levels"]),
+    ("x' = -x + (x + F + omega + 1)**64", ["up to 47906 terms", "limit of 10000"]),
+    ("x' = -x + (x*F + 1)**64*(x + 2)**64", ["degree up to 128", "limit of 20000"]),
+])
+def test_sizes_beyond_the_limits_are_refused_at_once(eq, words):
+    import time
+
+    t0 = time.perf_counter()
+    with pytest.raises(InputError) as exc:
+        anm.build(_one(eq))
+    assert time.perf_counter() - t0 < 5
+    for w in words:
+        assert w in str(exc.value), str(exc.value)
+
+
+def test_overflowing_constants_are_refused_without_hanging():
+    """exp(1e6) hung `anm recast` (nsimplify of the coefficient for the message)."""
+    import time
+
+    for eq, words in (("x' = -x + exp(1e6)*cos(omega*t)", ["'exp(1000000.0)' overflows"]),
+                      ("x' = -x + exp(exp(exp(exp(10))))", ["overflows"]),
+                      ("x' = -x + 1e300*1e300*x", ["beyond the range"]),
+                      ("x' = -x + " + "*".join(["9" * 1000] * 6) + "*x", ["beyond the range"])):
+        t0 = time.perf_counter()
+        with pytest.raises(InputError) as exc:
+            anm.build(_one(eq))
+        assert time.perf_counter() - t0 < 2, eq
+        for w in words:
+            assert w in str(exc.value), str(exc.value)
+    # through a parameter: found when the coefficients are evaluated, printed without nsimplify
+    with pytest.raises(InputError, match=r"coefficient -exp\(a\) of a term is not a finite"):
+        anm.build(_one("x' = -x + exp(a)*cos(omega*t)", {"omega": 1.0, "a": 1e6}))
+
+
+def test_numbers_beyond_64_bits_become_floats():
+    from anm.quadratic import natural_parser
+
+    s = _one("x' = -x + sin(2**999)*cos(omega*t) + 99999999999999999999999*x")
+    parser, _ = natural_parser(s)
+    rhs = parser.expr("x", s.equations["x"].partition("=")[2])
+    assert not any(a.is_Integer and abs(a) >= 2**63 for a in sp.preorder_traversal(rhs))
+
+
+@given(st.lists(st.tuples(st.integers(-3, 3), st.integers(0, 3), st.integers(0, 3),
+                          st.integers(0, 2), st.sampled_from([1, "F", "2*F", "F**2", "cos(F)"])),
+                max_size=12))
+@settings(max_examples=60, deadline=None)
+def test_sparse_monomials_are_those_of_sympy_poly(terms):
+    """anm.recast.monomials (one pass over the terms) gives Poly(e, *gens).terms(), in order."""
+    from anm.recast import monomials
+
+    x, v, c, F = sp.symbols("x v c#1 F")
+    e = sp.expand(sum((k * x**i * v**j * c**m * sp.sympify(f, locals={"F": F})
+                       for k, i, j, m, f in terms), sp.Integer(0)))
+    gens = [x, v, c]
+    mine = monomials(e, gens)
+    theirs = sp.Poly(e, *gens).terms() if e != 0 else [((0, 0, 0), 0)]
+    assert [m for m, _ in mine if _ != 0] == [m for m, k in theirs if k != 0]
+    for (m1, c1), (m2, c2) in zip([p for p in mine if p[1] != 0],
+                                  [p for p in theirs if p[1] != 0]):
+        assert sp.simplify(c1 - c2) == 0
+    assert monomials(sp.exp(x) + x, gens) == sp.exp(x)          # not polynomial: the factor
+
+
+def test_many_time_functions_and_high_powers_build_quickly():
+    import time
+
+    t0 = time.perf_counter()
+    qs = anm.build(_one("x' = -x + " + " + ".join(f"1e-3*x*cos({j}*omega*t)"
+                                                  for j in range(1, 400))))
+    assert len(qs.terms) > 400 and time.perf_counter() - t0 < 10   # was 52 s (dense Poly)
+    t0 = time.perf_counter()
+    qs = anm.build(_one("x' = -x - 1e-30*(x + 1)**64 + cos(omega*t)"))
+    assert all(t.degree <= 2 for t in qs.terms) and time.perf_counter() - t0 < 15  # was 30 s
+
+
+def test_float_exponents_near_integers_and_tiny_ones():
+    qs = anm.build(_one("x' = -x - x**3.0 + cos(omega*t)"))          # an integer power
+    assert {a.kind for a in qs.auxiliaries} == {"product"}
+    qs = anm.build(_one("x' = -x - x**1e-13 + cos(omega*t)"))        # a real power, not 1
+    assert any(a.anchor and a.anchor[0] == "pow" for a in qs.auxiliaries)
+
+
+@pytest.mark.parametrize("equations, parameters, words", [
+    ({"ξ": "ξ' = -ξ + cos(omega*t)"}, {"omega": 1.0},
+     ["unknown name 'ξ' is not an ASCII identifier", "e.g. 'xi'"]),
+    ({"x": "x' = -x + ζ*cos(omega*t)"}, {"omega": 1.0, "ζ": 0.1},
+     ["parameter name 'ζ' is not an ASCII identifier", "e.g. 'zeta'"]),
+    ({"x": "x' = -x + ξ*cos(omega*t)"}, {"omega": 1.0},
+     ["the character 'ξ' (U+03BE GREEK SMALL LETTER XI) at column 6", "ASCII"]),
+    ({"x": "x' = -ｘ + cos(omega*t)"}, {"omega": 1.0}, ["U+FF58 FULLWIDTH LATIN SMALL LETTER X"]),
+    ({"x": "x' = -x + x__rate"}, {"omega": 1.0, "x__rate": 1.0}, ["reserved"]),
+])
+def test_names_that_are_not_ascii_or_reserved(equations, parameters, words):
+    """The message says what was given and what is allowed (the left-side message quoted the
+    expected "ξ'" and the given "ξ'" identically)."""
+    s = anm.System(name="n", parameters=parameters, equations=equations,
+                   continuation={"parameter": "omega", "start": 0.5, "end": 1.5})
+    with pytest.raises(InputError) as exc:
+        anm.build(s)
+    msg = str(exc.value)
+    for w in words:
+        assert w in msg, msg
+    assert "got \"ξ'\"" not in msg
+
+
+def test_errors_about_an_equation_name_the_file_and_line(write_yaml):
+    text = ("name: f\nparameters: {omega: 1.0, a: 1.0}\nequations:\n"
+            "  x: \"x' = -a*x + cos(omega*t)\"\n"
+            "  v: \"v' = -v + log(v)\"\n"
+            "continuation: {parameter: omega, start: 0.5, end: 1.5}\n")
+    p = write_yaml(text)
+    s = anm.load_system(p)
+    qs = anm.build(s)
+    # a coefficient that overflows with other parameter values (a sweep's), evaluated later
+    with pytest.raises(InputError) as exc:
+        qs.coefficients({"a": float("inf")})
+    assert str(exc.value).startswith(f"{p}:4: equation 'x':"), str(exc.value)
+    # the singular recast at the start point (v = 0: log(v)), raised by the continuation
+    with pytest.raises(InputError) as exc:
+        anm.continuation(s, max_steps=2)
+    assert str(exc.value).startswith(f"{p}:5: equation 'v': singular recast"), str(exc.value)
+    # a definition's error names the definition's line
+    p = write_yaml(text.replace("log(v)", "v*v") + "definitions: {v: \"x**\"}\n", "d.yaml")
+    with pytest.raises(InputError) as exc:
+        anm.build(anm.load_system(p))
+    assert str(exc.value).startswith(f"{p}:7: definition of 'v': cannot parse"), str(exc.value)
+    # a structurally singular system names the equation found unmatched
+    p = write_yaml("name: f\nparameters: {omega: 1.0}\nequations:\n  x: \"x' = v\"\n"
+                   "  v: \"v' = -x + cos(omega*t)\"\n  a: \"0 = a + b\"\n  b: \"0 = v - x\"\n"
+                   "continuation: {parameter: omega, start: 0.5, end: 1.5}\n", "s.yaml")
+    with pytest.raises(InputError, match="structurally singular") as exc:
+        anm.build(anm.load_system(p))
+    assert str(exc.value).startswith(f"{p}:7:"), str(exc.value)
+
+
+@pytest.mark.parametrize("eq", ["x' = -x + 0.1*exp(0.5*x) + cos(omega*t)",
+                                "x' = -x + 0.01*(x + 2)**0.3 + 0.1*atan(x + 1) + cos(omega*t)",
+                                "x' = -x + abs(F)*x + exp(1)*cos(omega*t)"])
+def test_the_written_quadratic_form_reads_back(eq):
+    """Anchored auxiliaries of an expression are written as f(B) of its linear auxiliary B (the
+    natural exp(0.5*x) was refused as the definition of a relation between rates), Abs as abs
+    and E as exp(1)."""
+    s = _one(eq, {"omega": 1.0, "F": -0.1})
+    qs = anm.build(s)
+    back = anm.build(anm.System.from_yaml_text(qs.to_yaml(s)))
+    assert back.variables == qs.variables and len(back.terms) == len(qs.terms)
+    np.testing.assert_allclose(np.sort(back.coefficients()), np.sort(qs.coefficients()),
+                               rtol=1e-15)
