@@ -33,7 +33,8 @@ def natural_rhs(system: System, exact: bool = False,
         residuals = parser.equation(v, system.equations[v])
         if not all(diff for _, _, diff in residuals) or v in parser.rate_vars:
             raise InputError(f"the equation of {v!r} is algebraic (or a relation between rates): "
-                             "natural_rhs needs an ODE system x' = f", where=f"equation {v!r}")
+                             "natural_rhs needs an ODE system x' = f", source=system.source,
+                             line=system.equation_line(v), where=f"equation {v!r}")
     omega_over_n = sp.Float(values.get("omega", 1.0)) / system.period
     t = sp.Symbol("t")
     trig = {s: getattr(sp, kind)(m * omega_over_n * t) for s, (kind, m) in parser.trig_syms.items()}

@@ -435,9 +435,13 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
             differential.append(is_diff)
     if free:
         if parser.trig_syms:
+            timed = next((v for v, _, r in natural if r.free_symbols & set(parser.trig_syms)),
+                         None)
             raise InputError("an autonomous system (or one with a `free` unfolding parameter) "
                              "cannot contain time functions cos/sin(omega*t): the phase "
-                             "condition needs time-shift invariance", source=system.source)
+                             "condition needs time-shift invariance", source=system.source,
+                             line=system.equation_line(timed) if timed else None,
+                             where=f"equation {timed!r}" if timed else None)
         # the free unknown is constant (all its harmonics but the mean vanish); the mean row is
         # replaced by the phase condition s1(first unknown) = 0
         natural.append((free, free, sp.Symbol(free + "'")))

@@ -523,7 +523,8 @@ def names():
     yield _case(k, "constant-equation", GOOD.replace('  r: "0 = r - x*x"',
                                                      '  r: "0 = r - x*x"\n  q: "0 = 1 + F"'),
                 line=7)
-    yield _case(k, "autonomous-with-forcing", GOOD + "autonomous: true\n",
+    yield _case(k, "autonomous-with-forcing", cont("parameter: F, start: 0.1, end: 0.2")
+                + "autonomous: true\n", line=L_V,
                 fails=CHECKS, words=("autonomous",))
 
 
