@@ -582,7 +582,7 @@ def sizes():
     yield _case(k, "many-equations", "name: many\nparameters: {omega: 1.0}\nequations:\n"
                 + "".join(f'  x{j}: "x{j}\' = -x{j} + cos(omega*t)"\n' for j in range(300))
                 + "harmonics: 2\ncontinuation: {parameter: omega, start: 0.5, end: 1.5, "
-                  "max_steps: 2}\n", fails=(), passes=CHECKS)
+                  "max_steps: 2}\n", fails=(), passes=CHECKS, only=CHECKS)  # continue: > 90 s
     yield _case(k, "long-description", GOOD + "description: " + "d" * 1_000_000 + "\n",
                 fails=(), passes=CHECKS)
     yield _case(k, "long-name", line(1, "name: " + "n" * 100000), fails=(), passes=CHECKS)

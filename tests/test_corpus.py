@@ -255,11 +255,16 @@ def test_read_text_caps_what_it_reads(tmp_path, monkeypatch):
     big = tmp_path / "sparse.yaml"
     with open(big, "wb") as f:
         f.truncate(16 * MAX_FILE_BYTES)                # zeros, as the zero device gives
-    t0 = time.perf_counter()
+    real_open = os.open
+
+    def no_open(*args, **kw):
+        raise AssertionError("opened")
+
+    monkeypatch.setattr(os, "open", no_open)            # refused from its size, unopened
     with pytest.raises(corpus_errors()) as exc:
         read_text(big)
-    assert time.perf_counter() - t0 < 1
     assert f"above the limit of {MAX_FILE_BYTES} bytes (4 MiB)" in str(exc.value)
+    monkeypatch.setattr(os, "open", real_open)
     # a file that grows after its size was looked at: at most the limit (and a byte) is read
     real = os.stat
     monkeypatch.setattr(os, "stat", lambda p, *a, **k: _Regular(real(p, *a, **k)))

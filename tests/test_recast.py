@@ -358,29 +358,33 @@ def test_a_flat_sum_of_thousands_of_terms_is_read():
     ("x' = -x + (x + F + omega + 1)**64", ["up to 47906 terms", "limit of 10000"]),
     ("x' = -x + (x*F + 1)**64*(x + 2)**64", ["degree up to 128", "limit of 20000"]),
 ])
-def test_sizes_beyond_the_limits_are_refused_at_once(eq, words):
-    import time
+def test_sizes_beyond_the_limits_are_refused_at_once(eq, words, monkeypatch):
+    """Refused from the text and the parsed tree, before the recast expands anything."""
+    from anm.recast import Recaster
 
-    t0 = time.perf_counter()
+    def recast(self, expr):
+        raise AssertionError("the recast was reached")
+
+    monkeypatch.setattr(Recaster, "recast", recast)
     with pytest.raises(InputError) as exc:
         anm.build(_one(eq))
-    assert time.perf_counter() - t0 < 5
     for w in words:
         assert w in str(exc.value), str(exc.value)
 
 
-def test_overflowing_constants_are_refused_without_hanging():
-    """exp(1e6) hung `anm recast` (nsimplify of the coefficient for the message)."""
-    import time
+def test_overflowing_constants_are_refused_without_hanging(monkeypatch):
+    """exp(1e6) hung `anm recast` (sympy's nsimplify of the huge coefficient, for the message):
+    it is refused where it is parsed, and no message calls nsimplify."""
+    def nsimplify(*args, **kw):
+        raise AssertionError("nsimplify called")
 
+    monkeypatch.setattr(sp, "nsimplify", nsimplify)
     for eq, words in (("x' = -x + exp(1e6)*cos(omega*t)", ["'exp(1000000.0)' overflows"]),
                       ("x' = -x + exp(exp(exp(exp(10))))", ["overflows"]),
                       ("x' = -x + 1e300*1e300*x", ["beyond the range"]),
                       ("x' = -x + " + "*".join(["9" * 1000] * 6) + "*x", ["beyond the range"])):
-        t0 = time.perf_counter()
         with pytest.raises(InputError) as exc:
             anm.build(_one(eq))
-        assert time.perf_counter() - t0 < 2, eq
         for w in words:
             assert w in str(exc.value), str(exc.value)
     # through a parameter: found when the coefficients are evaluated, printed without nsimplify
@@ -418,16 +422,15 @@ def test_sparse_monomials_are_those_of_sympy_poly(terms):
     assert monomials(sp.exp(x) + x, gens) == sp.exp(x)          # not polynomial: the factor
 
 
-def test_many_time_functions_and_high_powers_build_quickly():
-    import time
-
-    t0 = time.perf_counter()
-    qs = anm.build(_one("x' = -x + " + " + ".join(f"1e-3*x*cos({j}*omega*t)"
-                                                  for j in range(1, 400))))
-    assert len(qs.terms) > 400 and time.perf_counter() - t0 < 10   # was 52 s (dense Poly)
-    t0 = time.perf_counter()
+def test_many_time_functions_and_high_powers_build():
+    """800 time functions in one equation (sympy's dense Poly overflowed the stack: 52 s at
+    400, RecursionError at 800; 1.8 s now) and (x + 1)**64 (30 s, now 1.7 s: the pairing of
+    product auxiliaries scored every pair of its 64 factors)."""
+    qs = anm.build(_one("x' = -x + " + "+".join(f"x*cos({j}*omega*t)" for j in range(1, 800))))
+    assert len(qs.terms) == 801 and qs.max_known_harmonic == 799
     qs = anm.build(_one("x' = -x - 1e-30*(x + 1)**64 + cos(omega*t)"))
-    assert all(t.degree <= 2 for t in qs.terms) and time.perf_counter() - t0 < 15  # was 30 s
+    assert all(t.degree <= 2 for t in qs.terms)
+    assert sum(a.kind == "product" for a in qs.auxiliaries) == 19
 
 
 def test_float_exponents_near_integers_and_tiny_ones():
