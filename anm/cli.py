@@ -7,6 +7,7 @@ traceback instead.  An interrupted or failed continuation still writes what it c
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -123,7 +124,23 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    args = _parser().parse_args(argv)
+    from . import interrupt
+
+    try:
+        args = _parser().parse_args(argv)
+    except KeyboardInterrupt:
+        return 130
+    # SIGINT, SIGTERM, SIGHUP: a continuation stops at its next step boundary and writes what is
+    # done; the other commands stop at once (both: a second signal stops at once)
+    try:
+        with interrupt.stop_on_signals(at_boundary=args.command == "continue"):
+            return _run(args)
+    except KeyboardInterrupt:
+        print("anm: interrupted", file=sys.stderr)
+        return interrupt.exit_code()
+
+
+def _run(args) -> int:
     try:
         if args.command == "continue":
             return _continue(args)
@@ -137,9 +154,6 @@ def main(argv=None) -> int:
             return _rattle(args)
         if args.command == "sweep":
             return _sweep(args)
-    except KeyboardInterrupt:
-        print("anm: interrupted", file=sys.stderr)
-        return 130
     except Exception as exc:  # noqa: BLE001 - the CLI's job is a one-line message
         from .errors import AnmError
 
@@ -278,19 +292,45 @@ def _plot_path(args, out: Path) -> Path | None:
 
 def _check_writable(path: Path, what: str) -> None:
     """Fail before the computation, not after it, on a path that cannot be written."""
-    import os
+    from .writer import check_target
 
-    from .errors import InputError
+    check_target(path, what)
 
-    if path.is_dir():
-        raise InputError(f"the {what} path {path} is a directory: give a file name")
-    parent = path.parent if str(path.parent) else Path(".")
-    probe = parent
-    while not probe.exists() and probe != probe.parent:
-        probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK):
-        raise InputError(f"cannot write the {what} file {path}: {probe} is not a writable "
-                         "directory")
+
+def _branch_target(out: Path, interrupted: bool) -> Path:
+    """Where a branch is written: `out`, except that an interrupted run never replaces a
+    complete earlier result (or a file that is not an anm branch): it goes beside it, to
+    ``<stem>.partial<suffix>``."""
+    if not interrupted or not out.exists():
+        return out
+    try:
+        import h5py
+
+        with h5py.File(out, "r") as f:
+            if f.attrs.get("status") == "interrupted":    # an earlier partial result
+                return out
+    except (OSError, ValueError):
+        pass
+    return out.with_name(f"{out.stem}.partial{out.suffix}")
+
+
+def _save_branch(branch, out: Path, settings: dict) -> tuple[Path, str | None]:
+    """Write `branch` to `out`; if that fails, to a temporary file.  Returns (the path
+    written, a line saying what went wrong, or None)."""
+    import tempfile
+
+    from .errors import AnmError
+
+    try:
+        branch.save(out, settings=settings)
+        return out, None
+    except (OSError, AnmError) as exc:
+        reason = _one_line(exc)
+    fd, spare = tempfile.mkstemp(prefix=f"anm-{out.stem}-", suffix=out.suffix or ".h5")
+    os.close(fd)
+    branch.save(spare, settings=settings)
+    return Path(spare), (f"  could not write {out} ({reason}): the branch is saved in {spare} "
+                         "instead")
 
 
 class _Neutral(Exception):
@@ -399,7 +439,9 @@ def _continue(args) -> int:
         branch = continuation(system, progress=not args.no_progress, stability=live,
                               **overrides)
     settings = {"command": "anm continue", "overrides": overrides}
-    branch.save(out, settings=settings)       # written before the stability pass: never lost
+    interrupted = branch.status == "interrupted"
+    target = _branch_target(out, interrupted)
+    written, write_note = _save_branch(branch, target, settings)   # before the stability pass
     stability_note, stability_interrupted = None, False
     if branch.status == "interrupted" and not args.no_stability:
         stability_note = ("  stability not computed (interrupted): `anm.load(file).stability()` "
@@ -431,7 +473,8 @@ def _continue(args) -> int:
             stability_note = "  stability interrupted: the branch is written without it"
             branch.floquet = branch.special = None
             stability_interrupted = True
-    branch.save(out, settings=settings)
+    if write_note is None:
+        written, write_note = _save_branch(branch, target, settings)
     wall = time.perf_counter() - t0
     s = branch.stats
     folds = branch.folds()
@@ -447,7 +490,8 @@ def _continue(args) -> int:
                              if folds else "none")]),
         *([stability_note] if stability_note else []),
         f"  wall time {wall:.2f} s (continuation {s['wall_time']:.3f} s)",
-        f"  wrote {out}",
+        write_note or f"  wrote {written}" + (f" (interrupted: {out} is left as it was)"
+                                              if written != out else ""),
     ]
     if png is not None:
         from .plot import branch_diagram, multipliers_plot
@@ -459,8 +503,12 @@ def _continue(args) -> int:
             multipliers_plot(branch, path=mpng)
             lines.append(f"  wrote {mpng}")
     print("\n".join(lines))
+    if write_note is not None:
+        return EXIT_INPUT
     if branch.status == "interrupted" or stability_interrupted:
-        return 130
+        from . import interrupt
+
+        return interrupt.exit_code()
     return 0 if branch.status in ("end", "start", "max_steps", "closed") else 1
 
 

@@ -20,6 +20,7 @@ from typing import Callable
 
 import numpy as np
 
+from . import interrupt
 from .branch import Branch, Step
 from .errors import InputError
 from .floquet import blas_threads
@@ -101,14 +102,20 @@ def continuation(system: System, *, progress: bool = False,
     try:
         # one BLAS thread for the small dense LUs (the threads policy: anm.floquet.blas_threads)
         with blas_threads(problem.hb.size):
-            for step in run:
+            # a stop signal (anm.interrupt) ends the run at a step boundary
+            for step in ([] if interrupt.requested() else run):
                 if callback is not None:
                     callback(step)
                 if bar is not None:
                     bar.update(1)
                     bar.set_postfix_str(f"{problem.parameter}={step.U_end[-1]:.6g}")
+                if interrupt.requested():
+                    break
+        if interrupt.requested():
+            run.terminate(Status.INTERRUPTED, {"cause": f"by {interrupt.requested()}"})
     except KeyboardInterrupt:
-        run.terminate(Status.INTERRUPTED)
+        run.terminate(Status.INTERRUPTED, {"cause": f"by {interrupt.requested()}"
+                                           if interrupt.requested() else "by the user"})
     except Exception as exc:  # noqa: BLE001 - never lose the steps already computed
         run.terminate(Status.ERROR, {"error": f"{type(exc).__name__}: {exc}"})
     finally:

@@ -15,7 +15,8 @@ from .errors import InputError
 from .events import SpecialPoint
 from .floquet import Floquet
 from .system import System
-from .writer import FORMAT, FORMAT_VERSION, LAYOUT, header, paths, save, write_branch  # noqa: F401
+from .writer import (FORMAT, FORMAT_VERSION, LAYOUT, header, replacing, save,  # noqa: F401
+                     write_branch)
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "LAYOUT", "load", "load_simulation", "read_branch", "save",
            "save_simulation", "write_branch"]
@@ -138,8 +139,7 @@ def save_simulation(path, system, kind: str, result, settings: dict | None = Non
     ``t, Y, param, phase, orders/order_<k>/<var>, order_param``.
     """
 
-    path, tmp = paths(path)
-    with h5py.File(tmp, "w") as f:
+    with replacing(path) as tmp, h5py.File(tmp, "w") as f:
         a = header(f, SIM_FORMAT, system)
         a["kind"] = kind
         a["parameter"] = (system.continuation.parameter if system.continuation else "omega") \
@@ -174,7 +174,6 @@ def save_simulation(path, system, kind: str, result, settings: dict | None = Non
             g.create_dataset("period_t", data=np.array([s.t for s in states]), compression="gzip")
             g.create_dataset("period_Y", data=np.array([s.Y for s in states]), compression="gzip")
             g.attrs["state_names"] = json.dumps(list(states[0].names))
-    tmp.replace(path)
 
 
 def load_simulation(path) -> dict:

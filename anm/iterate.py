@@ -167,6 +167,7 @@ class Continuation:
         context.setdefault("parameter", self.problem.parameter)
         context.setdefault("max_steps", self.options.max_steps)
         context.setdefault("steps", len(self.steps))
+        context.setdefault("cause", "by the user")
         self.status = Status(status)
         self.message = self.status.message(**context)
         self._buffer, self._pending, self._speculative = [], None, None

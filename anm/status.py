@@ -30,7 +30,8 @@ class Status(str, enum.Enum):
     STEP_COLLAPSED = ("step_collapsed", "the step length collapsed to {length:.3g} near "
                       "{parameter} = {value:.10g} (a singular point?); the branch so far is "
                       "kept", False)
-    INTERRUPTED = ("interrupted", "interrupted by the user; the branch so far is kept", False)
+    INTERRUPTED = ("interrupted", "interrupted {cause} after {steps} steps; the branch so far is "
+                   "kept", False)
     ERROR = ("error", "stopped by an error after {steps} steps ({error}); the branch so far is "
              "kept", False)
 

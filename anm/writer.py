@@ -2,7 +2,10 @@
 
 The writer reads a branch through its public fields only, so it sits below :mod:`anm.branch`
 (whose :meth:`~anm.Branch.save` calls it); reading files back into branches is
-:mod:`anm.io`'s.  Files are written to ``<name>.part`` and renamed when complete.
+:mod:`anm.io`'s.  Every file anm writes goes through :func:`replacing`: written to a temporary
+regular file in the target's folder, then moved over the target, and only over a regular file
+(never over a device, a FIFO or a folder); :func:`check_target` says before any computation
+whether a target can be written.
 
 Format 2 added the Floquet exponents, period and selection quality, and the special points'
 step, name, interval and test values, and the located events; format 1 files read unchanged.
@@ -10,9 +13,13 @@ step, name, interval and test values, and the located events; format 1 files rea
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import json
+import os
 import platform
+import stat
+import tempfile
 from pathlib import Path
 
 import h5py
@@ -27,11 +34,65 @@ LAYOUT = ("U = [coefficients of each unknown in the order of `variables`, then t
           "x(t) = c0 + sum_k ck cos(k tau) + sk sin(k tau), tau = omega t / period")
 
 
-def paths(path):
-    """The target path and the temporary one written first (renamed when complete)."""
+def _kind(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def check_target(path, what: str = "output") -> Path:
+    """`path` as a Path, or :class:`~anm.errors.InputError` if a file cannot be written there:
+    the target exists and is not a regular file (a directory, a device, a FIFO), or its folder
+    cannot be created or written (a read-only or kernel filesystem).  Called before a
+    computation, so that its result is not lost at the end; creates missing folders."""
+    from .errors import InputError
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return path, path.with_name(path.name + ".part")
+    if not path.name or path.name in (".", ".."):
+        raise InputError(f"the {what} path {str(path)!r} names no file: give a file name")
+    try:
+        mode = os.stat(path).st_mode         # follows a symbolic link to what it names
+    except FileNotFoundError:
+        mode = None
+    except OSError as exc:
+        raise InputError(f"cannot write the {what} file {path}: {exc.strerror or exc}; give "
+                         "another path") from None
+    if mode is not None and not stat.S_ISREG(mode):
+        raise InputError(f"the {what} path {path} is {_kind(mode)}, not a regular file: give "
+                         "the path of a file to write (it is left as it is)")
+    folder = path.parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".probe")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"cannot write the {what} file {path}: its folder {folder} is not "
+                         f"writable ({exc.strerror or exc}); give another path") from None
+    return path
+
+
+@contextlib.contextmanager
+def replacing(path, what: str = "output"):
+    """Write a file safely: yields a temporary path (a new regular file in the target's
+    folder, with the target's suffix); when the block ends without error it is moved over
+    `path`, which must be a regular file or absent (checked again at that moment); on an error
+    the temporary file is removed."""
+    path = check_target(path, what)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.",
+                               suffix=f".part{path.suffix}")
+    os.close(fd)
+    tmp = Path(tmp)
+    try:
+        yield tmp
+        check_target(path, what)           # still a regular file or absent
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
 
 
 def header(f, fmt: str, system):
@@ -53,10 +114,8 @@ def save(branch, path, settings: dict | None = None) -> None:
     if system.continuation is not None:
         run["continuation"] = system.continuation.to_dict()
     run.update(settings or {})
-    path, tmp = paths(path)
-    with h5py.File(tmp, "w") as f:
+    with replacing(path) as tmp, h5py.File(tmp, "w") as f:
         write_branch(f, branch, run)
-    tmp.replace(path)
 
 
 def write_branch(f, branch, run: dict) -> None:

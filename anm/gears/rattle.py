@@ -176,9 +176,9 @@ def save(path, gm, ri: RattleIndex, te: dict, settings: dict) -> None:
 
     import h5py
 
-    from ..writer import header
+    from ..writer import header, replacing
 
-    with h5py.File(path, "w") as f:
+    with replacing(path) as tmp, h5py.File(tmp, "w") as f:
         a = header(f, "anm-rattle-1", gm.equations)
         a["train"] = gm.train.text or ""
         a["settings"] = json.dumps(settings)
