@@ -50,4 +50,10 @@ class InputError(AnmError, ValueError):
 
 
 class ConvergenceError(AnmError, RuntimeError):
-    """A numerical procedure (start point, correction) failed; the message says what to try."""
+    """A numerical procedure (start point, correction) failed; the message says what to try
+    (after the system file, `source`, where there is one)."""
+
+    def __init__(self, message: str, *, source: str | None = None):
+        self.message = message
+        self.source = source
+        super().__init__(f"{source}: {message}" if source else message)

@@ -372,8 +372,7 @@ def _start_on_branch(problem, solver, U, tangent, options):
     if not converged(res, options.newton_tol):
         raise ConvergenceError(f"the start point at {problem.parameter} = {U[-1]:.10g} is not "
                                f"on a branch (relative residual {float(res):.3g} after Newton): "
-                               "give "
-                               "a point of a computed branch")
+                               "give a point of a computed branch", source=problem.system.source)
     return np.asarray(Uc), int(it)
 
 

@@ -111,5 +111,33 @@ def solve_start(problem: PeriodicProblem, solver: LinearSolver, start: float, ne
             f"the start point at {problem.parameter} = {start:g} did not converge "
             f"({what}). Try: an `initial_guess` (unknowns defined by v*v = ... need a nonzero "
             "guess of the right sign), a start value where the response is nearly linear, "
-            "more harmonics, or a smaller forcing")
-    return np.asarray(Uc), it
+            "more harmonics, or a smaller forcing", source=problem.system.source)
+    Uc = np.asarray(Uc)
+    if hb.qs.phase is not None:
+        _refuse_equilibrium(problem, Uc, start)
+    return Uc, it
+
+
+#: an autonomous start whose oscillation is below this (relative to the unknowns' size) is an
+#: equilibrium
+EQUILIBRIUM = 1e-8
+
+
+def _refuse_equilibrium(problem, U, start) -> None:
+    """An autonomous start must be a limit cycle: ConvergenceError where Newton reached an
+    equilibrium (every harmonic of the unknowns negligible), saying what to give."""
+    qs, hb = problem.qs, problem.hb
+    X = np.asarray(U)[:-1].reshape(hb.n, 2 * hb.H + 1)
+    rows = [i for i in range(qs.n_natural) if i != qs.phase[0]]
+    wave = np.max(np.abs(X[rows, 1:]), initial=0.0)
+    size = max(np.max(np.abs(X[rows]), initial=0.0), 1.0)
+    if wave > EQUILIBRIUM * size:
+        return
+    first = qs.variables[qs.phase[1]]
+    raise ConvergenceError(
+        f"the start point at {problem.parameter} = {start:g} converged to an equilibrium (no "
+        f"oscillation: every harmonic below {EQUILIBRIUM:g}), not to a limit cycle. An "
+        "autonomous start must be an oscillation: give `initial_guess` amplitudes near the "
+        f"limit cycle (e.g. {first}: {{c1: A}} with A its amplitude; the guesses of velocities "
+        "and algebraic unknowns follow from it) and a first guess of omega close to its "
+        "frequency, or start where the limit cycle exists", source=problem.system.source)

@@ -20,7 +20,7 @@ from typing import Mapping
 import numpy as np
 
 from .errors import InputError
-from .hbm import HarmonicBalance, derivative_matrix, lattice, slot_harmonics
+from .hbm import HarmonicBalance, lattice, slot_harmonics
 from .quadratic import QuadraticSystem, build
 from .recast import evaluate_auxiliaries
 
@@ -136,17 +136,101 @@ def initial_vector(hb: HarmonicBalance, guess: Mapping | None, lam: float,
         free = hb.qs.variables[hb.qs.phase[0]]
         if not (guess or {}).get(free):
             U[hb.index(free, "c0")] = float(values[free])
-    # the velocity of an x'' equation, when not guessed, follows from the guess of x
-    omega = lam if hb.qs.parameter == "omega" else float(values.get("omega", 1.0))
-    D = derivative_matrix(hb.H) * hb.stride * omega / hb.qs.period
-    w = 2 * hb.H + 1
-    for var in hb.qs.variables:
-        base = var[:-4]
-        if var.endswith("_dot") and base in hb.qs.variables and var not in (guess or {}):
-            i, j = hb.qs.variables.index(var), hb.qs.variables.index(base)
-            U[i * w:(i + 1) * w] = D @ U[j * w:(j + 1) * w]
+    given = {var for var in (guess or {})}
+    if hb.qs.phase is not None:
+        given.add(hb.qs.variables[hb.qs.phase[0]])
+    if given:
+        derive_guesses(hb, U, given, parameters)
     fill_auxiliaries(hb, U, parameters)
     return U
+
+
+def derive_guesses(hb: HarmonicBalance, U: np.ndarray, given: set,
+                   parameters: Mapping[str, float] | None = None) -> list[str]:
+    """Fill in U the guesses of the unknowns that the equations define from the `given` ones:
+    an algebraic equation ``0 = r - x*x`` defines its unknown r where r appears linearly and
+    every other signal is known; a differential equation ``x' = v`` of a known x defines the one
+    unknown of its right side (a velocity), where it appears linearly.  Algebraic definitions
+    come first, as often as they apply, then one velocity, and so on: ``x' = v``,
+    ``0 = r - x*x``, ``0 = w - r*v`` from a guess of x alone give v = x', r = x^2, w = r v, on
+    the time grid of the balance.  Returns the unknowns filled, in order."""
+    qs = hb.qs
+    E, Ed, A, tau = hb.fourier()
+    w = 2 * hb.H + 1
+    X = U[:-1].reshape(hb.n, w)
+    coef = qs.coefficients(parameters)
+    known = set(given)
+    samples = {"1": np.ones_like(tau), qs.parameter: np.full_like(tau, U[-1])}
+
+    def sample(name):
+        """The samples of a signal, None while it is unknown."""
+        if name in samples:
+            return samples[name]
+        base = name[:-1] if name.endswith("'") else name
+        if base not in known:
+            return None
+        i = qs.variables.index(base)
+        samples[name] = (Ed if name.endswith("'") else E) @ X[i]
+        return samples[name]
+
+    def trig(t):
+        out = np.ones_like(tau)
+        for kind, m, p in t.trig:
+            out = out * (np.cos if kind == "cos" else np.sin)(m * tau) ** p
+        return out
+
+    def solve(e, target):
+        """target(tau) from equation e, or None where e does not define it."""
+        a, b = np.zeros_like(tau), np.zeros_like(tau)
+        for t, c in zip(qs.terms, coef):
+            if t.equation != e:
+                continue
+            names = [qs.signals[f] for f in t.factors]
+            if f"{target}'" in names or names.count(target) > 1:
+                return None
+            if target in names:
+                other = sample(names[1 - names.index(target)])
+                if other is None:
+                    return None
+                a += c * trig(t) * other
+            else:
+                sa, sb = sample(names[0]), sample(names[1])
+                if sa is None or sb is None:
+                    return None
+                b += c * trig(t) * sa * sb
+        scale = np.max(np.abs(a))
+        if not scale > 0 or np.min(np.abs(a)) < 1e-8 * scale:
+            return None          # absent, or its coefficient vanishes somewhere
+        return -b / a
+
+    filled = []
+    while True:
+        progress = False
+        for e, var in enumerate(qs.variables):       # algebraic definitions, as often as apply
+            if var not in known and qs.forms[e] == "algebraic":
+                v = solve(e, var)
+                if v is not None:
+                    X[e] = A @ v
+                    known.add(var)
+                    filled.append(var)
+                    progress = True
+        if progress:
+            continue
+        for e, var in enumerate(qs.variables):       # then one velocity
+            if var not in known or qs.forms[e] != "differential":
+                continue
+            missing = {qs.signals[f] for t in qs.terms if t.equation == e for f in t.factors}
+            missing = [m for m in missing if m in qs.variables and m not in known]
+            if len(missing) == 1 and (v := solve(e, missing[0])) is not None:
+                X[qs.variables.index(missing[0])] = A @ v
+                known.add(missing[0])
+                filled.append(missing[0])
+                progress = True
+                break
+        if not progress:
+            break
+    U[:-1] = X.reshape(-1)
+    return filled
 
 
 def fill_auxiliaries(hb: HarmonicBalance, U: np.ndarray, parameters=None) -> None:

@@ -320,7 +320,8 @@ def steady_state(system: System | ODE, value: float | None = None, y0=None, *,
         periods += chunk
         if not np.all(np.isfinite(Ys)):
             raise ConvergenceError(f"the integration diverged at {parameter} = {params[parameter]:g}"
-                                   ": reduce the step (steps_per_period) or check the system")
+                                   ": reduce the step (steps_per_period) or check the system",
+                                   source=system.source)
         history.extend(Ys)
         h = np.array(history[-4:])
         scale = 1.0 + np.max(np.abs(h))
