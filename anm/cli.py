@@ -337,17 +337,31 @@ class _Neutral(Exception):
     """Carries the stability line of a conservative branch."""
 
 
-def _unstable_ranges(param, stable) -> str:
-    out, start = [], None
+def _unstable_ranges(branch, stable, special) -> str:
+    """The parameter intervals where the branch is unstable, each bounded by the located special
+    point where stability changes (numbered as in the summary: "1.1034 [1] .. 1.1002 [2]"); a
+    change with no special point located between its two points is bounded by the unstable
+    point next to it ("~1.1022"); the ends of the branch bound the first and last intervals."""
+    s, param = branch.s, branch.param
+
+    def bound(k):
+        """The bound of a change of stability between points k and k + 1."""
+        inside = [(i, r) for i, r in enumerate(special, 1) if s[k] <= r["s"] <= s[k + 1]]
+        if inside:
+            i, r = min(inside, key=lambda ir: abs(ir[1]["s"] - 0.5 * (s[k] + s[k + 1])))
+            return f"{r['param']:.10g} [{i}]"
+        return f"~{param[k if not stable[k] else k + 1]:.6g}"
+
+    out, begin = [], None
     for k, ok in enumerate(stable):
-        if not ok and start is None:
-            start = k
-        if ok and start is not None:
-            out.append(f"{param[start]:.6g}..{param[k - 1]:.6g}")
-            start = None
-    if start is not None:
-        out.append(f"{param[start]:.6g}..{param[-1]:.6g}")
-    return ", ".join(out)
+        if not ok and begin is None:
+            begin = f"{param[0]:.8g} (start)" if k == 0 else bound(k - 1)
+        if ok and begin is not None:
+            out.append(f"{begin} .. {bound(k - 1)}")
+            begin = None
+    if begin is not None:
+        out.append(f"{begin} .. {param[-1]:.8g} (end)")
+    return "; ".join(out)
 
 
 def _check(args) -> int:
@@ -454,13 +468,15 @@ def _continue(args) -> int:
                 raise _Neutral(f"  Floquet multipliers (conservative system with the unfolding "
                                f"{system.free!r}): on the unit circle to {dev:.1e}, neutral")
             n_u = int(np.sum(~stable))
-            ranges = _unstable_ranges(branch.param, stable)
+            special = branch.special_points()
+            ranges = _unstable_ranges(branch, stable, special)
             methods = [f.method for f in branch.floquet]
             how = "monodromy" if "hill" not in methods else "Hill" if "monodromy" not in \
                 methods else f"monodromy, Hill at {methods.count('hill')} points"
             stability_note = (f"  stability ({how}): {len(stable) - n_u} stable, {n_u} unstable "
-                              "points" + (f"; unstable between {ranges}" if ranges else ""))
-            for k, r in enumerate(branch.special_points(), 1):
+                              "points" + (f"; unstable on {branch.parameter} = {ranges}"
+                                          if ranges else ""))
+            for k, r in enumerate(special, 1):
                 mult = ", ".join(f"{m:.6g}" if abs(m.imag) < 1e-12 else f"{m:.4g}"
                                  for m in np.asarray(r["multipliers"]))
                 stability_note += (f"\n  [{k}] {r['kind']} at {branch.parameter} = "

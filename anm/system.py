@@ -297,8 +297,23 @@ class System:
                 raise err("the `free` parameter is an unknown: continue another parameter", "free")
         if not isinstance(self.recast, bool):
             raise err(f"`recast` must be true or false, got {self.recast!r}", "recast")
+        if "omega" in params and params["omega"] <= 0 and not (
+                self.continuation is not None and self.continuation.parameter == "omega"):
+            raise err(f"omega is the angular frequency of the periodic solutions (the first "
+                      f"guess of it in an autonomous system): it must be positive, got "
+                      f"{params['omega']:g}", "parameters.omega")
+        if self.continuation is not None and self.continuation.parameter == "omega":
+            for key in ("start", "end"):
+                value = getattr(self.continuation, key)
+                if value <= 0:
+                    raise err(f"a continuation in omega, the angular frequency, must stay at "
+                              f"positive values: `{key}` is {value:g}; harmonic balance has no "
+                              "solution at omega = 0 (give e.g. a small positive value)",
+                              f"continuation.{key}")
+        if self.definitions:
+            _check_definitions(self.definitions, err)
         if self.initial_guess is not None:
-            _check_guess(self.initial_guess, self.equations, self._error)
+            _check_guess(self.initial_guess, self.equations, self._error, self.harmonics)
 
     def _error(self, message: str, key: str | None = None) -> InputError:
         return System._error_static(message, key, self.source, self.lines)
@@ -495,7 +510,29 @@ def _settings_from_mapping(m: Mapping[str, Any], err) -> ContinuationSettings:
         raise err(exc.message, f"continuation.{bad}" if bad else "continuation") from None
 
 
-def _check_guess(guess, equations, err):
+def _check_definitions(definitions: Mapping[str, str], err) -> None:
+    """Explicit definitions must not refer to themselves, directly (``r: "r + 1"``) or through
+    each other (``a: "b"``, ``b: "a"``)."""
+    uses = {name: [u for u in re.findall(r"[A-Za-z_]\w*", text) if u in definitions]
+            for name, text in definitions.items()}
+    for name in definitions:
+        path, stack = [name], [iter(uses[name])]
+        while stack:                      # depth first from `name`, looking for `name`
+            nxt = next(stack[-1], None)
+            if nxt is None:
+                stack.pop()
+                path.pop()
+            elif nxt == name:
+                chain = " -> ".join([*path, name])
+                raise err(f"the definition of {name!r} ({definitions[name]!r}) refers to "
+                          f"{name!r} itself ({chain}): define it from the other unknowns and "
+                          "the parameters", f"definitions.{name}")
+            elif nxt not in path and len(path) <= len(definitions):
+                path.append(nxt)
+                stack.append(iter(uses[nxt]))
+
+
+def _check_guess(guess, equations, err, harmonics: int):
     if not isinstance(guess, Mapping):
         raise err("`initial_guess` must map unknowns to a mean value or to "
                   "{c0: .., c1: .., s1: ..}", "initial_guess")
@@ -510,9 +547,14 @@ def _check_guess(guess, equations, err):
                       "{c0: 0.0, c1: 0.5, s1: 0.0}", f"initial_guess.{var}")
         for k, v in val.items():
             if not (isinstance(k, str) and len(k) >= 2 and k[0] in "cs" and k[1:].isdigit()
+                    and k[1:].isascii() and str(int(k[1:])) == k[1:]
                     and not (k[0] == "s" and int(k[1:]) == 0)):
                 raise err(f"initial guess of {var!r}: {k!r} is not a coefficient name (c0, c1, "
-                          "s1, c2, s2, ...)", f"initial_guess.{var}")
+                          "s1, c2, s2, ..., no leading zeros)", f"initial_guess.{var}")
+            if int(k[1:]) > harmonics:
+                raise err(f"initial guess of {var!r}: {k} is harmonic {int(k[1:])}, beyond the "
+                          f"{harmonics} harmonics of the balance: raise `harmonics` or leave "
+                          f"{k} out", f"initial_guess.{var}")
             if not finite(v):
                 raise err(f"initial guess of {var!r}: {k} must be a finite number",
                           f"initial_guess.{var}")

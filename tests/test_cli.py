@@ -33,6 +33,9 @@ def test_continue_duffing_writes_h5_png_and_summary(tmp_path):
     b = anm.load(out)
     assert b.status == "end" and len(b.folds()) == 2 and b.has_stability()
     assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
+    # the unstable interval is bounded by the located folds, not by the computed points
+    f1, f2 = (f"{p['param']:.10g}" for p in b.special_points())
+    assert f"unstable on omega = {f1} [1] .. {f2} [2]" in r.stdout
 
 
 def test_default_output_next_to_cwd(tmp_path):
