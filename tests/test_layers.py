@@ -15,7 +15,8 @@ PACKAGE = ROOT / "anm"
 
 #: bottom to top; a module may import from its own layer and the ones below
 LAYERS = [
-    ("records", ["anm.version", "anm.jaxconfig", "anm.errors", "anm.status", "anm.options"]),
+    ("records", ["anm.version", "anm.jaxconfig", "anm.errors", "anm.status", "anm.options",
+                 "anm.interrupt"]),
     ("fourier layout", ["anm.fourier"]),
     ("input", ["anm.system"]),
     ("elementary functions", ["anm.functions", "anm.functions.*"]),
