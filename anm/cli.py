@@ -577,16 +577,15 @@ def _rattle(args) -> int:
 def _sweep(args) -> int:
     import time
 
-    from .sweep import load_study, run_study, summary
+    from .sweep import counts, failures, load_study, problems, run_study
 
     study = load_study(args.study)
     t0 = time.perf_counter()
     r = run_study(study, scheduler=args.scheduler, workers=args.workers,
                   progress=not args.no_progress)
-    print(f"{study.name}: {len(study.runs)} runs: {len(r['done'])} done, {len(r['failed'])} "
-          f"failed, {len(r['skipped'])} already done (skipped) in {time.perf_counter() - t0:.1f} s")
-    for row in summary(study.output):
-        if row["status"] == "failed":
-            print(f"  {row['run']} failed: {row['error'][:200]}")
+    print(f"{study.name}: {counts(study, r)} in {time.perf_counter() - t0:.1f} s")
+    for line in problems(study):        # failed or stopped early: which member, and why
+        print(f"  {line.splitlines()[0] if line else line}")
     print(f"  wrote {study.output}")
-    return 0 if not r["failed"] else 1
+    # exit 1 when a member failed with an error (raised, or its branch stopped by one)
+    return 1 if failures(r) else 0
