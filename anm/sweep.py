@@ -265,6 +265,12 @@ def build_system(study: Study, assignments: Mapping[str, Any], run: str | None =
         else:
             system = System.from_dict(doc, source=str(study.system_path))
     except (InputError, TypeError, ValueError) as exc:   # a value the system rejects
+        where = (getattr(exc, "where", None) or "").replace("[", ".").replace("]", "")
+        key = next((k for k in {**study.common, **assignments}
+                    if where == k or where.startswith(k + ".") or k.startswith(where + ".")),
+                   None) if where else None
+        if key is not None:     # about a key of the study: its line there
+            raise bad(key, exc.message) from None
         what = "" if isinstance(exc, InputError) else f"{type(exc).__name__}: "
         raise InputError(f"{label + ': ' if label else ''}the system with this run's values is "
                          f"invalid: {what}{exc}", source=study.source,
