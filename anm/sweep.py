@@ -46,6 +46,7 @@ import numpy as np
 import yaml
 
 from .errors import InputError
+from .status import Status
 from .system import load_yaml, read_yaml, suggest
 
 STUDY_KEYS = ("name", "description", "system", "set", "grid", "runs", "output", "variable")
@@ -60,7 +61,7 @@ RECIPE = "anm.sweep.run_one: continuation + stability, 1"
 #: the fields of a system's description that do not change its result
 _NOT_IDENTITY = ("name", "description", "output")
 #: branch statuses whose member is computed again when the study is resumed
-RETRIED = ("error", "interrupted")
+RETRIED = (Status.ERROR.value, Status.INTERRUPTED.value)
 #: XLA's threads bounded to one (as the test suite's workers; jaxconfig keeps their compiled
 #: kernels in a cache folder of their own)
 ONE_THREAD_XLA = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
@@ -92,10 +93,8 @@ class Study:
 
     def line(self, key: str, run: str | None = None) -> int | None:
         """The line of study key `key` (in run `run`, where that run has it), if known."""
-        if run is not None and key in dict(self.runs).get(run, {}):
-            return self.lines.get(("grid", key)) or self.lines.get(("runs", run, key)) \
-                or self.lines.get(("runs", run))
-        return self.lines.get(("set", key)) or self.lines.get(("grid", key))
+        return (self.lines.get(("runs", run, key)) or self.lines.get(("grid", key))
+                or self.lines.get(("set", key)) or self.lines.get(("runs", run)))
 
 
 def _label(name: str, values: Mapping[str, Any]) -> str:
@@ -196,7 +195,10 @@ def member_key(system) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _assign(doc, dotted: str, value, bad, kind: str):
+def _assign(doc, dotted: str, value, bad, kind: str, top):
+    """Set `dotted` (a path of keys and list indices) in `doc` to `value`; what the path names
+    must be in `doc`, but for a new last key where the loader checks the keys, and a mapping
+    of the top-level keys `top` (e.g. `continuation`), made where the file has none."""
     parts = dotted.split(".")
     node = doc
     for i, p in enumerate(parts):
@@ -211,6 +213,8 @@ def _assign(doc, dotted: str, value, bad, kind: str):
         elif isinstance(node, dict):
             k = p
             free = i == 1 and parts[0] in FREE_MAPPINGS[kind]
+            if k not in node and not last and i == 0 and k in top:
+                node[k] = {}
             if k not in node and (not last or free):
                 where = f"`{'.'.join(parts[:i])}`" if i else "the system file"
                 names = ", ".join(map(str, node)) or "none"
@@ -237,6 +241,9 @@ def build_system(study: Study, assignments: Mapping[str, Any], run: str | None =
                           source=study.source, line=study.line(key, run))
 
     doc, _ = load_yaml(study.system_text, str(study.system_path))
+    if not isinstance(doc, dict):
+        raise InputError("a system file is a mapping (name, parameters, equations, ... or a "
+                         "geartrain's gears, meshes, ...)", source=str(study.system_path))
     kind = "train" if "gears" in doc and "equations" not in doc else "system"
     if kind == "train":
         from .gears.spec import TRAIN_KEYS as top
@@ -249,7 +256,7 @@ def build_system(study: Study, assignments: Mapping[str, Any], run: str | None =
         if kind == "train" and key in MODEL_OPTIONS:
             options[key] = value
         elif "." in key:
-            _assign(doc, key, value, lambda msg, key=key: bad(key, msg), kind)
+            _assign(doc, key, value, lambda msg, key=key: bad(key, msg), kind, top)
             dotted[key] = value
         elif key in top or (key in doc and kind == "system"):
             doc[key] = value        # a key of the file's top level (harmonics, period, ...)
@@ -270,7 +277,7 @@ def build_system(study: Study, assignments: Mapping[str, Any], run: str | None =
                     if where == k or where.startswith(k + ".") or k.startswith(where + ".")),
                    None) if where else None
         if key is not None:     # about a key of the study: its line there
-            raise bad(key, exc.message) from None
+            raise bad(key, getattr(exc, "message", str(exc))) from None
         what = "" if isinstance(exc, InputError) else f"{type(exc).__name__}: "
         raise InputError(f"{label + ': ' if label else ''}the system with this run's values is "
                          f"invalid: {what}{exc}", source=study.source,
@@ -590,10 +597,12 @@ def run_study(study: Study, scheduler: str | None = None, workers: int = 2,
     return result
 
 
-#: how the summary line names each branch status (in its order); the rest are "stopped early"
-_PHRASES = {"end": "reached the end", "start": "came back to the start",
-            "closed": "closed a loop", "max_steps": "stopped at max_steps"}
-_ALWAYS = ("end", "max_steps")
+#: how the summary line names the branch statuses of a success (Status.success), in its order;
+#: the others are "stopped early" but for Status.ERROR, "stopped by an error"
+_PHRASES = {Status.END.value: "reached the end", Status.START.value: "came back to the start",
+            Status.CLOSED.value: "closed a loop", Status.MAX_STEPS.value: "stopped at max_steps"}
+_ALWAYS = (Status.END.value, Status.MAX_STEPS.value)
+assert set(_PHRASES) == {m.value for m in Status if m.success}
 
 
 def counts(study: Study, result: Mapping) -> str:
@@ -601,10 +610,10 @@ def counts(study: Study, result: Mapping) -> str:
     reached the end, 5 stopped at max_steps, 0 stopped early, 0 failed; 0 already done"."""
     c = Counter(result["status"].get(m.name, "failed") for m in study.members)
     parts = [f"{c.pop(s, 0)} {p}" for s, p in _PHRASES.items() if s in _ALWAYS or c.get(s)]
-    errors = c.pop("error", 0)
+    errors = c.pop(Status.ERROR.value, 0)
     failed = c.pop("failed", 0)
     early = sum(c.values())
-    detail = ", ".join(f"{k} {v}" for k, v in sorted(c.items()))
+    detail = ", ".join(f"{v} {k}" for k, v in sorted(c.items()))
     parts.append(f"{early} stopped early" + (f" ({detail})" if detail else ""))
     if errors:
         parts.append(f"{errors} stopped by an error")
@@ -637,7 +646,7 @@ def problems(study: Study) -> list[str]:
 def failures(result: Mapping) -> list[str]:
     """The members that failed with an error: raised (no branch), or whose branch was stopped
     by an error (status "error")."""
-    return sorted(n for n, s in result["status"].items() if s in ("failed", "error"))
+    return sorted(n for n, s in result["status"].items() if s in ("failed", Status.ERROR.value))
 
 
 def summary(path) -> list[dict]:

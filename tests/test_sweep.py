@@ -197,7 +197,7 @@ def test_members_are_counted_by_status_and_a_failed_one_names_the_study(tmp_path
                            "run_0002": "step_collapsed", "run_0003": "max_steps"}
     assert failures(r) == ["run_0001"]
     assert counts(study, r) == ("4 runs: 1 reached the end, 1 stopped at max_steps, 1 stopped "
-                                "early (step_collapsed 1), 1 failed; 0 already done (not rerun)")
+                                "early (1 step_collapsed), 1 failed; 0 already done (not rerun)")
     rows = {x["run"]: x for x in summary(study.output)}
     assert rows["run_0001"]["error"].startswith(
         f"{study.source}: run_0001 (equations.r = 0 = r*r + 1): ConvergenceError: the start point")
