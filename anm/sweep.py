@@ -544,7 +544,8 @@ def run_study(study: Study, scheduler: str | None = None, workers: int = 2,
         try:
             for m in todo:
                 fut = client.submit(run_one, m.system, m.name, m.label, study.source,
-                                    _variable(study, m), key=f"{study.name}-{m.name}-{m.key[:16]}", pure=False)
+                                    _variable(study, m), pure=False,
+                                    key=f"{study.name}-{m.name}-{m.key[:16]}")
                 futures[fut] = m.name
             bar = None
             if progress:
