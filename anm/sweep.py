@@ -422,14 +422,16 @@ def _silence(level: int = logging.CRITICAL + 1) -> list:
 
 
 def _close(client, cluster, futures=()):
-    """Close the client, then its cluster, without the shutdown noise: the comms closing under
-    distributed's scheduler, nannies (this process) and workers (theirs) are expected there,
-    and it logs them with CommClosedError tracebacks."""
+    """Close the client, then its cluster (None: a running cluster, left running), without the
+    shutdown noise: the comms closing under distributed's scheduler, nannies (this process)
+    and workers (theirs) are expected there, and it logs them with CommClosedError
+    tracebacks."""
     with contextlib.suppress(Exception):
         if futures:
             client.cancel(list(futures))
-    with contextlib.suppress(Exception):
-        client.run(_silence)        # the workers' own loggers, in their processes
+    if cluster is not None:         # our workers' own loggers, in their processes (not those
+        with contextlib.suppress(Exception):        # of a running cluster: they outlive us)
+            client.run(_silence)
     old = _silence()
     try:
         with contextlib.suppress(Exception):

@@ -188,7 +188,8 @@ def test_a_changed_study_recomputes_exactly_its_changed_members(tmp_path, client
     assert again["done"] == [] and again["skipped"] == ["run_0000", "run_0001"]
 
 
-def test_members_are_counted_by_status_and_a_failed_one_names_the_study(tmp_path, client):
+def test_members_are_counted_by_status_and_a_failed_one_names_the_study(tmp_path, client,
+                                                                       capsys):
     study = _study(tmp_path, "set: {harmonics: 3}\nruns:\n  - {F: 0.1}\n"
                    "  - {equations.r: \"0 = r*r + 1\"}\n  - {continuation.min_step: 0.3}\n"
                    "  - {continuation.max_steps: 2}\n")
@@ -207,6 +208,19 @@ def test_members_are_counted_by_status_and_a_failed_one_names_the_study(tmp_path
     again = run_study(study, client=client, progress=False)      # the failed one is retried
     assert again["failed"] == ["run_0001"] and len(again["skipped"]) == 3
     assert counts(study, again).endswith("1 failed; 3 already done (not rerun)")
+    # `anm sweep` on the running cluster: exit code 1 (a member failed), one line each
+    from anm.cli import main
+
+    assert main(["sweep", study.source, "--scheduler", client.scheduler.address,
+                 "--no-progress"]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("s: 4 runs: 1 reached the end, 1 stopped at max_steps, 1 stopped "
+                             "early (1 step_collapsed), 1 failed; 3 already done (not rerun)")
+    assert out[1].startswith(f"  {study.source}: run_0001 (equations.r = 0 = r*r + 1): "
+                             "ConvergenceError: the start point")
+    assert out[2].startswith(f"  {study.source}: run_0002 (continuation.min_step = 0.3): "
+                             "step_collapsed: the step length collapsed")
+    assert len(out) == 4 and out[3] == f"  wrote {study.output}"
 
 
 # -- the command line --------------------------------------------------------------------------
