@@ -365,11 +365,13 @@ def _write_summary(f, rows):
     g = f.create_group("summary")
     keys = list(dict.fromkeys(k for r in rows for k in r))   # every run's keys, in order
     for k in keys:
-        vals = [r.get(k, "") for r in rows]
-        if all(isinstance(v, float) for v in vals):
-            g.create_dataset(k, data=np.array(vals, dtype=float))
+        vals = [r.get(k) for r in rows]     # None: a run without this key (a `runs` list)
+        if all(isinstance(v, float) for v in vals if v is not None):
+            g.create_dataset(k, data=np.array([np.nan if v is None else v for v in vals],
+                                              dtype=float))
         else:
-            g.create_dataset(k, data=[str(v) for v in vals], dtype=h5py.string_dtype())
+            g.create_dataset(k, data=["" if v is None else str(v) for v in vals],
+                             dtype=h5py.string_dtype())
     g.attrs["columns"] = json.dumps(keys)
 
 

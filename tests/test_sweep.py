@@ -203,6 +203,9 @@ def test_members_are_counted_by_status_and_a_failed_one_names_the_study(tmp_path
     assert rows["run_0001"]["error"].startswith(
         f"{study.source}: run_0001 (equations.r = 0 = r*r + 1): ConvergenceError: the start point")
     assert "collapsed" in rows["run_0002"]["message"] and rows["run_0003"]["status"] == "max_steps"
+    # a column per key of any run: NaN (or "") where a run does not have it
+    assert rows["run_0000"]["F"] == 0.1 and np.isnan(rows["run_0003"]["F"])
+    assert rows["run_0003"]["continuation.max_steps"] == 2 and rows["run_0000"]["equations.r"] == ""
     with pytest.raises(anm.InputError, match="failed"):
         load_run(study.output, "run_0001")
     again = run_study(study, client=client, progress=False)      # the failed one is retried
