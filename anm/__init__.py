@@ -22,6 +22,7 @@ from .version import __version__
 _PUBLIC = {
     "Branch": "branch", "Step": "branch",
     "continuation": "continuation", "periodic_solution": "continuation",
+    "error_estimates": "accuracy",
     "AnmError": "errors", "ConvergenceError": "errors", "InputError": "errors",
     "Event": "events", "Fold": "events", "Kind": "events", "Point": "events",
     "SpecialPoint": "events",

@@ -77,6 +77,8 @@ class Branch:
         self.events = events
         self.special = special
         self.floquet = floquet
+        #: the error estimates at the points (anm.accuracy.error_estimates; None until computed)
+        self.accuracy = None
 
     @property
     def problem(self):

@@ -49,6 +49,9 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
     c.add_argument("--no-stability", action="store_true",
                    help="skip the Floquet multipliers (monodromy of the orbit) at the points")
+    c.add_argument("--no-estimate", action="store_true",
+                   help="skip the error estimates of the points (the natural equations' "
+                   "Newton correction, anm.accuracy)")
     c.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show tracebacks")
     r = sub.add_parser("recast", help="print the quadratic form of a system and optionally "
@@ -364,6 +367,35 @@ def _unstable_ranges(branch, stable, special) -> str:
     return "; ".join(out)
 
 
+#: the estimated error above which the summary advises more harmonics
+ACCURACY = 1e-6
+
+
+def _accuracy_note(branch) -> str:
+    """The summary's line on the error estimates (computed and kept in the branch)."""
+    import numpy as np
+
+    from .accuracy import error_estimates
+
+    try:
+        est = error_estimates(branch)
+    except KeyboardInterrupt:
+        return "  error estimate interrupted: the branch is written without it"
+    except Exception as exc:  # noqa: BLE001 - the branch must still be written
+        return f"  no error estimate: {_one_line(exc)}"
+    k = est.worst()
+    if k < 0:
+        return "  no error estimate (no point could be judged)"
+    e = est.error[k]
+    line = (f"  largest estimated error {e:.1e} ({est.unknown[k]}) at {branch.parameter} = "
+            f"{branch.param[k]:.8g}")
+    if e > ACCURACY:
+        over = int(np.sum(est.error > ACCURACY))
+        line += (f"; above {ACCURACY:g} at {over} of {len(branch)} points: raise `harmonics` "
+                 f"(now {branch.H})")
+    return line
+
+
 def _check(args) -> int:
     from .quadratic import build
     from .system import load_system
@@ -489,6 +521,9 @@ def _continue(args) -> int:
             stability_note = "  stability interrupted: the branch is written without it"
             branch.floquet = branch.special = None
             stability_interrupted = True
+    accuracy_note = None
+    if not args.no_estimate and not interrupted and len(branch):
+        accuracy_note = _accuracy_note(branch)
     if write_note is None:
         written, write_note = _save_branch(branch, target, settings)
     wall = time.perf_counter() - t0
@@ -505,6 +540,7 @@ def _continue(args) -> int:
             "  folds at " + (", ".join(f"{branch.parameter} = {f['param']:.10g}" for f in folds)
                              if folds else "none")]),
         *([stability_note] if stability_note else []),
+        *([accuracy_note] if accuracy_note else []),
         f"  wall time {wall:.2f} s (continuation {s['wall_time']:.3f} s)",
         write_note or f"  wrote {written}" + (f" (interrupted: {out} is left as it was)"
                                               if written != out else ""),

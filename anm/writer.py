@@ -165,6 +165,17 @@ def write_branch(f, branch, run: dict) -> None:
         g.create_dataset("floquet_period", data=np.array([q.period for q in fl], dtype=float))
         g.create_dataset("clean", data=np.array([bool(q.clean) for q in fl]))
         g.create_dataset("floquet_method", data=np.array([q.method for q in fl], dtype="S9"))
+    acc = getattr(branch, "accuracy", None)
+    if acc is not None and len(acc.error) == len(branch):
+        g = f["points"]
+        d = g.create_dataset("error_estimate", data=acc.error)
+        d.attrs["meaning"] = ("estimated relative error of the worst unknown (anm.accuracy): "
+                              "max_t |delta_i| / max_t |y_i| of the Newton correction of the "
+                              "natural equations on a fine grid")
+        d = g.create_dataset("error_estimates", data=acc.errors)
+        d.attrs["unknowns"] = json.dumps(list(acc.names))
+        g.create_dataset("natural_residual", data=acc.residual)
+        g.create_dataset("harmonic_tail", data=acc.tail)
     # the special-point analysis where it was made (folds with multipliers, period doublings,
     # Neimark-Sacker, branch points: attribute complete = 1), else the located events
     complete = branch.special is not None

@@ -29,7 +29,7 @@ LAYERS = [
     ("anm step", ["anm.taylor", "anm.series", "anm.newton"]),
     ("events", ["anm.events", "anm.bifurcations"]),
     ("branch", ["anm.writer", "anm.branch", "anm.iterate", "anm.continuation"]),
-    ("analysis", ["anm.timeint", "anm.stability", "anm.switching"]),
+    ("analysis", ["anm.timeint", "anm.stability", "anm.switching", "anm.accuracy"]),
     ("subsystems", ["anm.gears", "anm.gears.*", "anm.pump"]),
     ("applications", ["anm.io", "anm.plot", "anm.sweep", "anm.cli", "anm.__main__", "anm"]),
 ]
