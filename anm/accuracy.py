@@ -30,6 +30,7 @@ import dataclasses
 import numpy as np
 
 from .errors import InputError
+from .floquet import blas_threads
 from .fourier import synthesis_matrices
 
 #: the largest low-harmonic system n (2H + 1) solved by a dense LU; larger ones by GMRES
@@ -80,8 +81,6 @@ def error_estimates(branch) -> Estimate:
 
 def estimate(branch, points=None) -> Estimate:
     """The error estimates at the branch's points (all, or the indices `points`)."""
-    import jax.numpy as jnp
-
     from .timeint import ode
 
     system = branch.system
@@ -102,9 +101,17 @@ def estimate(branch, points=None) -> Estimate:
     An = E.T * (2.0 / M)
     An[0] /= 2.0
     free = "omega" if system.autonomous else system.free
-    pi = o.params.index(free) if free else None
-    f, dfdy, dfdp = _kernels(o)
     idx = range(len(branch)) if points is None else list(points)
+    with blas_threads(n * w):          # one BLAS thread for the small dense solves
+        return _estimates(branch, idx, o, names, free, E, Ed, An, tau, H, M, n)
+
+
+def _estimates(branch, idx, o, names, free, E, Ed, An, tau, H, M, n) -> Estimate:
+    import jax.numpy as jnp
+
+    system = branch.system
+    f, dfdy, dfdp = _kernels(o)
+    pi = o.params.index(free) if free else None
     err, worst, res, tail, each = [], [], [], [], []
     for i in idx:
         U = branch.points[i]
@@ -168,10 +175,10 @@ def _correction(r, A, An, E, Ed, nu, H, M, dfree):
     rk = np.fft.fft(r, axis=1) / M                    # r = sum_k rk e^{i k tau}
     ks = np.arange(H + 1, M // 2)
     dk = np.zeros((n, M), complex)
-    if ks.size:
-        for sign in (1, -1):
-            Kmat = 1j * sign * ks[:, None, None] * nu * np.eye(n) - Abar
-            dk[:, sign * ks] = np.linalg.solve(Kmat, -rk[:, sign * ks].T[:, :, None])[:, :, 0].T
+    if ks.size:                   # r is real: the harmonic -k is the conjugate of k
+        Kmat = 1j * ks[:, None, None] * nu * np.eye(n) - Abar
+        dk[:, ks] = np.linalg.solve(Kmat, -rk[:, ks].T[:, :, None])[:, :, 0].T
+        dk[:, -ks] = np.conj(dk[:, ks])
     high = np.real(np.fft.ifft(dk, axis=1)) * M       # (n, M)
     # the low harmonics with the whole A(t)
     fed = np.einsum("mij,jm->im", A, high)
@@ -181,8 +188,10 @@ def _correction(r, A, An, E, Ed, nu, H, M, dfree):
     for k in range(1, H + 1):
         D[2 * k - 1, 2 * k], D[2 * k, 2 * k - 1] = k * nu, -k * nu
     if dfree is not None or n * w <= DENSE_MAX:
-        J = np.kron(np.eye(n), D) - np.einsum("km,mij,ml->ikjl", An, A, E).reshape(n * w,
-                                                                                  n * w)
+        M = A.shape[0]            # the blocks An diag(A_ij) E, as one product
+        B = (An @ (A.reshape(M, n * n)[:, :, None] * E[:, None, :]).reshape(M, -1))
+        J = np.kron(np.eye(n), D) - B.reshape(w, n, n, w).transpose(1, 0, 2, 3).reshape(
+            n * w, n * w)
         if dfree is not None:        # one more unknown, fixed by the phase: s1 of the first
             col = (dfree @ An.T).reshape(-1)
             row = np.zeros(n * w)
