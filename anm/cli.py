@@ -272,15 +272,44 @@ def _simulate(args) -> int:
 
 def _plot(args) -> int:
     from .io import load, load_simulation
-    from .plot import branch_diagram
+    from .plot import branch_diagram, check_arguments, check_overlay
 
+    sims = [load_simulation(p) for p in args.overlay]       # (quicker to read than a branch)
     branch = load(args.branch)
-    sims = [load_simulation(p) for p in args.overlay]
+    var = check_arguments(branch, args.var, args.harmonic, source=args.branch, option="--")
+    for p, sim in zip(args.overlay, sims):
+        check_overlay(sim, var, source=p)
     png = Path(args.output) if args.output else Path(args.branch).with_suffix(".png")
-    _check_writable(png, "plot")
-    branch_diagram(branch, var=args.var, harmonic=args.harmonic, path=png, overlays=sims)
+    _check_image_path(png, "-o")
+    try:
+        png.parent.mkdir(parents=True, exist_ok=True)   # as the HDF5 outputs' folders are
+        branch_diagram(branch, var=var, harmonic=args.harmonic, path=png, overlays=sims)
+    except OSError as exc:                              # a full disk, a read-only place...
+        from .errors import InputError
+
+        raise InputError(f"cannot write the plot file {png}: "
+                         f"{exc.strerror or _one_line(exc)}") from None
     print(f"wrote {png}")
     return 0
+
+
+def _check_image_path(png: Path, option: str) -> None:
+    """Before drawing: an image type matplotlib writes, and a writable place (a missing folder
+    is created when it is written)."""
+    import matplotlib
+
+    from .errors import InputError
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    _check_writable(png, "plot")
+    kinds = Figure().canvas.get_supported_filetypes()
+    suffix = png.suffix.lstrip(".").lower()
+    if suffix not in kinds:
+        what = f"unknown image type {png.suffix!r}" if suffix else "no image type (extension)"
+        raise InputError(f"{option} {png}: {what}; end the name with one of "
+                         f"{', '.join('.' + k for k in sorted(kinds))}")
 
 
 def _plot_path(args, out: Path) -> Path | None:

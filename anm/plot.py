@@ -14,7 +14,9 @@ def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, 
     step series, the step end points are marked.  `x` maps parameter values to the abscissa
     (e.g. a gear model's ``rpm``), `yscale` multiplies the ordinate (e.g. to physical units).
     Returns the matplotlib Axes; saves to `path` if given."""
-    var = var or branch.variables[0]
+    var = check_arguments(branch, var, harmonic)
+    for sim in overlays:
+        check_overlay(sim, var)
     own = ax is None
     ax = _axes(ax, path)
     s_dense, U = branch.dense(per_step)
@@ -72,6 +74,40 @@ def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, 
     return _finish(ax, path, own)
 
 
+def check_arguments(branch, var: str | None = None, harmonic: int | None = None,
+                    source=None, option: str = "") -> str:
+    """The unknown a branch diagram draws (`var`, default the branch's first), or an InputError
+    before anything is drawn: `var` not an unknown of the branch (the unknowns listed, a close
+    one suggested), `harmonic` outside 0..H.  `source`: the branch's file, for the message;
+    `option`: the prefix of the argument names in it (``"--"`` for the command line)."""
+    from .errors import InputError
+    from .system import suggest
+
+    where = None if source is None else str(source)
+    var = branch.variables[0] if var is None else var
+    if var not in branch.variables:
+        raise InputError(f"{option}var {var!r} is not an unknown of the branch"
+                         f"{suggest(var, branch.variables)}; its unknowns: "
+                         f"{', '.join(branch.variables)}", source=where)
+    if harmonic is not None and not 0 <= harmonic <= branch.H:
+        raise InputError(f"{option}harmonic {harmonic}: the branch has the harmonics 0 to "
+                         f"H = {branch.H}; give one of them", source=where)
+    return var
+
+
+def check_overlay(sim: dict, var: str, source=None) -> None:
+    """An InputError if the simulation `sim` (:func:`anm.io.load_simulation`) has no unknown
+    `var` to overlay; `source`: its file, for the message."""
+    from .errors import InputError
+    from .system import suggest
+
+    names = [str(n) for n in sim.get("variables", ())]
+    if var not in names:
+        raise InputError(f"cannot overlay it: the simulation has no unknown {var!r}"
+                         f"{suggest(var, names)} (its unknowns: {', '.join(names)}); is it of "
+                         "another system?", source=None if source is None else str(source))
+
+
 def _axes(ax, path):
     import matplotlib
 
@@ -103,6 +139,7 @@ SWEEP_MARKERS = {"sweep-up": ("^", "C2", "run-up"), "sweep-down": ("v", "C1", "r
 
 def overlay_simulation(ax, sim: dict, var: str):
     """Add the points of a simulation file (load_simulation) to a branch diagram."""
+    check_overlay(sim, var)
     marker, color, label = SWEEP_MARKERS.get(sim["kind"], ("x", "k", sim["kind"]))
     if sim["kind"] == "ramp":
         for key in sorted(k for k in sim if k.startswith("orders/order_1/")):
@@ -121,6 +158,7 @@ def simulation_plot(sim: dict, var: str | None = None, path=None, ax=None):
     own = ax is None
     ax = _axes(ax, path)
     var = var or sim["variables"][0]
+    check_overlay(sim, var)
     if sim["kind"] == "ramp":
         for key in sorted(k for k in sim if k.startswith("orders/order_") and k.endswith("/" + var)):
             k = key.split("/")[1].split("_")[1]
