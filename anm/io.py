@@ -36,6 +36,7 @@ _OTHER_FORMATS = {
     "anm-rattle-1": "a rattle simulation (`anm rattle`)",
 }
 _UPGRADE = "upgrade anm (pip install --upgrade anm) to read it"
+_REDO = "write it again (or restore a copy)"
 
 
 # -- checks shared by the readers ----------------------------------------------------------------
@@ -49,19 +50,37 @@ def _one_line(exc) -> str:
 
 
 class _Reader:
-    """Checked access to the attributes and datasets of an open file or group; every problem is
-    an InputError naming the file, ``<what>: <problem>``."""
+    """Checked access to the attributes and datasets of an open file or group (`what` it should
+    be, e.g. "anm branch file"); every problem is an InputError naming the file."""
 
     def __init__(self, root, source: str, what: str):
         self.root, self.source, self.what = root, source, what
 
     def error(self, problem: str) -> InputError:
-        return InputError(f"{self.what}: {problem}", source=self.source)
+        return InputError(problem, source=self.source)
 
     def damaged(self, problem: str) -> InputError:
-        return self.error(f"damaged: {problem}")
+        return self.error(f"damaged {self.what}: {problem}; {_REDO}")
 
     # attributes
+
+    def value(self, g, name: str, where: str):
+        """The value of attribute `name` of `g`, its type checked first: anm writes numbers and
+        strings only, and libhdf5 can crash on a damaged variable-length type it is asked to
+        read."""
+        try:
+            tid = h5py.h5a.open(g.id, name.encode()).get_type()
+            ok = isinstance(tid, (h5py.h5t.TypeIntegerID, h5py.h5t.TypeFloatID,
+                                  h5py.h5t.TypeStringID, h5py.h5t.TypeEnumID))
+            if isinstance(tid, h5py.h5t.TypeEnumID):       # h5py's booleans
+                ok = tid.get_nmembers() == 2
+            if not ok:
+                raise self.damaged(f"{where} is of an unexpected HDF5 type")
+            return g.attrs[name]
+        except InputError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - an attribute h5py cannot convert
+            raise self.damaged(f"{where} cannot be read ({_one_line(exc)})") from None
 
     def attr(self, name, kind: str, g=None, default=KeyError):
         """Attribute `name` of group `g` (the root) as `kind`: "str", "int" or "bool"."""
@@ -71,10 +90,7 @@ class _Reader:
             if default is KeyError:
                 raise self.damaged(f"{where} is missing")
             return default
-        try:
-            v = g.attrs[name]
-        except Exception as exc:  # noqa: BLE001 - an attribute h5py cannot convert
-            raise self.damaged(f"{where} cannot be read ({_one_line(exc)})") from None
+        v = self.value(g, name, where)
         if kind == "str":
             if isinstance(v, (str, bytes)):
                 return _text(v)
@@ -149,11 +165,15 @@ class _Reader:
 
     def scalar_text(self, name: str, required: bool = True):
         v = self.dataset(name, "s", (), required)
-        return None if v is None else _text(v)
+        try:
+            return None if v is None else v.decode() if isinstance(v, bytes) else str(v)
+        except UnicodeDecodeError as exc:
+            raise self.damaged(f"dataset {name} is not UTF-8 text ({exc.reason} at byte "
+                               f"{exc.start})") from None
 
 
 def _show(v) -> str:
-    text = repr(v.tolist() if isinstance(v, np.ndarray) else v)
+    text = repr(v.tolist() if isinstance(v, (np.ndarray, np.generic)) else v)
     return _clip(text)
 
 
@@ -172,7 +192,7 @@ def _kinds(kinds: str) -> str:
     words = {"f": "real", "i": "integer", "u": "integer", "b": "boolean", "c": "complex",
              "s": "string"}
     seen = list(dict.fromkeys(words[k] for k in kinds))
-    return " or ".join(seen) + " data is"
+    return (", ".join(seen[:-1]) + " or " if len(seen) > 1 else "") + seen[-1] + " data is"
 
 
 REAL, INT, FLAG, NUMBER = "fiu", "iu", "biu", "fiuc"
@@ -202,6 +222,10 @@ def _open(path, what: str):
     if size == 0:
         raise fail(f"empty file (0 bytes) where {what} is expected: it was probably not "
                    "written completely; write it again")
+    if head.startswith(_SIGNATURE):
+        problem = _global_heaps(path)
+        if problem:
+            raise fail(f"damaged HDF5 file: {problem}; {_REDO}")
     try:
         return path, h5py.File(path, "r")
     except Exception as exc:  # noqa: BLE001 - h5py says OSError, sometimes others
@@ -213,7 +237,7 @@ def _open(path, what: str):
             sizes = f" ({m.group(1)} of {m.group(2)} bytes)" if m else ""
             raise fail(f"truncated HDF5 file{sizes}: it was cut short (an interrupted copy or "
                        "download, a full disk); copy or write it again") from None
-        if not head.startswith(b"\x89HDF\r\n\x1a\n"):
+        if not head.startswith(_SIGNATURE):
             looks = ""
             try:
                 head.decode("utf-8")
@@ -221,25 +245,70 @@ def _open(path, what: str):
             except UnicodeDecodeError:
                 pass
             raise fail(f"not an HDF5 file{looks}; {what} is expected") from None
-        raise fail(f"damaged HDF5 file, cannot be opened ({msg})") from None
+        raise fail(f"damaged or truncated HDF5 file ({size} bytes), it cannot be opened "
+                   f"({msg}); {_REDO}") from None
+
+
+_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def _global_heaps(path) -> str | None:
+    """What is wrong with the global heap collections of an HDF5 file (where its variable-length
+    strings are), or None.  libhdf5 trusts the sizes of a collection's objects: with one of
+    them damaged, reading any string of the file can loop forever or crash the process.  So the
+    collections (signature ``GCOL``, version 1) are found and walked here first, the way
+    libhdf5 walks them (``H5HG__cache_heap_deserialize``)."""
+    import mmap
+
+    with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as m:
+        n = len(m)
+        if n < 16:
+            return None
+        length = m[14] if m[8] in (0, 1) else m[10]       # the superblock's size of lengths
+        if length not in (2, 4, 8):
+            return None                      # h5py says what is wrong with the superblock
+        header = 8 + length                  # index, references, reserved, size
+        key = b"GCOL\x01\x00\x00\x00"
+        at = m.find(key)
+        while at >= 0:
+            size = int.from_bytes(m[at + 8:at + 8 + length], "little")
+            end = at + size
+            where = f"the global heap (the file's strings) at byte {at}"
+            if size < 4096 or end > n:
+                return (f"{where} has size {size}, where at least 4096 bytes within the {n} of "
+                        "the file are expected")
+            p = at + 8 + length
+            while p < end and p + header <= end:
+                index = int.from_bytes(m[p:p + 2], "little")
+                obj = int.from_bytes(m[p + 8:p + header], "little")
+                need = header + (obj + 7) // 8 * 8 if index else obj   # free space: all of it
+                if need < header or p + need > end:
+                    return (f"{where} has an object (index {index}) of size {obj}, which does "
+                            "not fit in it")
+                p += need
+            at = m.find(key, max(end, at + 1))
+    return None
 
 
 def _format(r: _Reader, expected: str, latest: int, default_version=None) -> int:
     """Check the `format` attribute and refuse a newer `format_version` than `latest`."""
-    fmt = r.root.attrs.get("format") if "format" in r.root.attrs else None
+    fmt = r.value(r.root, "format", "attribute `format`") if "format" in r.root.attrs else None
     fmt = _text(fmt) if isinstance(fmt, (str, bytes)) else fmt
-    if fmt != expected:
+    if not isinstance(fmt, str) or fmt != expected:
         other = _OTHER_FORMATS.get(fmt) if isinstance(fmt, str) else None
-        raise r.error(f"not an {r.what} (its attribute `format` is "
-                      + (f"{fmt!r}" if fmt is not None else "missing") + f", not {expected!r})"
+        raise r.error(f"not an {r.what} ("
+                      + ("it has no attribute `format`" if fmt is None else
+                         f"its attribute `format` is {_show(fmt)}") + f", not {expected!r})"
                       + (f": it is {other}" if other else ""))
     version = r.attr("format_version", "int", default=KeyError if default_version is None
                      else default_version)
     if version > latest:
-        by = r.root.attrs.get("anm_version")
-        by = f"by anm {_text(by)}, " if isinstance(by, (str, bytes)) else ""
-        raise r.error(f"written in format version {version} ({by}newer than this anm "
-                      f"{__version__}, which reads versions 1 to {latest}): {_UPGRADE}")
+        try:
+            by = f"by anm {r.attr('anm_version', 'str')}, "
+        except InputError:
+            by = ""
+        raise r.error(f"{r.what} of format version {version} ({by}newer than this anm "
+                      f"{__version__} reads: versions 1 to {latest}): {_UPGRADE}")
     if version < 1:
         raise r.damaged(f"attribute `format_version` is {version} where 1 to {latest} is "
                         "expected")
@@ -260,8 +329,8 @@ def load(path):
     except InputError:
         raise
     except Exception as exc:  # noqa: BLE001 - the last line of defence, e.g. closing fails
-        raise InputError(f"damaged anm branch file ({type(exc).__name__}: {_one_line(exc)})",
-                         source=str(path)) from None
+        raise InputError(f"damaged anm branch file: reading it failed ({type(exc).__name__}: "
+                         f"{_one_line(exc)}); {_REDO}", source=str(path)) from None
 
 
 def read_branch(f, path):
@@ -274,8 +343,8 @@ def read_branch(f, path):
     except InputError:
         raise
     except Exception as exc:  # noqa: BLE001 - the last line of defence behind the checks
-        raise InputError(f"damaged anm branch file ({type(exc).__name__}: {_one_line(exc)})",
-                         source=str(path)) from None
+        raise InputError(f"damaged anm branch file: reading it failed ({type(exc).__name__}: "
+                         f"{_one_line(exc)}); {_REDO}", source=str(path)) from None
 
 
 def _read_branch(r: _Reader) -> Branch:
@@ -347,7 +416,7 @@ def _read_branch(r: _Reader) -> Branch:
     st = r.group("stats", required=False)
     if st is not None:
         for k in st.attrs:
-            v = st.attrs[k]
+            v = r.value(st, k, f"attribute `{k}` of stats")
             stats[k] = v.item() if isinstance(v, np.generic) or (
                 isinstance(v, np.ndarray) and v.shape == ()) else v
     floquet = _read_floquet(r, P)
@@ -433,7 +502,8 @@ def _read_points(r: _Reader, name: str, W: int, s0) -> tuple[list, bool]:
     why = f"one per entry of {name}/kind: {K}"
     s = r.dataset(f"{name}/s", REAL, (K,), why=why)
     param = r.dataset(f"{name}/param", REAL, (K,), why=why)
-    U = r.dataset(f"{name}/U", REAL, (K, W), why=f"{K} points of size {W}, as points/U")
+    U = r.dataset(f"{name}/U", REAL, (K, W),
+                  why=f"one per entry of {name}/kind, of size {W} as points/U")
     step = r.dataset(f"{name}/step", INT, (K,), required=False, why=why)
     if step is None:
         step = np.clip(np.searchsorted(s0, s, side="right") - 1, 0, max(S - 1, 0))
@@ -528,8 +598,9 @@ def load_simulation(path) -> dict:
     except InputError:
         raise
     except Exception as exc:  # noqa: BLE001 - the last line of defence behind the checks
-        raise InputError(f"damaged anm simulation file ({type(exc).__name__}: "
-                         f"{_one_line(exc)})", source=str(path)) from None
+        raise InputError(f"damaged anm simulation file: reading it failed "
+                         f"({type(exc).__name__}: {_one_line(exc)}); {_REDO}",
+                         source=str(path)) from None
 
 
 def _read_simulation(r: _Reader) -> dict:
@@ -582,10 +653,7 @@ def _read_simulation(r: _Reader) -> dict:
                   required=False, why=why + " of points/period_t's samples")
     out = {}
     for k in f.attrs:
-        try:
-            v = f.attrs[k]
-        except Exception as exc:  # noqa: BLE001 - an attribute h5py cannot convert
-            raise r.damaged(f"attribute `{k}` cannot be read ({_one_line(exc)})") from None
+        v = r.value(f, k, f"attribute `{k}`")
         out[k] = v.item() if hasattr(v, "item") else v
     out["variables"] = variables
     out["kind"] = kind

@@ -330,7 +330,7 @@ def test_the_messages_say_what_is_wrong(branch_said):
         "system_yaml without equations": "is not a valid system: missing required key "
                                          "`equations`",
         "special point of unknown kind": "'knot', not a kind of special point",
-        "format_version newer": f"written in format version {FORMAT_VERSION + 1}",
+        "format_version newer": f"anm branch file of format version {FORMAT_VERSION + 1}",
     }
     for key, words in expect.items():
         hits = [n for n in said if n.startswith(key)]
@@ -341,7 +341,7 @@ def test_the_messages_say_what_is_wrong(branch_said):
     assert "upgrade anm" in newer and f"versions 1 to {FORMAT_VERSION}" in newer
     # damage inside the file is said to be damage
     for n in ("dataset points/U one entry short", "harmonics negative", "variables not JSON"):
-        assert "anm branch file: damaged:" in said[n]
+        assert "damaged anm branch file: " in said[n]
 
 
 def test_a_stored_system_is_checked_where_it_is_built(good, folder):
