@@ -344,6 +344,55 @@ def test_the_messages_say_what_is_wrong(branch_said):
         assert "damaged anm branch file: " in said[n]
 
 
+def _heap_objects(data: bytes):
+    """(offset, index, size) of the objects of the first global heap collection of a file."""
+    at = data.find(b"GCOL\x01\x00\x00\x00")
+    end = at + int.from_bytes(data[at + 8:at + 16], "little")
+    out, p = [], at + 16
+    while p + 16 <= end:
+        index, size = int.from_bytes(data[p:p + 2], "little"), int.from_bytes(
+            data[p + 8:p + 16], "little")
+        out.append((p, index, size))
+        if index == 0:
+            break
+        p += 16 + (size + 7) // 8 * 8
+    return out
+
+
+@pytest.mark.parametrize("what", ["free space of size 0", "a string of size 2**40"])
+def test_a_damaged_string_heap_is_refused_not_looped_on(good, folder, what):
+    # libhdf5 walks a heap collection by its objects' sizes: with the free space's size 0 it
+    # looped forever reading any string of the file (found by flipping bytes)
+    from anm.io import _global_heaps
+
+    data = bytearray(good.read_bytes())
+    objects = _heap_objects(bytes(data))
+    assert objects[-1][1] == 0 and len(objects) > 5
+    p = objects[-1][0] if "free" in what else objects[0][0]
+    data[p + 8:p + 16] = (0 if "free" in what else 2**40).to_bytes(8, "little")
+    path = folder / "heap.h5"
+    path.write_bytes(bytes(data))
+    assert _global_heaps(path)                  # (checked first: anm.load would hang)
+    with pytest.raises(anm.InputError, match=re.escape(str(path)) + ": damaged HDF5 file: "
+                       "the global heap .* does not fit in it; write it again"):
+        anm.load(path)
+    assert _global_heaps(good) is None
+
+
+def test_a_damaged_string_type_is_refused_not_crashed_on(good_sim, folder):
+    # a variable-length string attribute whose type field was damaged (string -> 15) crashed
+    # libhdf5 when read (found by flipping bytes)
+    data = bytearray(good_sim.read_bytes())
+    at = data.find(b"kind\x00")
+    vlen = data.find(b"\x19\x01", at)          # version 1, variable length; 1: a string
+    assert 0 < vlen - at < 24
+    data[vlen + 1] = 0x8F
+    path = folder / "vlen.h5"
+    path.write_bytes(bytes(data))
+    with pytest.raises(anm.InputError, match="attribute `kind` is of an unexpected HDF5 type"):
+        load_simulation(path)
+
+
 def test_a_stored_system_is_checked_where_it_is_built(good, folder):
     # a loaded branch compiles nothing: a stored system with a wrong equation loads, and the
     # error naming the file comes where the problem is built (stability, switching)
@@ -469,6 +518,46 @@ def test_damaged_simulation_files(good, good_sim, folder, capsys):
         load_simulation(good)
     with pytest.raises(anm.InputError, match="not an anm branch file.*it is a time simulation"):
         anm.load(good_sim)
+
+
+def test_damaged_ramp_files(good, folder, capsys):
+    from anm.timeint import Ramp
+
+    b = anm.load(good)
+    T, M = 40, 7
+    r = Ramp(parameter="omega", names=("x", "v"), t=np.linspace(0, 10, T),
+             Y=np.zeros((T, 2)), param=np.linspace(1.0, 1.2, T), phase=np.linspace(0, 9, T),
+             order_param=np.linspace(1.0, 1.2, M),
+             orders={k: {"x": np.full(M, 0.1 * k), "v": np.full(M, 0.2 * k)} for k in (1, 2)})
+    path = folder / "ramp.h5"
+    save_simulation(path, b.system, "ramp", r)
+    assert load_simulation(path)["orders/order_2/v"].shape == (M,)
+    edits, _, replace = _edits(path)
+    cases = []
+    for k, (name, edit) in enumerate(edits + [
+            ("an order without its number", replace("orders/order_x/x", np.zeros(M))),
+            ("an order of an unknown variable", replace("orders/order_1/y", np.zeros(M)))]):
+        p = folder / f"ramp{k}.h5"
+        shutil.copy(path, p)
+        with h5py.File(p, "r+") as f:
+            edit(f)
+        cases.append((name, p, not name.endswith(" deleted") or any(
+            name.endswith(f"{e} deleted") for e in (":format", ":kind", ":variables",
+                                                   ":parameter", " order_param", "orders"))))
+    drawn = set()
+    for name, p, refuse in cases:
+        out = _read(name, p, refuse, load_simulation)
+        if not isinstance(out, str):
+            key = _content(*[out.get(f"orders/order_{k}/x") for k in (1, 2)],
+                           out.get("order_param"))
+            if key in drawn:
+                continue
+            drawn.add(key)
+        rc = main(["plot", str(good), "--overlay", str(p), "-o", str(folder / "ramp.png")])
+        err = capsys.readouterr().err
+        assert rc == (2 if isinstance(out, str) else 0) and "internal error" not in err, \
+            (name, err)
+    assert sum(isinstance(_read(n, p, r, load_simulation), str) for n, p, r in cases) > 30
 
 
 def test_a_simulation_of_another_system_is_not_overlaid(good, folder, capsys):
