@@ -10,6 +10,8 @@ names the file and says what is wrong, never another exception."""
 from __future__ import annotations
 
 import json
+import mmap
+import re
 from pathlib import Path
 
 import h5py
@@ -231,8 +233,6 @@ def _open(path, what: str):
     except Exception as exc:  # noqa: BLE001 - h5py says OSError, sometimes others
         msg = _one_line(exc)
         if "truncated file" in msg:
-            import re
-
             m = re.search(r"eof = (\d+).*stored_eof = (\d+)", msg)
             sizes = f" ({m.group(1)} of {m.group(2)} bytes)" if m else ""
             raise fail(f"truncated HDF5 file{sizes}: it was cut short (an interrupted copy or "
@@ -258,35 +258,41 @@ def _global_heaps(path) -> str | None:
     them damaged, reading any string of the file can loop forever or crash the process.  So the
     collections (signature ``GCOL``, version 1) are found and walked here first, the way
     libhdf5 walks them (``H5HG__cache_heap_deserialize``)."""
-    import mmap
+    try:
+        with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as m:
+            return _walk_heaps(m)
+    except (OSError, ValueError):        # not a plain file: h5py will say what it makes of it
+        return None
 
-    with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as m:
-        n = len(m)
-        if n < 16:
-            return None
-        length = m[14] if m[8] in (0, 1) else m[10]       # the superblock's size of lengths
-        if length not in (2, 4, 8):
-            return None                      # h5py says what is wrong with the superblock
-        header = 8 + length                  # index, references, reserved, size
-        key = b"GCOL\x01\x00\x00\x00"
-        at = m.find(key)
-        while at >= 0:
-            size = int.from_bytes(m[at + 8:at + 8 + length], "little")
-            end = at + size
-            where = f"the global heap (the file's strings) at byte {at}"
-            if size < 4096 or end > n:
-                return (f"{where} has size {size}, where at least 4096 bytes within the {n} of "
-                        "the file are expected")
-            p = at + 8 + length
-            while p < end and p + header <= end:
-                index = int.from_bytes(m[p:p + 2], "little")
-                obj = int.from_bytes(m[p + 8:p + header], "little")
-                need = header + (obj + 7) // 8 * 8 if index else obj   # free space: all of it
-                if need < header or p + need > end:
-                    return (f"{where} has an object (index {index}) of size {obj}, which does "
-                            "not fit in it")
-                p += need
-            at = m.find(key, max(end, at + 1))
+
+def _walk_heaps(m) -> str | None:
+    """The problem of the first damaged collection of the mapped file `m`, or None."""
+    n = len(m)
+    if n < 16:
+        return None
+    length = m[14] if m[8] in (0, 1) else m[10]       # the superblock's size of lengths
+    if length not in (2, 4, 8):
+        return None                      # h5py says what is wrong with the superblock
+    header = 8 + length                  # index, references, reserved, size
+    key = b"GCOL\x01\x00\x00\x00"
+    at = m.find(key)
+    while at >= 0:
+        size = int.from_bytes(m[at + 8:at + 8 + length], "little")
+        end = at + size
+        where = f"the global heap (the file's strings) at byte {at}"
+        if size < 4096 or end > n:
+            return (f"{where} has size {size}, where at least 4096 bytes within the {n} of "
+                    "the file are expected")
+        p = at + 8 + length
+        while p < end and p + header <= end:
+            index = int.from_bytes(m[p:p + 2], "little")
+            obj = int.from_bytes(m[p + 8:p + header], "little")
+            need = header + (obj + 7) // 8 * 8 if index else obj   # free space: all of it
+            if need < header or p + need > end:
+                return (f"{where} has an object (index {index}) of size {obj}, which does not "
+                        "fit in it")
+            p += need
+        at = m.find(key, max(end, at + 1))
     return None
 
 

@@ -95,17 +95,19 @@ def check_arguments(branch, var: str | None = None, harmonic: int | None = None,
     return var
 
 
-def check_overlay(sim: dict, var: str, source=None) -> None:
+def check_overlay(sim: dict, var: str, source=None, overlay: bool = True) -> None:
     """An InputError if the simulation `sim` (:func:`anm.io.load_simulation`) has no unknown
-    `var` to overlay; `source`: its file, for the message."""
+    `var` to draw (`overlay`: on a branch diagram); `source`: its file, for the message."""
     from .errors import InputError
     from .system import suggest
 
     names = [str(n) for n in sim.get("variables", ())]
     if var not in names:
-        raise InputError(f"cannot overlay it: the simulation has no unknown {var!r}"
-                         f"{suggest(var, names)} (its unknowns: {', '.join(names)}); is it of "
-                         "another system?", source=None if source is None else str(source))
+        raise InputError(("cannot overlay it: " if overlay else "") + "the simulation has no "
+                         f"unknown {var!r}{suggest(var, names)} (its unknowns: "
+                         f"{', '.join(names)})" + ("; is it of another system?" if overlay
+                                                   else ""),
+                         source=None if source is None else str(source))
 
 
 def _axes(ax, path):
@@ -155,10 +157,10 @@ def overlay_simulation(ax, sim: dict, var: str):
 def simulation_plot(sim: dict, var: str | None = None, path=None, ax=None):
     """Peak of `var` against the parameter for sweeps / steady states; order amplitudes for a
     ramp."""
+    var = var or sim["variables"][0]
+    check_overlay(sim, var, overlay=False)
     own = ax is None
     ax = _axes(ax, path)
-    var = var or sim["variables"][0]
-    check_overlay(sim, var)
     if sim["kind"] == "ramp":
         for key in sorted(k for k in sim if k.startswith("orders/order_") and k.endswith("/" + var)):
             k = key.split("/")[1].split("_")[1]
@@ -168,7 +170,7 @@ def simulation_plot(sim: dict, var: str | None = None, path=None, ax=None):
         overlay_simulation(ax, sim, var)
         ax.set_ylabel(f"max |{var}(t)|")
     ax.set_xlabel(str(sim["parameter"]))
-    ax.set_title(f"{sim['system_name']}: {sim['kind']} (RK4)")
+    ax.set_title(f"{sim.get('system_name', '')}: {sim['kind']} (RK4)")
     return _finish(ax, path, own)
 
 
