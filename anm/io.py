@@ -380,6 +380,7 @@ def _read_branch(r: _Reader) -> Branch:
     P = U.shape[0]
     if P == 0:
         raise r.damaged("dataset points/U holds no point")
+    _finite(r, "points/U", U)
     g = r.group("steps")
     length = r.dataset("steps/length", REAL, (None,))
     S = len(length)
@@ -413,6 +414,7 @@ def _read_branch(r: _Reader) -> Branch:
                                   else size_why))
         if S and series.shape[1] == 0:
             raise r.damaged("dataset steps/series holds no Taylor coefficient")
+        _finite(r, "steps/series", series)
         for k in range(S):
             steps.append(Step(series=series[k], length=float(length[k]), s0=float(s0[k]),
                               corrected=bool(corrected[k]), residual=float(residual[k]),
@@ -449,6 +451,13 @@ def _read_branch(r: _Reader) -> Branch:
     if "special_points" in found and found["special_points"][1]:
         b.special = found["special_points"][0]
     return b
+
+
+def _finite(r: _Reader, name: str, values) -> None:
+    """The points and series of a branch are finite (solutions, and the series between them)."""
+    if not np.all(np.isfinite(values)):
+        raise r.damaged(f"dataset {name} holds NaN or infinite values, where a branch has "
+                        "finite ones")
 
 
 def _read_floquet(r: _Reader, P: int):
@@ -510,6 +519,7 @@ def _read_points(r: _Reader, name: str, W: int, s0) -> tuple[list, bool]:
     param = r.dataset(f"{name}/param", REAL, (K,), why=why)
     U = r.dataset(f"{name}/U", REAL, (K, W),
                   why=f"one per entry of {name}/kind, of size {W} as points/U")
+    _finite(r, f"{name}/U", U)
     step = r.dataset(f"{name}/step", INT, (K,), required=False, why=why)
     if step is None:
         step = np.clip(np.searchsorted(s0, s, side="right") - 1, 0, max(S - 1, 0))

@@ -177,6 +177,8 @@ def _branch_values(set_attr, replace):
         ("steps/length negative", replace("steps/length", -np.ones(3))),
         ("steps/s0 NaN", replace("steps/s0", np.full(3, np.nan))),
         ("steps/series of order -1", replace("steps/series", np.zeros((3, 0, 22)))),
+        ("points/U with a NaN", replace("points/U", np.full((4, 22), np.nan))),
+        ("steps/series with an infinity", replace("steps/series", np.full((3, 21, 22), np.inf))),
     ]
 
 
@@ -330,6 +332,7 @@ def test_the_messages_say_what_is_wrong(branch_said):
         "system_yaml without equations": "is not a valid system: missing required key "
                                          "`equations`",
         "special point of unknown kind": "'knot', not a kind of special point",
+        "points/U with a NaN": "dataset points/U holds NaN or infinite values",
         "format_version newer": f"anm branch file of format version {FORMAT_VERSION + 1}",
     }
     for key, words in expect.items():
