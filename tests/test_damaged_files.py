@@ -413,6 +413,30 @@ def test_a_stored_system_is_checked_where_it_is_built(good, folder):
         b.stability()
 
 
+def test_a_branch_in_a_group_and_the_last_line_of_defence(good, folder, monkeypatch):
+    # read_branch reads the runs of a study from their groups: the same checks, the run named
+    from anm.io import read_branch, write_branch
+
+    b = anm.load(good)
+    p = folder / "study_like.h5"
+    with h5py.File(p, "w") as f:
+        write_branch(f.create_group("runs/r1"), b, {})
+        del f["runs/r1/steps/s0"]
+    with h5py.File(p) as f:
+        with pytest.raises(anm.InputError, match=re.escape(f"{p}#r1: damaged anm branch file: "
+                                                           "dataset steps/s0 is missing")):
+            read_branch(f["runs/r1"], f"{p}#r1")
+
+    def fail(*args, **kwargs):
+        raise RuntimeError("something unforeseen")
+
+    monkeypatch.setattr(anm.System, "from_yaml_text", fail)
+    with h5py.File(good) as f:
+        with pytest.raises(anm.InputError, match="damaged anm branch file: reading it failed "
+                                                 r"\(RuntimeError: something unforeseen\)"):
+            read_branch(f, good)
+
+
 def test_older_formats_still_load(good, folder):
     p = folder / "v1.h5"
     shutil.copy(good, p)
