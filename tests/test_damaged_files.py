@@ -122,7 +122,8 @@ def _edits(path):
         out.append((f"attribute {group}:{name} deleted", delete_attr(group, name)))
     for name in datasets:
         out.append((f"dataset {name} deleted", delete(name)))
-        out.append((f"dataset {name} of wrong dtype", replace(name, _wrong_dtype(kinds[name], shapes[name]))))
+        out.append((f"dataset {name} of wrong dtype",
+                    replace(name, _wrong_dtype(kinds[name], shapes[name]))))
         v = values[name]
         out.append((f"dataset {name} of wrong shape",
                     replace(name, np.stack([v, v], axis=-1) if shapes[name] else np.array([v, v]))))
