@@ -428,6 +428,7 @@ def _read_branch(r: _Reader) -> Branch:
             stats[k] = v.item() if isinstance(v, np.generic) or (
                 isinstance(v, np.ndarray) and v.shape == ()) else v
     floquet = _read_floquet(r, P)
+    accuracy = _read_accuracy(r, P)
     found = {}
     for name in ("special_points", "events"):
         g = r.group(name, required=False)
@@ -446,6 +447,7 @@ def _read_branch(r: _Reader) -> Branch:
     b = Branch(system=system, variables=variables, H=H, parameter=parameter, steps=steps,
                points=U, status=status, message=message, stats=stats, stride=stride)
     b.floquet = floquet(b) if floquet else None
+    b.accuracy = accuracy
     if "events" in found:
         b.events = found["events"][0]
     if "special_points" in found and found["special_points"][1]:
@@ -458,6 +460,31 @@ def _finite(r: _Reader, name: str, values) -> None:
     if not np.all(np.isfinite(values)):
         raise r.damaged(f"dataset {name} holds NaN or infinite values, where a branch has "
                         "finite ones")
+
+
+def _read_accuracy(r: _Reader, P: int):
+    """The error estimates of the points (anm.accuracy.Estimate), or None (files before them)."""
+    g = r.root["points"]
+    if "error_estimate" not in g:
+        return None
+    from .accuracy import Estimate
+
+    per_point = f"one per point of points/U: {P}"
+    error = r.dataset("points/error_estimate", REAL, (P,), why=per_point)
+    each = r.dataset("points/error_estimates", REAL, (P, None), why=per_point)
+    try:
+        names = tuple(json.loads(g["error_estimates"].attrs["unknowns"]))
+    except (KeyError, ValueError, TypeError):
+        raise r.damaged("dataset points/error_estimates lacks its attribute `unknowns` (a JSON "
+                        "list of names)") from None
+    if len(names) != each.shape[1] or not all(isinstance(n, str) for n in names):
+        raise r.damaged(f"points/error_estimates has {each.shape[1]} columns where its "
+                        f"`unknowns` names {len(names)}")
+    residual = r.dataset("points/natural_residual", REAL, (P,), why=per_point)
+    tail = r.dataset("points/harmonic_tail", REAL, (P,), why=per_point)
+    unknown = [names[int(np.nanargmax(row))] if np.isfinite(row).any() else "" for row in each]
+    return Estimate(error=error.astype(float), unknown=unknown, errors=each.astype(float),
+                    residual=residual.astype(float), tail=tail.astype(float), names=names)
 
 
 def _read_floquet(r: _Reader, P: int):

@@ -85,3 +85,6 @@ def test_estimates_are_written_and_summarised(tmp_path, capsys):
     with h5py.File(out, "r") as f:
         assert np.allclose(f["points/error_estimate"][()], est.error, rtol=1e-6)
         assert f["points/error_estimates"].shape == (len(b), 2)
+    back = anm.load(out).accuracy
+    assert np.allclose(back.errors, est.errors, rtol=1e-6) and back.names == est.names
+    assert back.unknown == est.unknown
