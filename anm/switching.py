@@ -44,8 +44,9 @@ def switch(branch, point: dict, delta: float | None = None, end: float | None = 
 
     kind = point.get("kind")
     if kind not in ("branch_point", "period_doubling"):
-        raise InputError(f"cannot switch branches at a {kind!r} point: use a branch_point or a "
-                         "period_doubling record of branch.special_points()")
+        raise InputError(f"cannot switch branches at a {str(kind).replace('_', ' ')!r} point: "
+                         "use a branch_point or a period_doubling record of "
+                         "branch.special_points()")
     system = branch.system
     U = np.asarray(point["U"], dtype=float)
     H = branch.H
