@@ -514,7 +514,7 @@ def run_study(study: Study, scheduler: str | None = None, workers: int = 2,
     study.output.parent.mkdir(parents=True, exist_ok=True)
     members = {m.name: m for m in study.members}
     rows = {}
-    with h5py.File(study.output, "a") as f:
+    with _open_study(study.output, "a") as f:
         done = _prepare(f, study)
         f.attrs["format"] = "anm-study"
         f.attrs["anm_version"] = __version__
@@ -633,7 +633,7 @@ def problems(study: Study) -> list[str]:
     import h5py
 
     out = []
-    with h5py.File(study.output, "r") as f:
+    with _open_study(study.output, "r") as f:
         runs = f["runs"]
         for m in study.members:
             if m.name not in runs:
@@ -654,14 +654,58 @@ def failures(result: Mapping) -> list[str]:
     return sorted(n for n, s in result["status"].items() if s in ("failed", Status.ERROR.value))
 
 
+def _open_study(path, mode: str):
+    """The study file opened with h5py (mode "r" or "a"), or an InputError naming it: not a
+    regular file, not HDF5 or damaged, or (to append) an HDF5 file of something else, which
+    would be overwritten."""
+    import os
+    import stat
+
+    import h5py
+
+    path = Path(path)
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        if mode == "r":
+            raise InputError("the study's result file does not exist: run the study first",
+                             source=str(path)) from None
+        st = None
+    except OSError as exc:
+        raise InputError(f"cannot open the study's result file: {exc.strerror or exc}",
+                         source=str(path)) from None
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        raise InputError("the study's result file is not a regular file: give another "
+                         "`output`", source=str(path))
+    try:
+        f = h5py.File(path, mode)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"the study's result file cannot be opened as HDF5 ({exc}): it is "
+                         "damaged or not an anm study file; remove it or give another "
+                         "`output`", source=str(path)) from None
+    if st is not None and f.attrs.get("format", "anm-study") != "anm-study":
+        kind = f.attrs.get("format")
+        f.close()
+        raise InputError(f"the study's result file is an {kind!r} file, not an anm study: "
+                         "give another `output`", source=str(path))
+    if mode == "r" and "runs" not in f:
+        f.close()
+        raise InputError("not an anm study file (no group `runs`)", source=str(path))
+    return f
+
+
 def summary(path) -> list[dict]:
     """The summary table of a study file, as rows."""
     import h5py
 
-    with h5py.File(path, "r") as f:
-        g = f["summary"]
-        cols = json.loads(g.attrs["columns"])
-        data = {c: g[c][()] for c in cols}
+    with _open_study(path, "r") as f:
+        try:
+            g = f["summary"]
+            cols = json.loads(g.attrs["columns"])
+            data = {c: g[c][()] for c in cols}
+        except (KeyError, ValueError, TypeError, OSError) as exc:
+            raise InputError(f"damaged anm study file: its summary cannot be read ({exc}); "
+                             "run the study again", source=str(path)) from None
     n = len(next(iter(data.values()))) if data else 0
     rows = []
     for i in range(n):
@@ -676,7 +720,9 @@ def load_run(path, name: str):
 
     from .io import read_branch
 
-    with h5py.File(path, "r") as f:
+    with _open_study(path, "r") as f:
+        if f"runs/{name}" not in f:
+            raise InputError(f"the study file has no run {name!r}", source=str(path))
         g = f[f"runs/{name}"]
         if g.attrs.get("study_status") != "done":
             raise InputError(f"run {name} failed: {g.attrs.get('error', '')}", source=str(path))

@@ -240,3 +240,29 @@ def test_cli_sweep_counts_by_status_and_shuts_down_quietly(tmp_path):
     assert ("2 runs: 1 reached the end, 1 stopped at max_steps, 0 stopped early, 0 failed; 0 "
             "already done (not rerun)") in out.stdout
     assert "Traceback" not in out.stderr and "CommClosedError" not in out.stderr, out.stderr
+
+
+def test_damaged_or_foreign_study_files_are_input_errors(tmp_path):
+    import h5py
+
+    from anm.errors import InputError
+    from anm.sweep import _open_study
+
+    text = tmp_path / "text.h5"
+    text.write_text("not hdf5")
+    foreign = tmp_path / "foreign.h5"
+    with h5py.File(foreign, "w") as f:
+        f.attrs["format"] = "anm-branch"
+    empty = tmp_path / "empty.h5"
+    with h5py.File(empty, "w"):
+        pass
+    for path, words in ((text, "cannot be opened as HDF5"), (foreign, "not an anm study"),
+                        (tmp_path / "missing.h5", "does not exist"), (tmp_path, "regular file"),
+                        (empty, "no group `runs`")):
+        for call in (lambda: summary(path), lambda: load_run(path, "run_0000")):
+            with pytest.raises(InputError, match=words) as exc:
+                call()
+            assert str(path) in str(exc.value)
+    with pytest.raises(InputError, match="not an anm study"):
+        _open_study(foreign, "a")
+    _open_study(empty, "a").close()          # an empty HDF5 file may become the study's
