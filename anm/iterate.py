@@ -38,6 +38,7 @@ from .branch import Branch, Step, horner, series_derivative
 from .bifurcations import Monitor, with_multipliers
 from .events import Event, Fold, Kind, locate_events
 from .floquet import floquet
+from .fourier import max_abs
 from .linsolve import linear_solver
 from .newton import converged, correct, relative_residual_jit, solve_start
 from .options import ANM, PALC, Options
@@ -110,6 +111,7 @@ class Continuation:
                                                     options)
             self.t_prev = np.asarray(tangent, dtype=float) / np.linalg.norm(tangent)
         self.start = problem.expand(self.U0)
+        self._bounds = _bounds(problem, self.start, options.bound_factor)
         self.steps: list[Step] = []
         self.special_points: list = []
         self._event_state = [None] * len(self.events)
@@ -316,6 +318,9 @@ class Continuation:
             except _STABILITY_ERRORS as exc:
                 self._drop_stability(exc)
         self._s0 += step.length
+        away = _outside(self._bounds, step.U_end)
+        if away is not None:
+            return Status.OUT_OF_BOUNDS, {"value": step.U_end[-1], **away}
         if cut is not None and step.length == a_max:
             end = abs(U_end[-1] - options.end) <= abs(U_end[-1] - options.start)
             return (Status.END if end else Status.START), {"value": U_end[-1]}
@@ -374,6 +379,39 @@ def _start_on_branch(problem, solver, U, tangent, options):
                                f"on a branch (relative residual {float(res):.3g} after Newton): "
                                "give a point of a computed branch", source=problem.system.source)
     return np.asarray(Uc), int(it)
+
+
+def _bounds(problem: PeriodicProblem, start, factor: float) -> list:
+    """(unknown, its coefficients' slice in the full layout, bound, why) of every bounded
+    natural unknown: the system's `bounds`, else `factor` times the largest peak of the start
+    point's natural unknowns (none where the factor is 0 or the start is zero)."""
+    qs = problem.qs
+    w = 2 * problem.H + 1
+    rows = [i for i in range(qs.n_natural) if qs.phase is None or i != qs.phase[0]]
+    X = np.asarray(start)[:-1].reshape(qs.n, w)
+    peak = float(np.max(max_abs(X[rows]), initial=0.0)) if rows else 0.0
+    given = problem.system.bounds or {}
+    out = []
+    for i in rows:
+        name, where = qs.variables[i], slice(i * w, (i + 1) * w)
+        if name in given:
+            out.append((name, where, given[name], "the system's `bounds`"))
+        elif factor > 0 and peak > 0:
+            out.append((name, where, factor * peak,
+                        f"bound_factor {factor:g} x the start's largest peak {peak:.3g}"))
+    return out
+
+
+def _outside(bounds: list, U) -> dict | None:
+    """The first bounded unknown whose peak at U (full layout) exceeds its bound, else None."""
+    for name, where, bound, why in bounds:
+        X = U[where]
+        if np.sum(np.abs(X)) <= bound:       # the peak is at most the sum of the coefficients
+            continue
+        peak = float(max_abs(X)[0])
+        if peak > bound:
+            return {"unknown": name, "peak": peak, "bound": bound, "why": why}
+    return None
 
 
 def solver_summary(problem: PeriodicProblem, solver) -> str:

@@ -141,6 +141,9 @@ class Options:
     min_step: a step shorter than this (in arclength) stops the continuation.
     newton_tol: Newton (start point, corrections) stops below this relative residual.
     max_newton: Newton iterations allowed per correction (the start point: at least 50).
+    bound_factor: the continuation stops (status ``out_of_bounds``) when the peak of an unknown
+        exceeds this factor times the largest peak of the start point's unknowns (a branch that
+        runs away); 0: no such bound.  Explicit bounds per unknown: the system's `bounds`.
     """
 
     start: float
@@ -149,9 +152,10 @@ class Options:
     min_step: float = 1e-9
     newton_tol: float = 1e-11
     max_newton: int = 15
+    bound_factor: float = 1e5
 
     def __post_init__(self):
-        _coerce(self, floats=("start", "end", "min_step", "newton_tol"),
+        _coerce(self, floats=("start", "end", "min_step", "newton_tol", "bound_factor"),
                 ints=("max_steps", "max_newton"))
         _check([
             (_finite(self.start), f"`start` must be a finite number, got {self.start!r}"),
@@ -164,6 +168,8 @@ class Options:
              f"`max_newton` must be a positive integer, got {self.max_newton!r}"),
             (_finite(self.min_step) and self.min_step > 0,
              f"`min_step` must be a positive number, got {self.min_step!r}"),
+            (_finite(self.bound_factor) and self.bound_factor >= 0,
+             f"`bound_factor` must be a number >= 0 (0: no bound), got {self.bound_factor!r}"),
         ])
         if self.start == self.end:
             raise InputError("`start` and `end` are equal: give a range to continue over",

@@ -30,6 +30,11 @@ class Status(str, enum.Enum):
     STEP_COLLAPSED = ("step_collapsed", "the step length collapsed to {length:.3g} near "
                       "{parameter} = {value:.10g} (a singular point?); the branch so far is "
                       "kept", False)
+    OUT_OF_BOUNDS = ("out_of_bounds", "{unknown} reached a peak of {peak:.4g}, beyond its bound "
+                     "{bound:.4g} ({why}), near {parameter} = {value:.10g}: the branch left its "
+                     "bounds (a run-away?); "
+                     "the branch so far is kept (if this is physical, raise `bounds` or "
+                     "`bound_factor`)", False)
     INTERRUPTED = ("interrupted", "interrupted {cause} after {steps} steps; the branch so far is "
                    "kept", False)
     ERROR = ("error", "stopped by an error after {steps} steps ({error}); the branch so far is "

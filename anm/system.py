@@ -79,6 +79,7 @@ class ContinuationSettings:
     max_newton: int = 15
     min_step: float = 1e-9
     max_step: float = 1e3
+    bound_factor: float = 1e5
     solver: str | None = None
     lattice: str | None = None
     linear_solver: str | None = None
@@ -108,7 +109,7 @@ class ContinuationSettings:
                              f"{self.lattice!r}", where="continuation")
         options = Options(start=self.start, end=self.end, max_steps=self.max_steps,
                           min_step=self.min_step, newton_tol=self.newton_tol,
-                          max_newton=self.max_newton)
+                          max_newton=self.max_newton, bound_factor=self.bound_factor)
         algorithm = ANM(order=self.order, tolerance=self.tolerance,
                         residual_tol=self.residual_tol, max_step=self.max_step,
                         linear_solver=self.linear_solver)
@@ -156,7 +157,7 @@ class ContinuationSettings:
 CONTINUATION_KEYS = {f.name for f in dataclasses.fields(ContinuationSettings)}
 TOP_KEYS = ("name", "description", "parameters", "equations", "harmonics", "period",
             "continuation", "initial_guess", "output", "recast", "definitions", "autonomous",
-            "free")
+            "free", "bounds")
 
 
 def finite(v) -> bool:
@@ -214,6 +215,7 @@ class System:
     definitions: Mapping[str, str] | None = None
     autonomous: bool = False
     free: str | None = None
+    bounds: Mapping[str, float] | None = None
     source: str | None = None
     text: str | None = None
     lines: Mapping[str, int] = dataclasses.field(default_factory=dict, repr=False)
@@ -314,6 +316,19 @@ class System:
             _check_definitions(self.definitions, err)
         if self.initial_guess is not None:
             _check_guess(self.initial_guess, self.equations, self._error, self.harmonics)
+        if self.bounds is not None:
+            if not isinstance(self.bounds, Mapping):
+                raise err("`bounds` must map unknowns to the largest |x(t)| allowed, e.g. "
+                          "{x: 10.0}", "bounds")
+            for var, v in self.bounds.items():
+                if var not in self.equations:
+                    raise err(f"`bounds` names {var!r}, which is not an unknown "
+                              f"({_names(self.equations)}){suggest(var, self.equations)}",
+                              f"bounds.{var}")
+                if not (finite(v) and v > 0):
+                    raise err(f"the bound of {var!r} must be a positive number (the largest "
+                              f"|{var}(t)| allowed), got {v!r}", f"bounds.{var}")
+            object.__setattr__(self, "bounds", {k: float(v) for k, v in self.bounds.items()})
 
     def _error(self, message: str, key: str | None = None) -> InputError:
         return System._error_static(message, key, self.source, self.lines)
@@ -371,7 +386,7 @@ class System:
                    initial_guess=data.get("initial_guess"), description=desc, output=out,
                    recast=data.get("recast", True), definitions=data.get("definitions"),
                    autonomous=data.get("autonomous", False), free=data.get("free"),
-                   source=source, text=text, lines=lines)
+                   bounds=data.get("bounds"), source=source, text=text, lines=lines)
 
     @staticmethod
     def _error_static(message, key, source, lines):
@@ -423,6 +438,8 @@ class System:
             d["autonomous"] = True
         if self.free:
             d["free"] = self.free
+        if self.bounds:
+            d["bounds"] = dict(self.bounds)
         return d
 
     @property
