@@ -33,6 +33,12 @@ from .errors import InputError
 from .floquet import blas_threads
 from .fourier import synthesis_matrices
 
+#: the accuracy a point is expected to have: above it, `anm continue` advises more harmonics
+TARGET = 1e-6
+#: an estimated error above this makes a point, and a special point between such points,
+#: under-resolved: its place (and whether it exists) is in doubt at that level; flagged in the
+#: summary and on the branch diagram
+UNDER_RESOLVED = 1e-3
 #: the largest low-harmonic system n (2H + 1) solved by a dense LU; larger ones by GMRES
 DENSE_MAX = 1500
 #: the fine grid holds harmonics up to OVERSAMPLE * H (at least 64 samples)

@@ -396,15 +396,11 @@ def _unstable_ranges(branch, stable, special) -> str:
     return "; ".join(out)
 
 
-#: the estimated error above which the summary advises more harmonics
-ACCURACY = 1e-6
-
-
 def _accuracy_note(branch) -> str:
     """The summary's line on the error estimates (computed and kept in the branch)."""
     import numpy as np
 
-    from .accuracy import error_estimates
+    from .accuracy import TARGET, error_estimates
 
     try:
         est = error_estimates(branch)
@@ -418,11 +414,29 @@ def _accuracy_note(branch) -> str:
     e = est.error[k]
     line = (f"  largest estimated error {e:.1e} ({est.unknown[k]}) at {branch.parameter} = "
             f"{branch.param[k]:.8g}")
-    if e > ACCURACY:
-        over = int(np.sum(est.error > ACCURACY))
-        line += (f"; above {ACCURACY:g} at {over} of {len(branch)} points: raise `harmonics` "
+    if e > TARGET:
+        over = int(np.sum(est.error > TARGET))
+        line += (f"; above {TARGET:g} at {over} of {len(branch)} points: raise `harmonics` "
                  f"(now {branch.H})")
     return line
+
+
+def _resolution_flag(branch, point) -> str:
+    """" -- under-resolved: ..." where the error estimates at the ends of the special point's
+    step exceed UNDER_RESOLVED (its place and its very existence are then in doubt)."""
+    import numpy as np
+
+    from .accuracy import UNDER_RESOLVED
+
+    acc = getattr(branch, "accuracy", None)
+    if acc is None or len(acc.error) != len(branch):
+        return ""
+    k = int(point["step"])
+    e = np.nanmax(acc.error[k:k + 2]) if 0 <= k < len(branch) - 1 else np.nan
+    if not e > UNDER_RESOLVED:
+        return ""
+    return (f" -- under-resolved: estimated error {e:.1e} there, raise `harmonics` (now "
+            f"{branch.H})")
 
 
 def _check(args) -> int:
@@ -517,6 +531,9 @@ def _continue(args) -> int:
     interrupted = branch.status == "interrupted"
     target = _branch_target(out, interrupted)
     written, write_note = _save_branch(branch, target, settings)   # before the stability pass
+    accuracy_note = None
+    if not args.no_estimate and not interrupted and len(branch):
+        accuracy_note = _accuracy_note(branch)
     stability_note, stability_interrupted = None, False
     if branch.status == "interrupted" and not args.no_stability:
         stability_note = ("  stability not computed (interrupted): `anm.load(file).stability()` "
@@ -541,7 +558,8 @@ def _continue(args) -> int:
                 mult = ", ".join(f"{m:.6g}" if abs(m.imag) < 1e-12 else f"{m:.4g}"
                                  for m in np.asarray(r["multipliers"]))
                 stability_note += (f"\n  [{k}] {r['kind']} at {branch.parameter} = "
-                                   f"{r['param']:.10g} (multipliers {mult})")
+                                   f"{r['param']:.10g} (multipliers {mult})"
+                                   + _resolution_flag(branch, r))
         except _Neutral as note:
             stability_note = str(note)
         except Exception as exc:  # noqa: BLE001 - the branch must still be written
@@ -550,9 +568,6 @@ def _continue(args) -> int:
             stability_note = "  stability interrupted: the branch is written without it"
             branch.floquet = branch.special = None
             stability_interrupted = True
-    accuracy_note = None
-    if not args.no_estimate and not interrupted and len(branch):
-        accuracy_note = _accuracy_note(branch)
     if write_note is None:
         written, write_note = _save_branch(branch, target, settings)
     wall = time.perf_counter() - t0
@@ -566,7 +581,8 @@ def _continue(args) -> int:
         *([f"  solver: {s['solver']}"] if s.get("solver") else []),
         f"  {branch.parameter} reached [{branch.param.min():.8g}, {branch.param.max():.8g}]",
         *([] if stability_note else [
-            "  folds at " + (", ".join(f"{branch.parameter} = {f['param']:.10g}" for f in folds)
+            "  folds at " + (", ".join(f"{branch.parameter} = {f['param']:.10g}"
+                                       + _resolution_flag(branch, f) for f in folds)
                              if folds else "none")]),
         *([stability_note] if stability_note else []),
         *([accuracy_note] if accuracy_note else []),

@@ -52,6 +52,14 @@ def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, 
         ax.plot(xmap(U[:, -1]), amp, "-", lw=1.4, color="C0", label="ANM branch (series)")
     ax.plot(xmap(branch.param), measure_of(branch.points), "o", ms=3, color="C0", alpha=0.6,
             label="step end points")
+    acc = getattr(branch, "accuracy", None)
+    if acc is not None and len(acc.error) == len(branch):
+        from .accuracy import UNDER_RESOLVED
+
+        bad = acc.error > UNDER_RESOLVED
+        if bad.any():
+            ax.plot(xmap(branch.param[bad]), measure_of(branch.points[bad]), "x", ms=6,
+                    color="C3", label=f"under-resolved (estimated error > {UNDER_RESOLVED:g})")
     special = branch.special
     if special is None:
         special = branch.folds() if branch.steps else []

@@ -17,29 +17,39 @@ VDP = (SYSTEMS / "vanderpol.yaml").read_text().replace("end: 3.0}", "end: 1.5}")
 
 def true_errors(branch, reference, names):
     """(point index, unknown, true relative error) at the points of `branch`, against the
-    point of `reference` at the same parameter value nearest to it."""
+    solution of `reference` at the same parameter value nearest to it (where several coexist,
+    between folds)."""
     tau = 2 * np.pi * np.arange(1024) / 1024
-    out = []
-    for i, U in enumerate(branch.points):
-        found = reference.at(U[-1])
-        if not found:
-            continue
-        R = min(found, key=lambda r: abs(r[1] - U[1]) + abs(r[2] - U[2]))
+
+    def errors(U, R):
+        out = []
         for name in names:
             x = synthesize(branch.coefficients(name, U[None])[0], tau)
             xr = synthesize(reference.coefficients(name, R[None])[0], tau)
-            out.append((i, name, np.max(np.abs(x - xr)) / np.max(np.abs(xr))))
-    return out
+            out.append(np.max(np.abs(x - xr)) / np.max(np.abs(xr)))
+        return out
+
+    rows = []
+    for i, U in enumerate(branch.points):
+        found = reference.at(U[-1])
+        if found:
+            e = min((errors(U, R) for R in found), key=sum)
+            rows += [(i, name, ei) for name, ei in zip(names, e)]
+    return rows
 
 
 def check(branch, reference, floor):
     """Where the harmonics limit the accuracy (true error above `floor`, well above the
     continuation's own tolerance, and below 0.5: beyond, the point of the reference at the same
-    parameter is another solution, across a fold that moved), the estimate is within a factor
-    10 of the true error (the issue's bar), and typically within a few percent."""
+    parameter is another solution, across a fold that moved; and away from the ends of a fold's
+    step), the estimate is within a factor 10 of the true error (the issue's bar), and
+    typically within a few percent."""
     est = error_estimates(branch)
+    # the ends of a step holding a fold: there the solution at a fixed parameter moves as the
+    # square root of the fold's shift, which a linear correction cannot follow
+    near_fold = {k for f in branch.folds() for k in (f["step"], f["step"] + 1)}
     rows = [(i, n, e) for i, n, e in true_errors(branch, reference, est.names)
-            if floor < e < 0.5]
+            if floor < e < 0.5 and i not in near_fold]
     assert len(rows) >= 5
     ratios = np.array([est.errors[i, est.names.index(n)] / e for i, n, e in rows])
     bad = (ratios <= 0.1) | (ratios >= 10)
@@ -88,3 +98,11 @@ def test_estimates_are_written_and_summarised(tmp_path, capsys):
     back = anm.load(out).accuracy
     assert np.allclose(back.errors, est.errors, rtol=1e-6) and back.names == est.names
     assert back.unknown == est.unknown
+
+
+@pytest.mark.slow
+def test_the_table1_gear_pair_estimates_follow_the_true_error():
+    """The Table 1 pair (torsional, smoothed backlash, 16 harmonics) against 48: the velocities'
+    errors of 1e-3..1e-2 near contact loss and the angles' of 1e-7 both estimated."""
+    s = load_system(SYSTEMS / "trains" / "table1_pair.yaml")
+    check(anm.continuation(s), anm.continuation(s, harmonics=48), 1e-8)
