@@ -87,45 +87,56 @@ def error_estimates(branch) -> Estimate:
 
 def estimate(branch, points=None) -> Estimate:
     """The error estimates at the branch's points (all, or the indices `points`)."""
+    idx = range(len(branch)) if points is None else list(points)
+    return estimate_points(branch.system, branch.variables, branch.H, branch.parameter,
+                           branch.points[list(idx)])
+
+
+def estimate_points(system, variables, H: int, parameter: str, points) -> Estimate:
+    """The error estimates at `points` (rows of the full layout of `variables` at H harmonics,
+    the continuation parameter last)."""
     from .timeint import ode
 
-    system = branch.system
     try:
         o = ode(system)
     except InputError as exc:
         raise InputError(f"no error estimate: the natural equations cannot be written as "
                          f"y' = f(t, y) ({exc.message})", source=system.source) from None
     names = o.names
-    missing = [n for n in names if n not in branch.variables]
+    variables = list(variables)
+    missing = [n for n in names if n not in variables]
     if missing:
         raise InputError(f"no error estimate: the branch has no unknown {missing[0]!r} of the "
                          "natural equations", source=system.source)
-    H, w, n = branch.H, 2 * branch.H + 1, len(names)
+    w, n = 2 * H + 1, len(names)
     M = _fine_grid(H)
     tau = 2 * np.pi * np.arange(M) / M
     E, Ed = synthesis_matrices(H, tau)          # (M, w): values, d/dtau
     An = E.T * (2.0 / M)
     An[0] /= 2.0
     free = "omega" if system.autonomous else system.free
-    idx = range(len(branch)) if points is None else list(points)
+    rows = [variables.index(v) for v in names]
+    fixed = free if free else None
+    points = np.atleast_2d(np.asarray(points, dtype=float))
     with blas_threads(n * w):          # one BLAS thread for the small dense solves
-        return _estimates(branch, idx, o, names, free, E, Ed, An, tau, H, M, n)
+        return _estimates(system, points, o, names, rows, parameter,
+                          fixed and variables.index(fixed), free, E, Ed, An, tau, H, M, n)
 
 
-def _estimates(branch, idx, o, names, free, E, Ed, An, tau, H, M, n) -> Estimate:
+def _estimates(system, points, o, names, rows, parameter, free_row, free, E, Ed, An, tau, H,
+               M, n) -> Estimate:
     import jax.numpy as jnp
 
-    system = branch.system
     f, dfdy, dfdp = _kernels(o)
     pi = o.params.index(free) if free else None
+    w = 2 * H + 1
     err, worst, res, tail, each = [], [], [], [], []
-    for i in idx:
-        U = branch.points[i]
-        X = np.stack([branch.coefficients(v, U[None])[0] for v in names])      # (n, w)
-        values = {branch.parameter: U[-1]}
+    for U in points:
+        X = np.stack([U[r * w:(r + 1) * w] for r in rows])                    # (n, w)
+        values = {parameter: U[-1]}
         if free:
-            values[free] = branch.coefficients(free, U[None])[0][0]
-        omega = float(values.get("omega", branch.omega[i]))
+            values[free] = U[free_row * w]
+        omega = float(values.get("omega", system.parameters.get("omega", np.nan)))
         if not (np.isfinite(omega) and omega > 0):
             err.append(np.nan), worst.append(""), res.append(np.nan), tail.append(np.nan)
             each.append(np.full(n, np.nan))
@@ -152,8 +163,34 @@ def _estimates(branch, idx, o, names, free, E, Ed, An, tau, H, M, n) -> Estimate
         amp = np.hypot(X[:, 1::2], X[:, 2::2])
         tail.append(float(np.max(amp[:, -1]) / max(np.max(amp), 1e-300)) if H else np.nan)
     return Estimate(error=np.array(err), unknown=worst, errors=np.array(each).reshape(-1, n),
-                    residual=np.array(res),
-                    tail=np.array(tail), names=names)
+                    residual=np.array(res), tail=np.array(tail), names=names)
+
+
+class Guard:
+    """A continuation callback that stops the branch (status ``under_resolved``) at the first
+    step end whose error estimate exceeds `max_error`: ``anm.continuation(system,
+    callback=Guard(1e-2))``; anm.continuation adds it itself where the settings give
+    ``max_error``."""
+
+    def __init__(self, max_error: float):
+        self.max_error = float(max_error)
+        self.problem = None
+
+    def bind(self, problem) -> None:
+        """The problem continued (anm.continuation calls it before the first step)."""
+        self.problem = problem
+
+    def __call__(self, step):
+        from .status import Status
+
+        pb = self.problem
+        est = estimate_points(pb.system, pb.variables, pb.H, pb.parameter, step.U_end[None])
+        e = est.error[0]
+        if e > self.max_error:
+            return Status.UNDER_RESOLVED, {"value": step.U_end[-1], "error": e,
+                                           "unknown": est.unknown[0],
+                                           "max_error": self.max_error, "H": pb.H}
+        return None
 
 
 _KERNELS: dict = {}

@@ -21,6 +21,7 @@ from typing import Callable
 import numpy as np
 
 from . import interrupt
+from .accuracy import Guard
 from .branch import Branch, Step
 from .errors import InputError
 from .floquet import blas_threads
@@ -50,7 +51,10 @@ def continuation(system: System, *, progress: bool = False,
     ----------
     system: the system (its ``continuation`` settings are used, updated by `overrides`).
     progress: show a progress bar (parameter value and step count) on stderr.
-    callback: called with each finished :class:`Step` (e.g. to write results incrementally).
+    callback: called with each finished :class:`Step` (e.g. to write results incrementally);
+        if it returns ``(status, context)`` the branch stops there with that
+        :class:`anm.Status` (e.g. :class:`anm.accuracy.Guard`); one with a ``bind`` method is
+        given the problem first.
     U_start: a full start vector (same layout as the HBM unknowns) instead of Newton from
         ``system.initial_guess``.
     stride: the harmonic lattice to solve (default: chosen by the ``lattice`` setting, see
@@ -99,13 +103,18 @@ def continuation(system: System, *, progress: bool = False,
     run = Continuation(problem, settings.algorithm if algorithm is None else algorithm,
                        settings.options, U_start=U_start, events=events, stability=stability)
     bar = _progress_bar(progress)
+    callback = _callbacks(callback, settings.max_error)
+    if hasattr(callback, "bind"):
+        callback.bind(problem)
     try:
         # one BLAS thread for the small dense LUs (the threads policy: anm.floquet.blas_threads)
         with blas_threads(problem.hb.size):
             # a stop signal (anm.interrupt) ends the run at a step boundary
             for step in ([] if interrupt.requested() else run):
-                if callback is not None:
-                    callback(step)
+                stop = callback(step) if callback is not None else None
+                if stop is not None:
+                    run.terminate(*stop)
+                    break
                 if bar is not None:
                     bar.update(1)
                     bar.set_postfix_str(f"{problem.parameter}={step.U_end[-1]:.6g}")
@@ -165,6 +174,28 @@ def _with_overrides(system: System, overrides: dict) -> System:
         raise InputError("no continuation settings: give parameter, start and end",
                          source=system.source)
     return system
+
+
+def _callbacks(callback, max_error: float):
+    """The user's callback and, where the settings give `max_error`, the accuracy guard
+    (anm.accuracy.Guard), as one callback: the first stop either asks for wins."""
+    if not max_error > 0 or isinstance(callback, Guard):
+        return callback
+    guard = Guard(max_error)
+    if callback is None:
+        return guard
+
+    class Both:
+        def bind(self, problem):
+            guard.bind(problem)
+            if hasattr(callback, "bind"):
+                callback.bind(problem)
+
+        def __call__(self, step):
+            stop = callback(step)
+            return stop if stop is not None else guard(step)
+
+    return Both()
 
 
 def _progress_bar(enabled):

@@ -35,6 +35,10 @@ class Status(str, enum.Enum):
                      "bounds (a run-away?); "
                      "the branch so far is kept (if this is physical, raise `bounds` or "
                      "`bound_factor`)", False)
+    UNDER_RESOLVED = ("under_resolved", "the estimated error reached {error:.2g} ({unknown}) "
+                      "near {parameter} = {value:.10g}, above max_error = {max_error:g}: the "
+                      "branch is under-resolved at H = {H} and stopped rather than winding on; "
+                      "the branch so far is kept: raise `harmonics`", False)
     INTERRUPTED = ("interrupted", "interrupted {cause} after {steps} steps; the branch so far is "
                    "kept", False)
     ERROR = ("error", "stopped by an error after {steps} steps ({error}); the branch so far is "

@@ -63,6 +63,11 @@ class ContinuationSettings:
         gears, the pump, a gear pair from about 36 mesh harmonics), else the dense LU;
         "dense": one dense LU of the bordered Jacobian per step (compiled); "sparse": a sparse
         LU (SuperLU, on the host) of the Jacobian bordered by the tangent (:mod:`anm.sparse`).
+    bound_factor: stop (status out_of_bounds) where a peak exceeds this factor times the start's
+        largest (0: off; see :class:`anm.options.Options`; the system's `bounds` per unknown).
+    max_error: stop (status under_resolved) at the first step end whose error estimate
+        (:mod:`anm.accuracy`) exceeds it; 0 (default): no such stop, the summary reports the
+        estimates.
     solver: the older single setting for both: "auto" (lattice auto, linear_solver auto),
         "full" (lattice full, linear_solver dense), "sparse" (lattice full, linear_solver
         sparse).
@@ -80,6 +85,7 @@ class ContinuationSettings:
     min_step: float = 1e-9
     max_step: float = 1e3
     bound_factor: float = 1e5
+    max_error: float = 0.0
     solver: str | None = None
     lattice: str | None = None
     linear_solver: str | None = None
@@ -104,6 +110,10 @@ class ContinuationSettings:
             object.__setattr__(self, "lattice", lattice)
         if self.linear_solver is None:
             object.__setattr__(self, "linear_solver", linear)
+        if not (finite(self.max_error) and self.max_error >= 0):
+            raise InputError(f"`max_error` must be a number >= 0 (0: no such stop), got "
+                             f"{self.max_error!r}", where="continuation")
+        object.__setattr__(self, "max_error", float(self.max_error))
         if self.lattice not in LATTICES:
             raise InputError(f"`lattice` must be one of {', '.join(LATTICES)}, got "
                              f"{self.lattice!r}", where="continuation")

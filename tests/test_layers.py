@@ -28,8 +28,9 @@ LAYERS = [
     ("linear solvers", ["anm.linsolve"]),
     ("anm step", ["anm.taylor", "anm.series", "anm.newton"]),
     ("events", ["anm.events", "anm.bifurcations"]),
+    ("natural equations", ["anm.timeint", "anm.accuracy"]),
     ("branch", ["anm.writer", "anm.branch", "anm.iterate", "anm.continuation"]),
-    ("analysis", ["anm.timeint", "anm.stability", "anm.switching", "anm.accuracy"]),
+    ("analysis", ["anm.stability", "anm.switching"]),
     ("subsystems", ["anm.gears", "anm.gears.*", "anm.pump"]),
     ("applications", ["anm.io", "anm.plot", "anm.sweep", "anm.cli", "anm.__main__", "anm"]),
 ]

@@ -53,3 +53,22 @@ def test_bad_bounds_are_refused_with_the_line(tmp_path, bounds, words):
         System.from_yaml(p)
     line = next(i for i, t in enumerate(text.splitlines(), 1) if t.startswith("bounds:"))
     assert str(exc.value).startswith(f"{p}:{line}:")
+
+
+def test_an_under_resolved_branch_stops_rather_than_winding_on():
+    from anm.accuracy import error_estimates
+
+    s = load_system(SYSTEMS / "duffing.yaml")
+    full = anm.continuation(s, harmonics=2)
+    est = error_estimates(full).error
+    first = int(np.argmax(est > 1e-2))
+    assert first > 0 and est[first] > 1e-2
+    b = anm.continuation(s, harmonics=2, max_error=1e-2)
+    assert b.status == "under_resolved" and "raise `harmonics`" in b.message
+    assert len(b) == first + 1 and np.array_equal(b.points, full.points[:first + 1])
+    # a user's callback still runs beside the guard
+    seen = []
+    b2 = anm.continuation(s, harmonics=2, max_error=1e-2, callback=seen.append)
+    assert len(seen) == first and b2.status == "under_resolved"
+    with pytest.raises(InputError, match="max_error"):
+        anm.continuation(s, max_error=-1)
