@@ -24,10 +24,15 @@ from .linsolve import det_sign
 
 def _multiplier_tests(m) -> dict:
     """fold prod(mu - 1), period doubling prod(mu + 1), Neimark-Sacker prod_{i<j}(mu_i mu_j - 1)
-    of the multipliers `m`."""
-    pairs = [m[i] * m[j] - 1 for i in range(len(m)) for j in range(i + 1, len(m))]
-    return dict(fold=float(np.real(np.prod(m - 1))), pd=float(np.real(np.prod(m + 1))),
-                ns=float(np.real(np.prod(pairs))) if pairs else 1.0)
+    of the multipliers `m`, each factor f taken as f / (1 + |f|)."""
+    m = np.asarray(m)
+    pairs = np.array([m[i] * m[j] - 1 for i in range(len(m)) for j in range(i + 1, len(m))])
+
+    def product(f):
+        # each factor scaled by 1 + |f|: the same zeros and sign, conjugates kept conjugate,
+        # and no overflow where multipliers are huge (an unresolved or very unstable orbit)
+        return float(np.real(np.prod(f / (1.0 + np.abs(f))))) if len(f) else 1.0
+    return dict(fold=product(m - 1), pd=product(m + 1), ns=product(pairs))
 
 
 def _tests(branch, U, tangent=None, need=("fold", "pd", "ns", "det"), method="auto"):
@@ -201,12 +206,20 @@ class Monitor:
 
                 def h(x):
                     try:
-                        return g(key, x, how)
+                        v = g(key, x, how)
                     except InputError:        # the monodromy not trusted inside: Hill's
-                        return g(key, x, "hill")
-                if not h(lo) * h(hi) < 0:     # the bracket on the series itself
-                    continue
-                a = brentq(h, lo, hi, xtol=1e-12 * max(1.0, step.s0 + step.length))
+                        v = np.nan
+                    if not np.isfinite(v) and how != "hill":
+                        v = g(key, x, "hill")
+                    if not np.isfinite(v):
+                        raise _Undefined
+                    return v
+                try:
+                    if not h(lo) * h(hi) < 0:     # the bracket on the series itself
+                        continue
+                    a = brentq(h, lo, hi, xtol=1e-12 * max(1.0, step.s0 + step.length))
+                except _Undefined:    # a test undefined inside the bracket: its middle, the
+                    a = 0.5 * (lo + hi)   # bracket kept as the record's interval
                 U = step.evaluate(a)
                 fl = floquet(of, U, method=how)
                 if key == "ns" and not np.any(np.abs(fl.multipliers.imag)
@@ -218,6 +231,10 @@ class Monitor:
                     test=_multiplier_tests(fl.multipliers)[key] if key != "det" else 0.0,
                     interval=(step.s0 + lo, step.s0 + hi)))
         return out
+
+
+class _Undefined(ArithmeticError):
+    """A test function is not a number (NaN) at a point of a bracket."""
 
 
 def with_multipliers(of, fold: SpecialPoint) -> SpecialPoint:

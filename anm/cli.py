@@ -534,7 +534,7 @@ def _continue(args) -> int:
     accuracy_note = None
     if not args.no_estimate and not interrupted and len(branch):
         accuracy_note = _accuracy_note(branch)
-    stability_note, stability_interrupted = None, False
+    stability_note, stability_interrupted, listed = None, False, False
     if branch.status == "interrupted" and not args.no_stability:
         stability_note = ("  stability not computed (interrupted): `anm.load(file).stability()` "
                           "computes it from the file")
@@ -554,6 +554,7 @@ def _continue(args) -> int:
             stability_note = (f"  stability ({how}): {len(stable) - n_u} stable, {n_u} unstable "
                               "points" + (f"; unstable on {branch.parameter} = {ranges}"
                                           if ranges else ""))
+            listed = True               # the special points, folds included, listed below
             for k, r in enumerate(special, 1):
                 mult = ", ".join(f"{m:.6g}" if abs(m.imag) < 1e-12 else f"{m:.4g}"
                                  for m in np.asarray(r["multipliers"]))
@@ -580,7 +581,7 @@ def _continue(args) -> int:
         f"{system.continuation.order if not args.order else args.order}",
         *([f"  solver: {s['solver']}"] if s.get("solver") else []),
         f"  {branch.parameter} reached [{branch.param.min():.8g}, {branch.param.max():.8g}]",
-        *([] if stability_note else [
+        *([] if listed else [
             "  folds at " + (", ".join(f"{branch.parameter} = {f['param']:.10g}"
                                        + _resolution_flag(branch, f) for f in folds)
                              if folds else "none")]),
