@@ -315,7 +315,10 @@ def run_one(system, name: str, label: str, source: str, variable: str) -> dict:
                 "wall": time.perf_counter() - t0}
     except Exception as exc:  # noqa: BLE001 - recorded, the study goes on
         return {"name": name, "ok": False,
-                "error": f"{source}: {label}: {type(exc).__name__}: {exc}",
+                # the member's own message: the study and the member name where it is, not
+                # the system file it was derived from
+                "error": f"{source}: {label}: {type(exc).__name__}: "
+                         f"{getattr(exc, 'message', None) or exc}",
                 "traceback": traceback.format_exc(), "wall": time.perf_counter() - t0}
 
 

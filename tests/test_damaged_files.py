@@ -588,9 +588,9 @@ def test_damaged_ramp_files(good, folder, capsys):
     assert sum(isinstance(_read(n, p, r, load_simulation), str) for n, p, r in cases) > 30
 
 
-def test_a_simulation_of_another_system_is_not_overlaid(good, folder, capsys):
+def test_a_simulation_of_another_system_is_not_overlaid(good, good_sim, folder, capsys):
     p = folder / "other_sim.h5"
-    shutil.copy(folder / "sim.h5", p)
+    shutil.copy(good_sim, p)
     with h5py.File(p, "r+") as f:
         f.attrs["variables"] = json.dumps(["y"])
         f.move("points/peak/x", "points/peak/y")
