@@ -7,6 +7,7 @@ traceback instead.  An interrupted or failed continuation still writes what it c
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -48,6 +49,9 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
     c.add_argument("--no-stability", action="store_true",
                    help="skip the Floquet multipliers (monodromy of the orbit) at the points")
+    c.add_argument("--no-estimate", action="store_true",
+                   help="skip the error estimates of the points (the natural equations' "
+                   "Newton correction, anm.accuracy)")
     c.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show tracebacks")
     r = sub.add_parser("recast", help="print the quadratic form of a system and optionally "
@@ -123,7 +127,23 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    args = _parser().parse_args(argv)
+    from . import interrupt
+
+    try:
+        args = _parser().parse_args(argv)
+    except KeyboardInterrupt:
+        return 130
+    # SIGINT, SIGTERM, SIGHUP: a continuation stops at its next step boundary and writes what is
+    # done; the other commands stop at once (both: a second signal stops at once)
+    try:
+        with interrupt.stop_on_signals(at_boundary=args.command == "continue"):
+            return _run(args)
+    except KeyboardInterrupt:
+        print("anm: interrupted", file=sys.stderr)
+        return interrupt.exit_code()
+
+
+def _run(args) -> int:
     try:
         if args.command == "continue":
             return _continue(args)
@@ -137,9 +157,6 @@ def main(argv=None) -> int:
             return _rattle(args)
         if args.command == "sweep":
             return _sweep(args)
-    except KeyboardInterrupt:
-        print("anm: interrupted", file=sys.stderr)
-        return 130
     except Exception as exc:  # noqa: BLE001 - the CLI's job is a one-line message
         from .errors import AnmError
 
@@ -255,15 +272,44 @@ def _simulate(args) -> int:
 
 def _plot(args) -> int:
     from .io import load, load_simulation
-    from .plot import branch_diagram
+    from .plot import branch_diagram, check_arguments, check_overlay
 
+    sims = [load_simulation(p) for p in args.overlay]       # (quicker to read than a branch)
     branch = load(args.branch)
-    sims = [load_simulation(p) for p in args.overlay]
+    var = check_arguments(branch, args.var, args.harmonic, source=args.branch, option="--")
+    for p, sim in zip(args.overlay, sims):
+        check_overlay(sim, var, source=p)
     png = Path(args.output) if args.output else Path(args.branch).with_suffix(".png")
-    _check_writable(png, "plot")
-    branch_diagram(branch, var=args.var, harmonic=args.harmonic, path=png, overlays=sims)
+    _check_image_path(png, "-o")
+    try:
+        png.parent.mkdir(parents=True, exist_ok=True)   # as the HDF5 outputs' folders are
+        branch_diagram(branch, var=var, harmonic=args.harmonic, path=png, overlays=sims)
+    except OSError as exc:                              # a full disk, a read-only place...
+        from .errors import InputError
+
+        raise InputError(f"cannot write the plot file {png}: "
+                         f"{exc.strerror or _one_line(exc)}") from None
     print(f"wrote {png}")
     return 0
+
+
+def _check_image_path(png: Path, option: str) -> None:
+    """Before drawing: an image type matplotlib writes, and a writable place (a missing folder
+    is created when it is written)."""
+    import matplotlib
+
+    from .errors import InputError
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    _check_writable(png, "plot")
+    kinds = Figure().canvas.get_supported_filetypes()
+    suffix = png.suffix.lstrip(".").lower()
+    if suffix not in kinds:
+        what = f"unknown image type {png.suffix!r}" if suffix else "no image type (extension)"
+        raise InputError(f"{option} {png}: {what}; end the name with one of "
+                         f"{', '.join('.' + k for k in sorted(kinds))}")
 
 
 def _plot_path(args, out: Path) -> Path | None:
@@ -278,36 +324,119 @@ def _plot_path(args, out: Path) -> Path | None:
 
 def _check_writable(path: Path, what: str) -> None:
     """Fail before the computation, not after it, on a path that cannot be written."""
-    import os
+    from .writer import check_target
 
-    from .errors import InputError
+    check_target(path, what)
 
-    if path.is_dir():
-        raise InputError(f"the {what} path {path} is a directory: give a file name")
-    parent = path.parent if str(path.parent) else Path(".")
-    probe = parent
-    while not probe.exists() and probe != probe.parent:
-        probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK):
-        raise InputError(f"cannot write the {what} file {path}: {probe} is not a writable "
-                         "directory")
+
+def _branch_target(out: Path, interrupted: bool) -> Path:
+    """Where a branch is written: `out`, except that an interrupted run never replaces a
+    complete earlier result (or a file that is not an anm branch): it goes beside it, to
+    ``<stem>.partial<suffix>``."""
+    if not interrupted or not out.exists():
+        return out
+    try:
+        import h5py
+
+        with h5py.File(out, "r") as f:
+            if f.attrs.get("status") == "interrupted":    # an earlier partial result
+                return out
+    except (OSError, ValueError):
+        pass
+    return out.with_name(f"{out.stem}.partial{out.suffix}")
+
+
+def _save_branch(branch, out: Path, settings: dict) -> tuple[Path, str | None]:
+    """Write `branch` to `out`; if that fails, to a temporary file.  Returns (the path
+    written, a line saying what went wrong, or None)."""
+    import tempfile
+
+    from .errors import AnmError
+
+    try:
+        branch.save(out, settings=settings)
+        return out, None
+    except (OSError, AnmError) as exc:
+        reason = _one_line(exc)
+    fd, spare = tempfile.mkstemp(prefix=f"anm-{out.stem}-", suffix=out.suffix or ".h5")
+    os.close(fd)
+    branch.save(spare, settings=settings)
+    return Path(spare), (f"  could not write {out} ({reason}): the branch is saved in {spare} "
+                         "instead")
 
 
 class _Neutral(Exception):
     """Carries the stability line of a conservative branch."""
 
 
-def _unstable_ranges(param, stable) -> str:
-    out, start = [], None
+def _unstable_ranges(branch, stable, special) -> str:
+    """The parameter intervals where the branch is unstable, each bounded by the located special
+    point where stability changes (numbered as in the summary: "1.1034 [1] .. 1.1002 [2]"); a
+    change with no special point located between its two points is bounded by the unstable
+    point next to it ("~1.1022"); the ends of the branch bound the first and last intervals."""
+    s, param = branch.s, branch.param
+
+    def bound(k):
+        """The bound of a change of stability between points k and k + 1."""
+        inside = [(i, r) for i, r in enumerate(special, 1) if s[k] <= r["s"] <= s[k + 1]]
+        if inside:
+            i, r = min(inside, key=lambda ir: abs(ir[1]["s"] - 0.5 * (s[k] + s[k + 1])))
+            return f"{r['param']:.10g} [{i}]"
+        return f"~{param[k if not stable[k] else k + 1]:.6g}"
+
+    out, begin = [], None
     for k, ok in enumerate(stable):
-        if not ok and start is None:
-            start = k
-        if ok and start is not None:
-            out.append(f"{param[start]:.6g}..{param[k - 1]:.6g}")
-            start = None
-    if start is not None:
-        out.append(f"{param[start]:.6g}..{param[-1]:.6g}")
-    return ", ".join(out)
+        if not ok and begin is None:
+            begin = f"{param[0]:.8g} (start)" if k == 0 else bound(k - 1)
+        if ok and begin is not None:
+            out.append(f"{begin} .. {bound(k - 1)}")
+            begin = None
+    if begin is not None:
+        out.append(f"{begin} .. {param[-1]:.8g} (end)")
+    return "; ".join(out)
+
+
+def _accuracy_note(branch) -> str:
+    """The summary's line on the error estimates (computed and kept in the branch)."""
+    import numpy as np
+
+    from .accuracy import TARGET, error_estimates
+
+    try:
+        est = error_estimates(branch)
+    except KeyboardInterrupt:
+        return "  error estimate interrupted: the branch is written without it"
+    except Exception as exc:  # noqa: BLE001 - the branch must still be written
+        return f"  no error estimate: {_one_line(exc)}"
+    k = est.worst()
+    if k < 0:
+        return "  no error estimate (no point could be judged)"
+    e = est.error[k]
+    line = (f"  largest estimated error {e:.1e} ({est.unknown[k]}) at {branch.parameter} = "
+            f"{branch.param[k]:.8g}")
+    if e > TARGET:
+        over = int(np.sum(est.error > TARGET))
+        line += (f"; above {TARGET:g} at {over} of {len(branch)} points: raise `harmonics` "
+                 f"(now {branch.H})")
+    return line
+
+
+def _resolution_flag(branch, point) -> str:
+    """" -- under-resolved: ..." where the error estimates at the ends of the special point's
+    step exceed UNDER_RESOLVED (its place and its very existence are then in doubt)."""
+    import numpy as np
+
+    from .accuracy import UNDER_RESOLVED
+
+    acc = getattr(branch, "accuracy", None)
+    if acc is None or len(acc.error) != len(branch):
+        return ""
+    k = int(point["step"])
+    e = np.nanmax(acc.error[k:k + 2]) if 0 <= k < len(branch) - 1 else np.nan
+    if not e > UNDER_RESOLVED:
+        return ""
+    return (f" -- under-resolved: estimated error {e:.1e} there, raise `harmonics` (now "
+            f"{branch.H})")
 
 
 def _check(args) -> int:
@@ -399,8 +528,13 @@ def _continue(args) -> int:
         branch = continuation(system, progress=not args.no_progress, stability=live,
                               **overrides)
     settings = {"command": "anm continue", "overrides": overrides}
-    branch.save(out, settings=settings)       # written before the stability pass: never lost
-    stability_note, stability_interrupted = None, False
+    interrupted = branch.status == "interrupted"
+    target = _branch_target(out, interrupted)
+    written, write_note = _save_branch(branch, target, settings)   # before the stability pass
+    accuracy_note = None
+    if not args.no_estimate and not interrupted and len(branch):
+        accuracy_note = _accuracy_note(branch)
+    stability_note, stability_interrupted, listed = None, False, False
     if branch.status == "interrupted" and not args.no_stability:
         stability_note = ("  stability not computed (interrupted): `anm.load(file).stability()` "
                           "computes it from the file")
@@ -412,17 +546,21 @@ def _continue(args) -> int:
                 raise _Neutral(f"  Floquet multipliers (conservative system with the unfolding "
                                f"{system.free!r}): on the unit circle to {dev:.1e}, neutral")
             n_u = int(np.sum(~stable))
-            ranges = _unstable_ranges(branch.param, stable)
+            special = branch.special_points()
+            ranges = _unstable_ranges(branch, stable, special)
             methods = [f.method for f in branch.floquet]
             how = "monodromy" if "hill" not in methods else "Hill" if "monodromy" not in \
                 methods else f"monodromy, Hill at {methods.count('hill')} points"
             stability_note = (f"  stability ({how}): {len(stable) - n_u} stable, {n_u} unstable "
-                              "points" + (f"; unstable between {ranges}" if ranges else ""))
-            for k, r in enumerate(branch.special_points(), 1):
+                              "points" + (f"; unstable on {branch.parameter} = {ranges}"
+                                          if ranges else ""))
+            listed = True               # the special points, folds included, listed below
+            for k, r in enumerate(special, 1):
                 mult = ", ".join(f"{m:.6g}" if abs(m.imag) < 1e-12 else f"{m:.4g}"
                                  for m in np.asarray(r["multipliers"]))
                 stability_note += (f"\n  [{k}] {r['kind']} at {branch.parameter} = "
-                                   f"{r['param']:.10g} (multipliers {mult})")
+                                   f"{r['param']:.10g} (multipliers {mult})"
+                                   + _resolution_flag(branch, r))
         except _Neutral as note:
             stability_note = str(note)
         except Exception as exc:  # noqa: BLE001 - the branch must still be written
@@ -431,7 +569,8 @@ def _continue(args) -> int:
             stability_note = "  stability interrupted: the branch is written without it"
             branch.floquet = branch.special = None
             stability_interrupted = True
-    branch.save(out, settings=settings)
+    if write_note is None:
+        written, write_note = _save_branch(branch, target, settings)
     wall = time.perf_counter() - t0
     s = branch.stats
     folds = branch.folds()
@@ -442,12 +581,15 @@ def _continue(args) -> int:
         f"{system.continuation.order if not args.order else args.order}",
         *([f"  solver: {s['solver']}"] if s.get("solver") else []),
         f"  {branch.parameter} reached [{branch.param.min():.8g}, {branch.param.max():.8g}]",
-        *([] if stability_note else [
-            "  folds at " + (", ".join(f"{branch.parameter} = {f['param']:.10g}" for f in folds)
+        *([] if listed else [
+            "  folds at " + (", ".join(f"{branch.parameter} = {f['param']:.10g}"
+                                       + _resolution_flag(branch, f) for f in folds)
                              if folds else "none")]),
         *([stability_note] if stability_note else []),
+        *([accuracy_note] if accuracy_note else []),
         f"  wall time {wall:.2f} s (continuation {s['wall_time']:.3f} s)",
-        f"  wrote {out}",
+        write_note or f"  wrote {written}" + (f" (interrupted: {out} is left as it was)"
+                                              if written != out else ""),
     ]
     if png is not None:
         from .plot import branch_diagram, multipliers_plot
@@ -459,8 +601,12 @@ def _continue(args) -> int:
             multipliers_plot(branch, path=mpng)
             lines.append(f"  wrote {mpng}")
     print("\n".join(lines))
+    if write_note is not None:
+        return EXIT_INPUT
     if branch.status == "interrupted" or stability_interrupted:
-        return 130
+        from . import interrupt
+
+        return interrupt.exit_code()
     return 0 if branch.status in ("end", "start", "max_steps", "closed") else 1
 
 
@@ -513,16 +659,15 @@ def _rattle(args) -> int:
 def _sweep(args) -> int:
     import time
 
-    from .sweep import load_study, run_study, summary
+    from .sweep import counts, failures, load_study, problems, run_study
 
     study = load_study(args.study)
     t0 = time.perf_counter()
     r = run_study(study, scheduler=args.scheduler, workers=args.workers,
                   progress=not args.no_progress)
-    print(f"{study.name}: {len(study.runs)} runs: {len(r['done'])} done, {len(r['failed'])} "
-          f"failed, {len(r['skipped'])} already done (skipped) in {time.perf_counter() - t0:.1f} s")
-    for row in summary(study.output):
-        if row["status"] == "failed":
-            print(f"  {row['run']} failed: {row['error'][:200]}")
+    print(f"{study.name}: {counts(study, r)} in {time.perf_counter() - t0:.1f} s")
+    for line in problems(study):        # failed or stopped early: which member, and why
+        print(f"  {line.splitlines()[0] if line else line}")
     print(f"  wrote {study.output}")
-    return 0 if not r["failed"] else 1
+    # exit 1 when a member failed with an error (raised, or its branch stopped by one)
+    return 1 if failures(r) else 0

@@ -30,7 +30,17 @@ class Status(str, enum.Enum):
     STEP_COLLAPSED = ("step_collapsed", "the step length collapsed to {length:.3g} near "
                       "{parameter} = {value:.10g} (a singular point?); the branch so far is "
                       "kept", False)
-    INTERRUPTED = ("interrupted", "interrupted by the user; the branch so far is kept", False)
+    OUT_OF_BOUNDS = ("out_of_bounds", "{unknown} reached a peak of {peak:.4g}, beyond its bound "
+                     "{bound:.4g} ({why}), near {parameter} = {value:.10g}: the branch left its "
+                     "bounds (a run-away?); "
+                     "the branch so far is kept (if this is physical, raise `bounds` or "
+                     "`bound_factor`)", False)
+    UNDER_RESOLVED = ("under_resolved", "the estimated error reached {error:.2g} ({unknown}) "
+                      "near {parameter} = {value:.10g}, above max_error = {max_error:g}: the "
+                      "branch is under-resolved at H = {H} and stopped rather than winding on; "
+                      "the branch so far is kept: raise `harmonics`", False)
+    INTERRUPTED = ("interrupted", "interrupted {cause} after {steps} steps; the branch so far is "
+                   "kept", False)
     ERROR = ("error", "stopped by an error after {steps} steps ({error}); the branch so far is "
              "kept", False)
 

@@ -63,6 +63,11 @@ class ContinuationSettings:
         gears, the pump, a gear pair from about 36 mesh harmonics), else the dense LU;
         "dense": one dense LU of the bordered Jacobian per step (compiled); "sparse": a sparse
         LU (SuperLU, on the host) of the Jacobian bordered by the tangent (:mod:`anm.sparse`).
+    bound_factor: stop (status out_of_bounds) where a peak exceeds this factor times the start's
+        largest (0: off; see :class:`anm.options.Options`; the system's `bounds` per unknown).
+    max_error: stop (status under_resolved) at the first step end whose error estimate
+        (:mod:`anm.accuracy`) exceeds it; 0 (default): no such stop, the summary reports the
+        estimates.
     solver: the older single setting for both: "auto" (lattice auto, linear_solver auto),
         "full" (lattice full, linear_solver dense), "sparse" (lattice full, linear_solver
         sparse).
@@ -79,6 +84,8 @@ class ContinuationSettings:
     max_newton: int = 15
     min_step: float = 1e-9
     max_step: float = 1e3
+    bound_factor: float = 1e5
+    max_error: float = 0.0
     solver: str | None = None
     lattice: str | None = None
     linear_solver: str | None = None
@@ -103,12 +110,16 @@ class ContinuationSettings:
             object.__setattr__(self, "lattice", lattice)
         if self.linear_solver is None:
             object.__setattr__(self, "linear_solver", linear)
+        if not (finite(self.max_error) and self.max_error >= 0):
+            raise InputError(f"`max_error` must be a number >= 0 (0: no such stop), got "
+                             f"{self.max_error!r}", where="continuation")
+        object.__setattr__(self, "max_error", float(self.max_error))
         if self.lattice not in LATTICES:
             raise InputError(f"`lattice` must be one of {', '.join(LATTICES)}, got "
                              f"{self.lattice!r}", where="continuation")
         options = Options(start=self.start, end=self.end, max_steps=self.max_steps,
                           min_step=self.min_step, newton_tol=self.newton_tol,
-                          max_newton=self.max_newton)
+                          max_newton=self.max_newton, bound_factor=self.bound_factor)
         algorithm = ANM(order=self.order, tolerance=self.tolerance,
                         residual_tol=self.residual_tol, max_step=self.max_step,
                         linear_solver=self.linear_solver)
@@ -156,7 +167,7 @@ class ContinuationSettings:
 CONTINUATION_KEYS = {f.name for f in dataclasses.fields(ContinuationSettings)}
 TOP_KEYS = ("name", "description", "parameters", "equations", "harmonics", "period",
             "continuation", "initial_guess", "output", "recast", "definitions", "autonomous",
-            "free")
+            "free", "bounds")
 
 
 def finite(v) -> bool:
@@ -214,6 +225,7 @@ class System:
     definitions: Mapping[str, str] | None = None
     autonomous: bool = False
     free: str | None = None
+    bounds: Mapping[str, float] | None = None
     source: str | None = None
     text: str | None = None
     lines: Mapping[str, int] = dataclasses.field(default_factory=dict, repr=False)
@@ -297,8 +309,36 @@ class System:
                 raise err("the `free` parameter is an unknown: continue another parameter", "free")
         if not isinstance(self.recast, bool):
             raise err(f"`recast` must be true or false, got {self.recast!r}", "recast")
+        if "omega" in params and params["omega"] <= 0 and not (
+                self.continuation is not None and self.continuation.parameter == "omega"):
+            raise err(f"omega is the angular frequency of the periodic solutions (the first "
+                      f"guess of it in an autonomous system): it must be positive, got "
+                      f"{params['omega']:g}", "parameters.omega")
+        if self.continuation is not None and self.continuation.parameter == "omega":
+            for key in ("start", "end"):
+                value = getattr(self.continuation, key)
+                if value <= 0:
+                    raise err(f"a continuation in omega, the angular frequency, must stay at "
+                              f"positive values: `{key}` is {value:g}; harmonic balance has no "
+                              "solution at omega = 0 (give e.g. a small positive value)",
+                              f"continuation.{key}")
+        if self.definitions:
+            _check_definitions(self.definitions, err)
         if self.initial_guess is not None:
-            _check_guess(self.initial_guess, self.equations, self._error)
+            _check_guess(self.initial_guess, self.equations, self._error, self.harmonics)
+        if self.bounds is not None:
+            if not isinstance(self.bounds, Mapping):
+                raise err("`bounds` must map unknowns to the largest |x(t)| allowed, e.g. "
+                          "{x: 10.0}", "bounds")
+            for var, v in self.bounds.items():
+                if var not in self.equations:
+                    raise err(f"`bounds` names {var!r}, which is not an unknown "
+                              f"({_names(self.equations)}){suggest(var, self.equations)}",
+                              f"bounds.{var}")
+                if not (finite(v) and v > 0):
+                    raise err(f"the bound of {var!r} must be a positive number (the largest "
+                              f"|{var}(t)| allowed), got {v!r}", f"bounds.{var}")
+            object.__setattr__(self, "bounds", {k: float(v) for k, v in self.bounds.items()})
 
     def _error(self, message: str, key: str | None = None) -> InputError:
         return System._error_static(message, key, self.source, self.lines)
@@ -356,7 +396,7 @@ class System:
                    initial_guess=data.get("initial_guess"), description=desc, output=out,
                    recast=data.get("recast", True), definitions=data.get("definitions"),
                    autonomous=data.get("autonomous", False), free=data.get("free"),
-                   source=source, text=text, lines=lines)
+                   bounds=data.get("bounds"), source=source, text=text, lines=lines)
 
     @staticmethod
     def _error_static(message, key, source, lines):
@@ -408,6 +448,8 @@ class System:
             d["autonomous"] = True
         if self.free:
             d["free"] = self.free
+        if self.bounds:
+            d["bounds"] = dict(self.bounds)
         return d
 
     @property
@@ -560,7 +602,29 @@ def _settings_from_mapping(m: Mapping[str, Any], err) -> ContinuationSettings:
         raise err(exc.message, f"continuation.{bad}" if bad else "continuation") from None
 
 
-def _check_guess(guess, equations, err):
+def _check_definitions(definitions: Mapping[str, str], err) -> None:
+    """Explicit definitions must not refer to themselves, directly (``r: "r + 1"``) or through
+    each other (``a: "b"``, ``b: "a"``)."""
+    uses = {name: [u for u in re.findall(r"[A-Za-z_]\w*", text) if u in definitions]
+            for name, text in definitions.items()}
+    for name in definitions:
+        path, stack = [name], [iter(uses[name])]
+        while stack:                      # depth first from `name`, looking for `name`
+            nxt = next(stack[-1], None)
+            if nxt is None:
+                stack.pop()
+                path.pop()
+            elif nxt == name:
+                chain = " -> ".join([*path, name])
+                raise err(f"the definition of {name!r} ({definitions[name]!r}) refers to "
+                          f"{name!r} itself ({chain}): define it from the other unknowns and "
+                          "the parameters", f"definitions.{name}")
+            elif nxt not in path and len(path) <= len(definitions):
+                path.append(nxt)
+                stack.append(iter(uses[nxt]))
+
+
+def _check_guess(guess, equations, err, harmonics: int):
     if not isinstance(guess, Mapping):
         raise err("`initial_guess` must map unknowns to a mean value or to "
                   "{c0: .., c1: .., s1: ..}", "initial_guess")
@@ -575,9 +639,14 @@ def _check_guess(guess, equations, err):
                       "{c0: 0.0, c1: 0.5, s1: 0.0}", f"initial_guess.{var}")
         for k, v in val.items():
             if not (isinstance(k, str) and len(k) >= 2 and k[0] in "cs" and k[1:].isdigit()
+                    and k[1:].isascii() and str(int(k[1:])) == k[1:]
                     and not (k[0] == "s" and int(k[1:]) == 0)):
                 raise err(f"initial guess of {var!r}: {k!r} is not a coefficient name (c0, c1, "
-                          "s1, c2, s2, ...)", f"initial_guess.{var}")
+                          "s1, c2, s2, ..., no leading zeros)", f"initial_guess.{var}")
+            if int(k[1:]) > harmonics:
+                raise err(f"initial guess of {var!r}: {k} is harmonic {int(k[1:])}, beyond the "
+                          f"{harmonics} harmonics of the balance: raise `harmonics` or leave "
+                          f"{k} out", f"initial_guess.{var}")
             if not finite(v):
                 raise err(f"initial guess of {var!r}: {k} must be a finite number",
                           f"initial_guess.{var}")

@@ -15,7 +15,8 @@ PACKAGE = ROOT / "anm"
 
 #: bottom to top; a module may import from its own layer and the ones below
 LAYERS = [
-    ("records", ["anm.version", "anm.jaxconfig", "anm.errors", "anm.status", "anm.options"]),
+    ("records", ["anm.version", "anm.jaxconfig", "anm.errors", "anm.status", "anm.options",
+                 "anm.interrupt"]),
     ("fourier layout", ["anm.fourier"]),
     ("input", ["anm.system"]),
     ("elementary functions", ["anm.functions", "anm.functions.*"]),
@@ -27,8 +28,9 @@ LAYERS = [
     ("linear solvers", ["anm.linsolve"]),
     ("anm step", ["anm.taylor", "anm.series", "anm.newton"]),
     ("events", ["anm.events", "anm.bifurcations"]),
+    ("natural equations", ["anm.timeint", "anm.accuracy"]),
     ("branch", ["anm.writer", "anm.branch", "anm.iterate", "anm.continuation"]),
-    ("analysis", ["anm.timeint", "anm.stability", "anm.switching"]),
+    ("analysis", ["anm.stability", "anm.switching"]),
     ("subsystems", ["anm.gears", "anm.gears.*", "anm.pump"]),
     ("applications", ["anm.io", "anm.plot", "anm.sweep", "anm.cli", "anm.__main__", "anm"]),
 ]
