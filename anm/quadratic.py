@@ -656,6 +656,7 @@ class _Parser:
         self.cyclic: dict[str, tuple[str, int]] = {}
         #: the unknown whose `definitions` entry is being read (its errors name that line)
         self.definition_of: str | None = None
+        self._depth = 0              # of the expression node being read (see `node`)
 
     # -- errors --------------------------------------------------------------------------
 
@@ -827,7 +828,7 @@ class _Parser:
         if e.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
             raise self.error(var, f"{_short(text)} evaluates to an infinite or undefined value "
                              "(division by zero?)")
-        terms, degree = _expanded_size(e, self.unknown_syms | set(self.trig_syms))
+        terms, degree = _expanded_size(e, self.unknown_syms)
         if terms > _MAX_TERMS:
             raise self.error(var, f"{_short(text)} expands into {_count(terms)} terms, above the "
                              f"limit of {_MAX_TERMS}: give the factors that multiply out (sums "
@@ -866,7 +867,7 @@ class _Parser:
         return sp.Add(*out)
 
     def node(self, var, n) -> sp.Expr:
-        self._depth = getattr(self, "_depth", 0) + 1
+        self._depth += 1
         try:
             if self._depth > _MAX_DEPTH:
                 raise self.error(var, f"the expression is nested more than {_MAX_DEPTH} levels "

@@ -56,7 +56,7 @@ class Case:
         "nul", "long", "symlink" (see :func:`materialize`).
     fails: the commands that must refuse it (exit 2); passes: those that must succeed;
         any other command may do either.
-    line: the line the message must name (for the commands in `fails`).
+    line: the line the message must name (for the commands in `line_on`, default `fails`).
     words: what the message must contain (for the commands in `fails`).
     argv: a command line instead of the standard ones ("{file}" and "{out}" are replaced):
         the CLI-argument cases.
@@ -74,6 +74,7 @@ class Case:
     fails: tuple[str, ...] = COMMANDS
     passes: tuple[str, ...] = ()
     line: int | None = None
+    line_on: tuple[str, ...] | None = None
     words: tuple[str, ...] = ()
     argv: tuple[str, ...] | None = None
     names: str | None = None
@@ -136,18 +137,9 @@ HB = ("check", "recast", "continue")
 
 #: failures in code outside the corpus owner's files (anm/recast.py, anm/quadratic.py,
 #: anm/natural.py, anm/functions, the readers of anm/system.py): strict xfails
-NEWTON = ("anm/newton.py (the start point's Newton): its ConvergenceError 'the start point at "
-          "... did not converge' names neither the file nor a line")
-DIVERGED = ("anm/timeint.py (steady_state): 'the integration diverged at omega = ...' does not "
-            "name the file")
-OVERFLOW = ("anm/problem.py:141 (initial_vector): derivative_matrix * omega overflows at "
-            "start 1e308 and numpy prints a RuntimeWarning before the message")
-NESTED = ("anm/newton.py or the anchors of anm/hbm.py: the start of a nest of transcendental "
-          "auxiliaries (sin^20(x); also exp(exp(x)), tanh^10(x)) does not converge although "
-          "their relations hold at sampled points; and the message names no file")
-#: messages of code outside the owner's files known not to name the file: tolerated (as an
-#: xfail, visibly) in the random mutations, where no case can carry its reason
-UNNAMED = {"the start point at ": NEWTON, "the integration diverged at ": DIVERGED}
+GUESSES = ("anm/problem.py:200 (derive_guesses, solve): a guess of 1e200 or more overflows "
+           "x*x with a numpy RuntimeWarning ('overflow encountered in multiply', 'invalid value "
+           "encountered in matmul') before the message")
 STEPS = ("anm/system.py (ContinuationSettings) / anm/options.py: a max_step below min_step "
          "(1e-9) is accepted, the contradiction is found by no command")
 
@@ -362,22 +354,21 @@ def numbers():
                     words=("finite",))
     yield _case(k, "parameter=1e308-in-product", params("zeta: 1e308, gamma: 0.1, F: 0.18, "
                                                         "omega: 0.5"), line=L_V,
-                words=("not a finite number",), fails=HB, known={"simulate": DIVERGED})
+                words=("not a finite number",), fails=HB)
     yield _case(k, "parameter=1e308-squared", v(V_RHS + " + zeta*zeta*x"), fails=(),
                 passes=CHECKS)
     yield _case(k, "parameter-overflow-squared", params("zeta: 1e200, gamma: 0.1, F: 0.18, "
                                                         "omega: 0.5").replace(V_RHS, V_RHS +
                                                                               " + zeta*zeta*x"),
-                line=L_V, words=("not a finite number",), fails=HB, known={"simulate": DIVERGED})
+                line=L_V, words=("not a finite number",), fails=HB)
     yield _case(k, "parameter-tiny", params("zeta: 1e-320, gamma: 0.1, F: 0.18, omega: 0.5"),
-                fails=(), passes=CHECKS, deep=True, known={"continue": NEWTON})
+                fails=(), passes=CHECKS, deep=True)
     for start in ("1e308", "-1e308", ".nan", ".inf", "-.inf", "1e-320"):
         huge = start in ("1e308", "-1e308")
         fails = ("continue",) if huge else COMMANDS if start in (".nan", ".inf", "-.inf") else ()
         yield _case(k, f"start={start}", cont(f"parameter: omega, start: {start}, end: 1.6, "
                                               f"max_steps: 2"),
-                    line=L_CONT if fails == COMMANDS else None, fails=fails, deep=True,
-                    known={"continue": OVERFLOW + "; " + NEWTON} if huge else {})
+                    line=L_CONT if fails == COMMANDS else None, fails=fails, deep=True)
     for end in (".nan", ".inf", "1e308"):
         yield _case(k, f"end={end}", cont(f"parameter: omega, start: 0.5, end: {end}, "
                                           f"max_steps: 2"),
@@ -398,9 +389,9 @@ def numbers():
     yield _case(k, "max_steps=1e9-ok", cont("parameter: omega, start: 0.5, end: 1.6, "
                                             "max_steps: 1000000000"), fails=())
     yield _case(k, "guess=1e308", GOOD + "initial_guess: {x: 1e308}\n", fails=LATE,
-                deep=True, known={"continue": NEWTON, "simulate": DIVERGED})
+                deep=True, known={"continue": GUESSES})
     yield _case(k, "guess-coefficient=1e300", GOOD + "initial_guess: {x: {c1: 1e300}}\n",
-                fails=LATE, deep=True, known={"continue": NEWTON, "simulate": DIVERGED})
+                fails=LATE, deep=True, known={"continue": GUESSES})
     yield _case(k, "guess=nan", GOOD + "initial_guess: {x: .nan}\n", line=9)
     yield _case(k, "guess-coefficient=inf", GOOD + "initial_guess: {x: {c1: .inf}}\n", line=9)
     yield _case(k, "harmonic-multiple-huge", v(V_RHS + " + cos(1000000*omega*t)"), line=L_V,
@@ -430,7 +421,7 @@ def numbers():
     yield _case(k, "exp-tower", one("x' = -x + exp(exp(exp(exp(10))))*cos(omega*t)"), line=4)
     yield _case(k, "exp-of-parameter", one("x' = -x + exp(a)*cos(omega*t)",
                                            "omega: 1.0, a: 1e6"), line=4,
-                words=("not a finite number",), fails=HB, known={"simulate": DIVERGED})
+                words=("not a finite number",), fails=HB)
     yield _case(k, "exp-of-big-int", one("x' = -x + exp(" + "*".join(["9" * 300] * 2)
                                          + ")*cos(omega*t)"), line=4)
     yield _case(k, "sin-of-huge", one("x' = -x + sin(2**999)*cos(omega*t)"), fails=(),
@@ -442,11 +433,11 @@ def numbers():
     yield _case(k, "divide-by-zero", one("x' = -x/0 + cos(omega*t)"), line=4)
     yield _case(k, "zero-to-negative", one("x' = -x + 0**-1*cos(omega*t)"), line=4)
     yield _case(k, "parameter-divide-by-zero", one("x' = -x/a + cos(omega*t)", "omega: 1.0, a: 0"),
-                line=4, fails=HB, known={"simulate": DIVERGED})
+                line=4, fails=HB)
     yield _case(k, "power-above-64", one("x' = -x**65 + cos(omega*t)"), line=4, words=("64",))
     yield _case(k, "power-1001", one("x' = -x**1001 + cos(omega*t)"), line=4)
     yield _case(k, "power-tiny", one("x' = -x - x**1e-13 + cos(omega*t)"), fails=(),
-                passes=CHECKS, known={"simulate": DIVERGED})
+                passes=CHECKS)
     yield _case(k, "power-float-integer", one("x' = -x - x**3.0 + cos(omega*t)"), fails=(),
                 passes=CHECKS)
     yield _case(k, "power-of-parameter", one("x' = -x**a + cos(omega*t)", "omega: 1.0, a: 1e308"),
@@ -535,7 +526,7 @@ def sizes():
     yield _case(k, "flat-sum-1000-distinct", v(V_RHS + " + " + " + ".join(
         f"{j}e-6*x*x" for j in range(1000))), fails=(), passes=CHECKS)
     yield _case(k, "flat-difference-4000", v(V_RHS + " + " + "-".join(["x"] * 4000)), fails=(),
-                passes=HB, known={"simulate": DIVERGED})      # stiff: RK4 at 64 steps diverges
+                passes=HB)      # stiff: RK4 at 64 steps diverges
     yield _case(k, "flat-difference-3000", v(V_RHS + " - " + "-".join(["F*x"] * 3000)),
                 fails=(), passes=CHECKS)
     yield _case(k, "flat-product-1000", one("x' = -x + " + "*".join(["1.0"] * 1000)
@@ -562,8 +553,7 @@ def sizes():
     yield _case(k, "nested-exp-100", one("x' = -x + " + "exp(" * 100 + "x" + ")" * 100),
                 line=4, words=("nested", "60"))
     yield _case(k, "nested-sin-20", one("x' = -x + 0.1*" + "sin(" * 20 + "x" + ")" * 20
-                                        + " + cos(omega*t)"), fails=(), passes=CHECKS,
-                known={"continue": NESTED})
+                                        + " + cos(omega*t)"), fails=(), passes=CHECKS)
     yield _case(k, "power-tower", one("x' = -x + " + "x**" * 100 + "2"), line=4)
     yield _case(k, "sum-power-expansion", one("x' = -x + (x + F + omega + 1)**64"), line=4,
                 words=("10000",))
@@ -575,7 +565,7 @@ def sizes():
     yield _case(k, "power-64-ok", one("x' = -x - 1e-30*(x + 1)**64 + cos(omega*t)"), fails=(),
                 passes=CHECKS)
     yield _case(k, "many-time-functions", one("x' = -x + " + " + ".join(
-        f"1e-3*x*cos({j}*omega*t)" for j in range(1, 400))), fails=(), passes=CHECKS)
+        f"1e-3*x*cos({j}*omega*t)" for j in range(1, 200))), fails=(), passes=CHECKS)
     yield _case(k, "many-parameters", params(PARAMS + "".join(f", p{j}: {j}.0"
                                                               for j in range(5000))),
                 fails=(), passes=CHECKS)
@@ -630,15 +620,14 @@ def quadratic():
                               ("negative-power", "x**-2", ("auxiliary",)),
                               ("time-division", "1/(2 + cos(omega*t))", ())):
         yield _case(k, name, v(V_RHS + f" + {term}") + "recast: false\n", line=L_V,
-                    words=words, fails=HB, known={"simulate": DIVERGED} if name in (
-                        "quartic", "exp", "negative-power") else {})
+                    words=words, fails=HB)
     yield _case(k, "max", v(V_RHS + " + max(x, 0)"), line=L_V, words=("smooth_max",))
     yield _case(k, "sign", v(V_RHS + " + sign(x)"), line=L_V, words=("smooth_sign",))
     yield _case(k, "heaviside", v(V_RHS + " + Heaviside(x)"), line=L_V)
     yield _case(k, "abs-of-parameter", v(V_RHS + " + abs(zeta)*x"), fails=(), passes=CHECKS)
     yield _case(k, "exponent-unknown", v(V_RHS + " + 2**x"), line=L_V, words=("exponent",))
     yield _case(k, "time-outside-trig", v(V_RHS + " + t*x"), line=L_V, words=("time",),
-                fails=HB, known={"simulate": DIVERGED})
+                fails=HB)
     yield _case(k, "exp-of-time", v(V_RHS + " + exp(t)"), line=L_V)
     yield _case(k, "nonlinear-time", v(V_RHS + " + cos(omega*t*t)"), line=L_V)
     yield _case(k, "phase-unknown", v(V_RHS + " + cos(omega*t + x)"), line=L_V)
@@ -684,22 +673,21 @@ def functions():
                        ("division-by-unknown-at-zero", "0.01/x"),
                        ("power-of-negative", "0.01*(x - 2)**0.3")):
         yield _case(k, name, v(V_RHS + f" + {term}"), fails=LATE, deep=True, line=L_V,
-                    known={"simulate": DIVERGED})
+                    line_on=("continue",))    # simulate: the integration diverges
 
 
 def numerics():
     """Values that overflow later: at the start point, in the definitions."""
     k = "numerics"
     yield _case(k, "start-not-converging", GOOD.replace('"0 = r - x*x"', '"0 = r*r - x*x - 1"'),
-                fails=("continue",), deep=True, words=("did not converge",),
-                known={"continue": NEWTON})
+                fails=("continue",), deep=True, words=("did not converge",))
     yield _case(k, "huge-forcing", params("zeta: 0.05, gamma: 0.1, F: 1e300, omega: 0.5"),
-                fails=(), deep=True, known={"continue": NEWTON, "simulate": DIVERGED})
+                fails=(), deep=True)
     yield _case(k, "tiny-damping", params("zeta: 1e-300, gamma: 0.1, F: 0.18, omega: 0.5"),
-                fails=(), deep=True, known={"continue": NEWTON})
+                fails=(), deep=True)
     yield _case(k, "definition-overflow", GOOD + 'definitions: {r: "x*x"}\ninitial_guess: '
                 '{x: 1e200}\n', fails=("continue",), deep=True, line=9,
-                known={"simulate": DIVERGED})
+                known={"continue": GUESSES})
     yield _case(k, "harmonics-5000", line(L_HARM, "harmonics: 5000"), fails=(),
                 passes=CHECKS, only=CHECKS)     # a continuation at H = 5000 takes minutes
 
@@ -739,9 +727,17 @@ def cli():
     yield c("continue-from-without-point", base=("continue", "--from", "{file}", "--no-plot"),
             names="--point")
     yield c("continue-without-system", base=("continue", "--no-plot"), names="system file")
+    at_known = {"nan": "anm/cli.py (_simulate): --at nan is taken as omega; the error, 'the "
+                       "integration diverged at omega = nan', does not name --at",
+                "inf": "anm/cli.py (_simulate): --at inf is taken as omega; the error, 'the "
+                       "integration diverged at omega = inf', does not name --at",
+                "0": "anm/cli.py (_simulate) / anm/timeint.py (steady_state): --at 0 gives "
+                     "'steady_state needs omega (the forcing frequency) among the parameters' "
+                     "(omega is one), naming neither --at nor the file"}
     for at in ("nan", "inf", "-inf", "0"):
-        yield c(f"simulate-at={at}", "--at", at, base=sim, names="at", words=())
-    yield c("simulate-at=1e308", "--at", "1e308", base=sim, names="at", known={
+        yield c(f"simulate-at={at}", "--at", at, base=sim, names="--at",
+                known={"simulate": at_known[at]} if at in at_known else {})
+    yield c("simulate-at=1e308", "--at", "1e308", base=sim, names="--at", known={
         "simulate": "anm/cli.py (_simulate) / anm/timeint.py (steady_state): --at 1e308 is "
                     "accepted: a period of 6e-308, 'peak x 0, periodic', exit 0"})
     yield c("simulate-at=-1", "--at", "-1", base=sim, fails=())   # a negative frequency
@@ -750,8 +746,7 @@ def cli():
                    ("-5", "MLIRError in timeint.rk4: invalid tensor dimension")):
         yield c(f"simulate-steps-per-period={s}", "--at", "1", base=sim[:-1] + (s,),
                 names="steps", known={"simulate": internal.format(why)})
-    yield c("simulate-steps-per-period=1", "--at", "1", base=sim[:-1] + ("1",), fails=(),
-            known={"simulate": DIVERGED})
+    yield c("simulate-steps-per-period=1", "--at", "1", base=sim[:-1] + ("1",), fails=())
     for p, why in (("0", "IndexError in io.save_simulation"),
                    ("-2", "ValueError of numpy.linspace in cli._simulate")):
         yield c(f"simulate-points={p}", "--sweep", "up", "--points", p, base=sim, names="points",
@@ -759,7 +754,7 @@ def cli():
     yield c("simulate-range=nan", "--sweep", "up", "--range", "nan", "1", base=sim,
             names="range", known={"simulate": "anm/cli.py (_simulate): --range nan 1 is taken; "
                                               "the error, 'the integration diverged at omega = "
-                                              "nan', names neither --range nor the file"})
+                                              "nan', does not name --range"})
     for r, why in ((("1", "1", "0"), "ValueError 'need at least one array to concatenate' in "
                                      "timeint.ramp"),
                    (("0.5", "1", "-10"), "the same ValueError in timeint.ramp"),

@@ -126,20 +126,21 @@ def verify(case: corpus.Case, command: str, tmp_path) -> Outcome:
             ": error: " in lines[-1]
         assert usage or (len(lines) == 1 and lines[0].startswith("anm: error: ")), \
             f"{what}: not one line `anm: error: ...`{shown}"
-        names = case.names.replace("{file}", path).replace("{out}", str(out)) if case.names \
-            else path
-        if case.kind == "mutation" and names not in o.err:
-            for start, reason in corpus.UNNAMED.items():
-                if lines[0].startswith("anm: error: " + start):
-                    pytest.xfail(reason)
-        assert names in o.err, f"{what}: the message does not name {names!r}{shown}"
-        if case.line and command in case.fails:
+        if case.names and "{" not in case.names:    # an option: not within the paths
+            names, said = case.names, o.err.replace(path, "<file>").replace(str(out), "<out>")
+        else:
+            names = case.names.replace("{file}", path).replace("{out}", str(out)) \
+                if case.names else path
+            said = o.err
+        assert names in said, f"{what}: the message does not name {names!r}{shown}"
+        if case.line and command in (case.fails if case.line_on is None else case.line_on):
             assert f"{path}:{case.line}:" in o.err, \
                 f"{what}: the message does not name line {case.line}{shown}"
     if command in case.fails:
         assert o.rc == 2, f"{what}: exit {o.rc}, expected a refusal (2){shown}"
+        said = o.err.replace(path, "<file>").replace(str(out), "<out>")   # the test's name
         for w in case.words:
-            assert w in o.err, f"{what}: {w!r} not in the message{shown}"
+            assert w in said, f"{what}: {w!r} not in the message{shown}"
     if command in case.passes:
         assert o.rc == 0, f"{what}: exit {o.rc}, expected success{shown}"
     if command == "recast" and o.rc == 0:                # the written form must read back
