@@ -187,6 +187,7 @@ def _simulate(args) -> int:
     from .system import load_system
 
     system = load_system(args.system)
+    _check_simulate_arguments(args, system)
     var = args.var or next(iter(system.equations))
     kind = "steady" if args.at else ("ramp" if args.ramp else f"sweep-{args.sweep}")
     stem = Path(args.system).stem
@@ -268,6 +269,50 @@ def _simulate(args) -> int:
     lines += [f"  wrote {p}" for p in results.values()]
     print("\n".join(lines))
     return 0
+
+
+#: the largest omega `anm simulate` integrates (above, a period is below 1e-5 time units)
+MAX_OMEGA = 1e6
+
+
+def _check_simulate_arguments(args, system) -> None:
+    """`anm simulate`'s numbers, checked before anything runs (InputError naming the option)."""
+    import math
+
+    from .errors import InputError
+    from .system import suggest
+
+    parameter = system.continuation.parameter if system.continuation else "omega"
+
+    def error(message):
+        return InputError(message, source=system.source)
+
+    def value(v, option):
+        if not math.isfinite(v):
+            raise error(f"{option} {v}: give a finite value of {parameter}")
+        if parameter == "omega" and not 0 < v <= MAX_OMEGA:
+            raise error(f"{option} {v:g}: omega, the angular frequency, must be positive "
+                             f"and at most {MAX_OMEGA:g}")
+
+    for v in args.at or ():
+        value(v, "--at")
+    for v in args.range or ():
+        value(v, "--range")
+    if args.ramp:
+        start, end, duration = args.ramp
+        value(start, "--ramp")
+        value(end, "--ramp")
+        if not (math.isfinite(duration) and 0 < duration <= 1e7):
+            raise error(f"--ramp {start:g} {end:g} {duration:g}: the duration must be "
+                             "positive and at most 1e7 time units")
+    if args.steps_per_period < 1:
+        raise error(f"--steps-per-period {args.steps_per_period}: give at least 1 (default "
+                         "256)")
+    if args.points < 2:
+        raise error(f"--points {args.points}: a sweep needs at least 2 points")
+    if args.var is not None and args.var not in system.equations:
+        raise error(f"--var {args.var!r} is not an unknown ({', '.join(system.equations)})"
+                         f"{suggest(args.var, system.equations)}")
 
 
 def _plot(args) -> int:
@@ -449,7 +494,11 @@ def _check(args) -> int:
           f"{len(qs.terms)} terms, harmonics {system.harmonics}")
     print(qs.describe())
     if getattr(args, "output", None):
-        Path(args.output).write_text(qs.to_yaml(system))
+        from .writer import check_target, replacing
+
+        text = qs.to_yaml(system)
+        with replacing(check_target(args.output, "output")) as tmp:
+            tmp.write_text(text)
         print(f"wrote {args.output}")
     return 0
 

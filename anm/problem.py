@@ -110,7 +110,14 @@ class PeriodicProblem:
         parameter value `lam`."""
         if guess is None:
             guess = self.system.initial_guess
-        return initial_vector(self.hb, guess, lam, parameters)
+        with np.errstate(all="ignore"):
+            U = initial_vector(self.hb, guess, lam, parameters)
+        if not np.all(np.isfinite(U)):
+            raise InputError("the initial guess is too large: the unknowns that follow from it "
+                             "(products, definitions) overflow; give guesses of the size of "
+                             "the solution", source=self.system.source,
+                             line=self.system.lines.get("initial_guess"))
+        return U
 
     def __repr__(self) -> str:
         lat = f", lattice of {self.stride}" if self.stride > 1 else ""

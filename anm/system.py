@@ -123,6 +123,10 @@ class ContinuationSettings:
         algorithm = ANM(order=self.order, tolerance=self.tolerance,
                         residual_tol=self.residual_tol, max_step=self.max_step,
                         linear_solver=self.linear_solver)
+        if algorithm.max_step < options.min_step:
+            raise InputError(f"`max_step` ({algorithm.max_step:g}) is below `min_step` "
+                             f"({options.min_step:g}): every step would be too short; give a "
+                             "max_step above min_step", where="continuation")
         for obj in (options, algorithm):           # the coerced values (1 -> 1.0, 5.0 -> 5)
             for f in dataclasses.fields(obj):
                 object.__setattr__(self, f.name, getattr(obj, f.name))

@@ -135,15 +135,6 @@ LATE = ("continue", "simulate")
 #: the commands that build the quadratic form (simulate integrates the natural equations)
 HB = ("check", "recast", "continue")
 
-#: failures in code outside the corpus owner's files (anm/recast.py, anm/quadratic.py,
-#: anm/natural.py, anm/functions, the readers of anm/system.py): strict xfails
-GUESSES = ("anm/problem.py:200 (derive_guesses, solve): a guess of 1e200 or more overflows "
-           "x*x with a numpy RuntimeWarning ('overflow encountered in multiply', 'invalid value "
-           "encountered in matmul') before the message")
-STEPS = ("anm/system.py (ContinuationSettings) / anm/options.py: a max_step below min_step "
-         "(1e-9) is accepted, the contradiction is found by no command")
-
-
 # --------------------------------------------------------------------------------------------
 
 
@@ -385,13 +376,13 @@ def numbers():
         yield _case(k, f"{key}={bad}", cont(f"parameter: omega, start: 0.5, end: 1.6, "
                                             f"{key}: {bad}"), line=L_CONT, words=(key,),
                     fails=HB if bad == "1e-12" else COMMANDS,
-                    known=dict.fromkeys(HB, STEPS) if bad == "1e-12" else {})
+                    )
     yield _case(k, "max_steps=1e9-ok", cont("parameter: omega, start: 0.5, end: 1.6, "
                                             "max_steps: 1000000000"), fails=())
     yield _case(k, "guess=1e308", GOOD + "initial_guess: {x: 1e308}\n", fails=LATE,
-                deep=True, known={"continue": GUESSES})
+                deep=True)
     yield _case(k, "guess-coefficient=1e300", GOOD + "initial_guess: {x: {c1: 1e300}}\n",
-                fails=LATE, deep=True, known={"continue": GUESSES})
+                fails=LATE, deep=True)
     yield _case(k, "guess=nan", GOOD + "initial_guess: {x: .nan}\n", line=9)
     yield _case(k, "guess-coefficient=inf", GOOD + "initial_guess: {x: {c1: .inf}}\n", line=9)
     yield _case(k, "harmonic-multiple-huge", v(V_RHS + " + cos(1000000*omega*t)"), line=L_V,
@@ -686,8 +677,7 @@ def numerics():
     yield _case(k, "tiny-damping", params("zeta: 1e-300, gamma: 0.1, F: 0.18, omega: 0.5"),
                 fails=(), deep=True)
     yield _case(k, "definition-overflow", GOOD + 'definitions: {r: "x*x"}\ninitial_guess: '
-                '{x: 1e200}\n', fails=("continue",), deep=True, line=9,
-                known={"continue": GUESSES})
+                '{x: 1e200}\n', fails=("continue",), deep=True, line=9)
     yield _case(k, "harmonics-5000", line(L_HARM, "harmonics: 5000"), fails=(),
                 passes=CHECKS, only=CHECKS)     # a continuation at H = 5000 takes minutes
 
@@ -727,34 +717,20 @@ def cli():
     yield c("continue-from-without-point", base=("continue", "--from", "{file}", "--no-plot"),
             names="--point")
     yield c("continue-without-system", base=("continue", "--no-plot"), names="system file")
-    at_known = {"nan": "anm/cli.py (_simulate): --at nan is taken as omega; the error, 'the "
-                       "integration diverged at omega = nan', does not name --at",
-                "inf": "anm/cli.py (_simulate): --at inf is taken as omega; the error, 'the "
-                       "integration diverged at omega = inf', does not name --at",
-                "0": "anm/cli.py (_simulate) / anm/timeint.py (steady_state): --at 0 gives "
-                     "'steady_state needs omega (the forcing frequency) among the parameters' "
-                     "(omega is one), naming neither --at nor the file"}
     for at in ("nan", "inf", "-inf", "0"):
-        yield c(f"simulate-at={at}", "--at", at, base=sim, names="--at",
-                known={"simulate": at_known[at]} if at in at_known else {})
-    yield c("simulate-at=1e308", "--at", "1e308", base=sim, names="--at", known={
-        "simulate": "anm/cli.py (_simulate) / anm/timeint.py (steady_state): --at 1e308 is "
-                    "accepted: a period of 6e-308, 'peak x 0, periodic', exit 0"})
+        yield c(f"simulate-at={at}", "--at", at, base=sim, names="--at")
+    yield c("simulate-at=1e308", "--at", "1e308", base=sim, names="--at")
     yield c("simulate-at=-1", "--at", "-1", base=sim, fails=())   # a negative frequency
-    internal = "anm/cli.py (_simulate) / anm/timeint.py: internal error ({})"
     for s, why in (("0", "ZeroDivisionError in timeint.steady_state"),
                    ("-5", "MLIRError in timeint.rk4: invalid tensor dimension")):
         yield c(f"simulate-steps-per-period={s}", "--at", "1", base=sim[:-1] + (s,),
-                names="steps", known={"simulate": internal.format(why)})
+                names="steps")
     yield c("simulate-steps-per-period=1", "--at", "1", base=sim[:-1] + ("1",), fails=())
     for p, why in (("0", "IndexError in io.save_simulation"),
                    ("-2", "ValueError of numpy.linspace in cli._simulate")):
-        yield c(f"simulate-points={p}", "--sweep", "up", "--points", p, base=sim, names="points",
-                known={"simulate": internal.format(why)})
+        yield c(f"simulate-points={p}", "--sweep", "up", "--points", p, base=sim, names="points")
     yield c("simulate-range=nan", "--sweep", "up", "--range", "nan", "1", base=sim,
-            names="range", known={"simulate": "anm/cli.py (_simulate): --range nan 1 is taken; "
-                                              "the error, 'the integration diverged at omega = "
-                                              "nan', does not name --range"})
+            names="range")
     for r, why in ((("1", "1", "0"), "ValueError 'need at least one array to concatenate' in "
                                      "timeint.ramp"),
                    (("0.5", "1", "-10"), "the same ValueError in timeint.ramp"),
@@ -762,21 +738,16 @@ def cli():
                                            "integer' in timeint.ramp"),
                    (("nan", "1", "10"), "ValueError 'cannot convert float NaN to integer' in "
                                         "timeint.ramp")):
-        yield c(f"simulate-ramp={'_'.join(r)}", "--ramp", *r, base=sim, names="ramp",
-                known={"simulate": internal.format(why)})
+        yield c(f"simulate-ramp={'_'.join(r)}", "--ramp", *r, base=sim, names="ramp")
     yield c("simulate-orders=0", "--ramp", "0.5", "1", "10", "--orders", "0", base=sim,
             fails=())                                  # order 0: the mean, tracked
-    yield c("simulate-var=nosuch", "--at", "1", "--var", "nosuch", base=sim, names="nosuch",
-            known={"simulate": internal.format("KeyError 'nosuch' in cli._simulate: --var is "
-                                               "not checked against the unknowns")})
+    yield c("simulate-var=nosuch", "--at", "1", "--var", "nosuch", base=sim, names="nosuch")
     yield c("simulate-output=directory", "--at", "1", base=sim[:-3] + ("{out}",) + sim[-2:],
             names="directory")
-    rec = ("anm/cli.py (_check): `anm recast -o` writes without checking the path first "
-           "(internal error {})")
     yield c("recast-output=directory", base=("recast", "{file}", "-o", "{out}"),
-            names="directory", known={"recast": rec.format("IsADirectoryError")})
+            names="directory")
     yield c("recast-output=unwritable", base=("recast", "{file}", "-o", "{file}/q.yaml"),
-            names="{file}", known={"recast": rec.format("NotADirectoryError")})
+            names="{file}")
     yield c("check-extra-argument", base=("check", "{file}", "extra"), names="extra")
     yield c("plot-yaml", base=("plot", "{file}", "-o", "{out}/p.png"), names="{file}")
     yield c("plot-missing", base=("plot", "{out}/missing.h5"), names="missing.h5")
