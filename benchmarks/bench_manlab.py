@@ -44,7 +44,9 @@ A missing Octave or peer is reported with what to install or set, and skipped (e
 driver scripts are generated into a temporary folder (--keep DIR keeps them, with the Octave
 logs). A section of RESULTS.md is written only when a peer actually ran. BLAS runs on one
 thread in every tool (OMP/OPENBLAS/MKL_NUM_THREADS=1 and XLA's flags, as the recorded
-figures were measured) unless --default-threads.
+figures were measured) unless --default-threads. A full run takes about an hour on a 2-core
+machine, most of it NLvib's matched setting at H = 100 (4 runs of 4-6 minutes); --quick
+(H <= 25, one timed run, NLvib's default step only) takes a few minutes.
 
     python benchmarks/bench_manlab.py [--harmonics 5 25 100] [--repeats 3] [--quick]
                                       [--only anm manlab nlvib] [--no-stability]
@@ -605,6 +607,7 @@ def main(argv=None):
                         peers[peer] = info
     for why in skipped:
         log(f"SKIP {why}")
+    not_run = [why.split(": set ")[0].split(": install")[0] for why in skipped]
     if wanted and not peers:
         log("No peer to run: nothing to compare with, skipping (exit 0); `--only anm` runs "
             "anm's part alone.")
@@ -617,6 +620,7 @@ def main(argv=None):
         log(f"GNU Octave {oct_version} ({octave}); "
             + "; ".join(f"{NAMES[p]} {i['version']} ({i['src']})" for p, i in peers.items()))
     settings = peer_settings(args, peers)
+    load0 = os.getloadavg()[0]
 
     tmp = None
     if args.keep:
@@ -661,7 +665,9 @@ def main(argv=None):
         elif tmp is not None:
             log(f"drivers and logs kept in {folder}")
 
-    text = report(results, args, peers, settings, oct_version, threads)
+    conditions = (f"{threads}; load average {load0:.1f} at the start, "
+                  f"{os.getloadavg()[0]:.1f} at the end")
+    text = report(results, args, peers, settings, oct_version, conditions, not_run)
     print("\n" + text)
     ran = any(key[0] in PEERS for key in results)
     if ran and not args.no_write:
@@ -672,7 +678,8 @@ def main(argv=None):
     return 1 if errors else 0
 
 
-def report(results: dict, args, peers: dict, settings, oct_version, threads: str) -> str:
+def report(results: dict, args, peers: dict, settings, oct_version, conditions: str,
+           not_run: list[str]) -> str:
     stab = args.stability
     versions = [f"anm {anm.__version__}"] + ([f"GNU Octave {oct_version}"] if oct_version
                                               else [])
@@ -680,22 +687,26 @@ def report(results: dict, args, peers: dict, settings, oct_version, threads: str
         cls = i.get("meta", {}).get("class")
         versions.append(f"{NAMES[p]} {i['version']}" + (f" ({cls})" if cls else ""))
     lines = ["## MANLAB and NLvib in the same run (`benchmarks/bench_manlab.py`)", "",
-             f"Machine: {machine()}; {platform.platform()}, {os.cpu_count()} CPUs; {threads}. "
-             + "; ".join(versions) + ".", "",
+             f"Machine: {machine()}; {platform.platform()}, {os.cpu_count()} CPUs; "
+             f"{conditions}. " + "; ".join(versions) + "."
+             + (f" Not run: {'; '.join(not_run)}." if not_run else ""), "",
              "The forced Duffing of issue 21 (zeta 0.05, gamma 1, F 0.1, omega 0.5 -> 3); "
              f"each tool warm: the median of {args.repeats} run(s) after an untimed one, in "
              "one process per tool, setting and H. anm: `anm.continuation` (order 20, tol "
-             "1e-8); + stability = `branch.stability()` + `branch.special_points()`. MANLAB: "
-             "its ANM chained as its `forwardcontinuation` chains the sections, without the "
-             "GUI, system construction included; + stability = `StabilityCheck` on (Hill). "
-             "NLvib: HB_residual (AFT, analytical Jacobian) + solve_and_continue (fsolve tol "
-             "1e-10); + stability = shooting_residual's monodromy matrix (Newmark, 256 steps "
-             "a period) at every point, NLvib's own Floquet analysis. Ratios: the peer's time "
-             "over anm's (branch against branch, with stability against with stability). "
-             "Folds: against the reference (1.2287354913, 1.1579517117) and against anm's at "
-             "the same H (the larger of the two errors); MANLAB's located on its series, "
-             "NLvib's by a parabola through its three points around each turning point (at "
-             "the points themselves in brackets).", "",
+             "1e-8); + stability = `branch.stability()` + `branch.special_points()`. "
+             + ("MANLAB: its ANM chained as its `forwardcontinuation` chains the sections, "
+                "without the GUI, system construction included; + stability = "
+                "`StabilityCheck` on (Hill); its folds located on its series. "
+                if "manlab" in peers else "")
+             + ("NLvib: HB_residual (AFT, analytical Jacobian) + solve_and_continue (fsolve "
+                "tol 1e-10); + stability = shooting_residual's monodromy matrix (Newmark, 256 "
+                "steps a period) at every point, NLvib's own Floquet analysis; its folds by a "
+                "parabola through its three points around each turning point (at the points "
+                "themselves in brackets). " if "nlvib" in peers else "")
+             + "Ratios: the peer's time over anm's (branch against branch, with stability "
+             "against with stability). Folds: against the reference (1.2287354913, "
+             "1.1579517117) and against anm's at the same H (the larger of the two errors).",
+             "",
              "| H | tool | settings | steps or points | branch (s) | ratio | "
              + ("+ stability (s) | ratio | " if stab else "")
              + "folds vs reference | vs anm | stability |",
