@@ -387,7 +387,7 @@ def _bounds(problem: PeriodicProblem, start, factor: float) -> list:
     point's natural unknowns (none where the factor is 0 or the start is zero)."""
     qs = problem.qs
     w = 2 * problem.H + 1
-    rows = [i for i in range(qs.n_natural) if qs.phase is None or i != qs.phase[0]]
+    rows = qs.oscillating
     X = np.asarray(start)[:-1].reshape(qs.n, w)
     peak = float(np.max(max_abs(X[rows]), initial=0.0)) if rows else 0.0
     given = problem.system.bounds or {}

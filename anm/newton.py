@@ -128,7 +128,7 @@ def _refuse_equilibrium(problem, U, start) -> None:
     equilibrium (every harmonic of the unknowns negligible), saying what to give."""
     qs, hb = problem.qs, problem.hb
     X = np.asarray(U)[:-1].reshape(hb.n, 2 * hb.H + 1)
-    rows = [i for i in range(qs.n_natural) if i != qs.phase[0]]
+    rows = qs.oscillating
     wave = np.max(np.abs(X[rows, 1:]), initial=0.0)
     size = max(np.max(np.abs(X[rows]), initial=0.0), 1.0)
     if wave > EQUILIBRIUM * size:

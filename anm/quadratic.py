@@ -172,6 +172,12 @@ class QuadraticSystem:
         return len(self.natural)
 
     @property
+    def oscillating(self) -> list[int]:
+        """Indices of the natural unknowns that vary in time: all but the constant unknown of a
+        phase condition (omega of an autonomous system, a `free` parameter)."""
+        return [i for i in range(self.n_natural) if self.phase is None or i != self.phase[0]]
+
+    @property
     def n(self) -> int:
         return len(self.variables)
 
