@@ -116,11 +116,11 @@ def estimate_points(system, variables, H: int, parameter: str, points) -> Estima
     An[0] /= 2.0
     free = "omega" if system.autonomous else system.free
     rows = [variables.index(v) for v in names]
-    fixed = free if free else None
+    free_row = variables.index(free) if free else None
     points = np.atleast_2d(np.asarray(points, dtype=float))
     with blas_threads(n * w):          # one BLAS thread for the small dense solves
-        return _estimates(system, points, o, names, rows, parameter,
-                          fixed and variables.index(fixed), free, E, Ed, An, tau, H, M, n)
+        return _estimates(system, points, o, names, rows, parameter, free_row, free, E, Ed, An,
+                          tau, H, M, n)
 
 
 def _estimates(system, points, o, names, rows, parameter, free_row, free, E, Ed, An, tau, H,
