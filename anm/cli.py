@@ -292,7 +292,7 @@ def _check_simulate_arguments(args, system) -> None:
             raise error(f"{option} {v}: give a finite value of {parameter}")
         if parameter == "omega" and not 0 < v <= MAX_OMEGA:
             raise error(f"{option} {v:g}: omega, the angular frequency, must be positive "
-                             f"and at most {MAX_OMEGA:g}")
+                        f"and at most {MAX_OMEGA:g}")
 
     for v in args.at or ():
         value(v, "--at")
@@ -304,15 +304,15 @@ def _check_simulate_arguments(args, system) -> None:
         value(end, "--ramp")
         if not (math.isfinite(duration) and 0 < duration <= 1e7):
             raise error(f"--ramp {start:g} {end:g} {duration:g}: the duration must be "
-                             "positive and at most 1e7 time units")
+                        "positive and at most 1e7 time units")
     if args.steps_per_period < 1:
         raise error(f"--steps-per-period {args.steps_per_period}: give at least 1 (default "
-                         "256)")
+                    "256)")
     if args.points < 2:
         raise error(f"--points {args.points}: a sweep needs at least 2 points")
     if args.var is not None and args.var not in system.equations:
         raise error(f"--var {args.var!r} is not an unknown ({', '.join(system.equations)})"
-                         f"{suggest(args.var, system.equations)}")
+                    f"{suggest(args.var, system.equations)}")
 
 
 def _plot(args) -> int:
@@ -359,11 +359,11 @@ def _check_image_path(png: Path, option: str) -> None:
 
 def _plot_path(args, out: Path) -> Path | None:
     """The plot beside the HDF5 output (or --plot, none with --no-plot); both paths are checked
-    writable before any computation."""
+    writable, and the plot's image type known, before any computation."""
     png = None if args.no_plot else (Path(args.plot) if args.plot else out.with_suffix(".png"))
     _check_writable(out, "output")
     if png is not None:
-        _check_writable(png, "plot")
+        _check_image_path(png, "--plot")
     return png
 
 
@@ -380,13 +380,13 @@ def _branch_target(out: Path, interrupted: bool) -> Path:
     ``<stem>.partial<suffix>``."""
     if not interrupted or not out.exists():
         return out
-    try:
-        import h5py
+    from .io import open_hdf5
 
-        with h5py.File(out, "r") as f:
+    try:
+        with open_hdf5(out, "an anm branch file")[1] as f:
             if f.attrs.get("status") == "interrupted":    # an earlier partial result
                 return out
-    except (OSError, ValueError):
+    except (OSError, ValueError):                        # InputError: not an HDF5 file
         pass
     return out.with_name(f"{out.stem}.partial{out.suffix}")
 
@@ -545,18 +545,6 @@ def _continue(args) -> int:
     stem = Path(args.system).stem if args.system else Path(args.from_).stem + f"_point{args.point}"
     out = Path(args.output or (None if source else system.output) or f"{stem}.h5")
     png = _plot_path(args, out)
-    if png is not None:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        from matplotlib.figure import Figure
-
-        kinds = Figure().canvas.get_supported_filetypes()
-        if png.suffix.lstrip(".").lower() not in kinds:
-            from .errors import InputError
-
-            raise InputError(f"--plot {png}: unknown image type {png.suffix!r}; use one of "
-                             f"{', '.join('.' + k for k in sorted(kinds))}")
     t0 = time.perf_counter()
     if source is not None:
         from .switching import switch
@@ -656,7 +644,9 @@ def _continue(args) -> int:
         from . import interrupt
 
         return interrupt.exit_code()
-    return 0 if branch.status in ("end", "start", "max_steps", "closed") else 1
+    from .status import Status
+
+    return 0 if Status.parse(branch.status).success else 1
 
 
 if __name__ == "__main__":
