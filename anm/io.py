@@ -9,6 +9,7 @@ names the file and says what is wrong, never another exception."""
 
 from __future__ import annotations
 
+import glob
 import json
 import mmap
 import re
@@ -28,7 +29,8 @@ from .writer import (FORMAT, FORMAT_VERSION, LAYOUT, header, replacing, save,  #
                      write_branch)
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "LAYOUT", "SIM_FORMAT", "SIM_FORMAT_VERSION", "load",
-           "load_simulation", "read_branch", "save", "save_simulation", "write_branch"]
+           "load_simulation", "open_hdf5", "read_branch", "save", "save_simulation",
+           "write_branch"]
 
 #: what other anm files are, for the message on one given where a branch is expected
 _OTHER_FORMATS = {
@@ -200,9 +202,10 @@ def _kinds(kinds: str) -> str:
 REAL, INT, FLAG, NUMBER = "fiu", "iu", "biu", "fiuc"
 
 
-def _open(path, what: str):
+def open_hdf5(path, what: str):
     """(path, the HDF5 file opened for reading), or an InputError naming the file that says
-    why it cannot be opened: missing, a directory, empty, not HDF5, truncated."""
+    why it cannot be opened: missing, a directory, empty, not HDF5, truncated, damaged (its
+    global heaps are walked first: libhdf5 can loop or crash on them)."""
     path = Path(path)
 
     def fail(problem):
@@ -211,9 +214,11 @@ def _open(path, what: str):
     if path.is_dir():
         raise fail(f"cannot open: it is a directory, not {what}")
     if not path.exists():
-        part = path.with_name(path.name + ".part")
+        # the temporary file anm.writer.replacing writes first
+        part = next(path.parent.glob(f".{glob.escape(path.stem)}.*.part"
+                                     f"{glob.escape(path.suffix)}"), None)
         hint = (f" (only {part.name} exists: the program writing it was interrupted before "
-                "it finished)") if part.exists() else ""
+                "it finished)") if part is not None else ""
         raise fail(f"cannot open: no such file{hint}")
     try:
         with open(path, "rb") as fh:
@@ -328,7 +333,7 @@ def load(path):
 
     A file that is missing, not HDF5, truncated, damaged, of another kind or of a newer format
     than this anm reads is an :class:`InputError` naming the file and saying what is wrong."""
-    path, f = _open(path, "an anm branch file")
+    path, f = open_hdf5(path, "an anm branch file")
     try:
         with f:
             return read_branch(f, path)
@@ -634,7 +639,7 @@ def load_simulation(path) -> dict:
 
     Its structure is checked as a branch file's is (:func:`load`): a file that cannot serve is
     an :class:`InputError` naming it."""
-    path, f = _open(path, "an anm simulation file")
+    path, f = open_hdf5(path, "an anm simulation file")
     try:
         with f:
             return _read_simulation(_Reader(f, str(path), "anm simulation file"))

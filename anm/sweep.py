@@ -680,10 +680,15 @@ def _open_study(path, mode: str):
     if st is not None and not stat.S_ISREG(st.st_mode):
         raise InputError("the study's result file is not a regular file: give another "
                          "`output`", source=str(path))
+    from .io import open_hdf5
+
     try:
+        if st is not None:     # the checks of every anm file read (damaged heaps included)
+            open_hdf5(path, "an anm study file")[1].close()
         f = h5py.File(path, mode)
     except (OSError, ValueError) as exc:
-        raise InputError(f"the study's result file cannot be opened as HDF5 ({exc}): it is "
+        reason = exc.message if isinstance(exc, InputError) else exc
+        raise InputError(f"the study's result file cannot be opened as HDF5 ({reason}): it is "
                          "damaged or not an anm study file; remove it or give another "
                          "`output`", source=str(path)) from None
     if st is not None and f.attrs.get("format", "anm-study") != "anm-study":

@@ -210,3 +210,18 @@ def test_files_are_written_whole_or_not_at_all(tmp_path, reference):
     with h5py.File(out, "r") as f:
         assert f.attrs["status"] == "end"
     assert [p.name for p in tmp_path.iterdir()] == ["b.h5"]
+
+
+def test_a_missing_file_whose_temporary_twin_exists_says_so(tmp_path):
+    import anm.writer
+
+    target = tmp_path / "b[1].h5"                 # a name with glob characters
+    with pytest.raises(RuntimeError):
+        with anm.writer.replacing(target) as tmp:
+            keep = tmp.with_name(tmp.name + ".kept")
+            tmp.write_text("half written")
+            os.link(tmp, keep)                   # what an interrupted writer leaves behind
+            raise RuntimeError("the writer dies")
+    os.rename(keep, keep.with_name(keep.name[:-len(".kept")]))
+    with pytest.raises(anm.InputError, match=r"only \.b\[1\]\..*\.part\.h5 exists"):
+        anm.load(target)
