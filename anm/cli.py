@@ -76,6 +76,14 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--points", type=int, default=41, help="sweep points (default 41)")
     m.add_argument("--orders", type=int, nargs="+", default=[1, 2, 3],
                    help="orders tracked in a ramp (default 1 2 3)")
+    m.add_argument("--max-order", type=float, metavar="K",
+                   help="with --ramp: the highest order of the order map and waterfall "
+                   "(default: the highest of --orders, plus 1)")
+    m.add_argument("--spectrum", action="store_true",
+                   help="with --at: the amplitude of every harmonic of the steady state(s), "
+                   "printed and drawn (<plot>_spectrum.png); a geartrain's transmission errors "
+                   "[um], mesh and bearing forces [N], another system's unknowns (--var, "
+                   "default all)")
     m.add_argument("--steps-per-period", type=int, default=256, help="RK4 steps per period")
     m.add_argument("--exact", action="store_true",
                    help="exact non-smooth forms instead of the smoothed ones")
@@ -188,6 +196,7 @@ def _simulate(args) -> int:
 
     system = load_system(args.system)
     _check_simulate_arguments(args, system)
+    gm = _gear_model(args.system)
     var = args.var or next(iter(system.equations))
     kind = "steady" if args.at else ("ramp" if args.ramp else f"sweep-{args.sweep}")
     stem = Path(args.system).stem
@@ -238,7 +247,8 @@ def _simulate(args) -> int:
         else:
             with ThreadPoolExecutor(max_workers=len(values)) as pool:   # up and down side by side
                 done = dict(pool.map(run, values.items()))
-        results = {}
+        results, found = {}, {}
+        branch = load(args.branch) if args.branch else None
         for k, states in done.items():
             path = out if len(done) == 1 else out.with_name(f"{out.stem}_{k.split('-')[-1]}.h5")
             save_simulation(path, system, k, states, settings)
@@ -248,24 +258,20 @@ def _simulate(args) -> int:
             for s in states if k == "steady" else []:
                 lines.append(f"  {s.value:.8g}: peak {var} {s.peak[var]:.8g}, rms {s.rms[var]:.8g}"
                              f"; {s.message}")
-            if args.branch and k != "steady":
-                c = timeint.compare(load(args.branch), states, var)
-                folds = ", ".join(f"{f:.6g}" for f in c["folds"]) or "none"
-                jumps = "; ".join(f"{j['from']:.6g} -> {j['to']:.6g}" for j in c["jumps"]) or "none"
-                worst = np.nanmax([r["distance"] for r in c["points"]]) if c["points"] else np.nan
-                lines.append(f"  jumps {jumps}; branch folds {folds}; largest RMS distance to the "
-                             f"branch {worst:.2g}")
+            if k != "steady":
+                other = done.get("sweep-down" if k == "sweep-up" else "sweep-up")
+                found[k] = _sweep_lines(lines, states, other, var, gm, system,
+                                        branch if args.branch else None)
+    if args.spectrum:
+        spectra = _spectrum_lines(lines, done["steady"], gm, system, args)
     lines.append(f"  wall time {time.perf_counter() - t0:.2f} s")
     if png is not None:
-        from .io import load_simulation
-        from .plot import simulation_plot
-
-        ax = None
-        for path in results.values():
-            ax = simulation_plot(load_simulation(path), var=var, ax=ax)
-        ax.figure.tight_layout()
-        ax.figure.savefig(png)
-        lines.append(f"  wrote {png}")
+        if args.ramp:
+            lines += _ramp_plots(r, var, gm, args, png)
+        else:
+            lines += _sweep_plots(results, var, gm, branch, found, png)
+            if args.spectrum:
+                lines += _spectrum_plot(spectra, gm, system, png)
     lines += [f"  wrote {p}" for p in results.values()]
     print("\n".join(lines))
     return 0
@@ -310,9 +316,176 @@ def _check_simulate_arguments(args, system) -> None:
                     "256)")
     if args.points < 2:
         raise error(f"--points {args.points}: a sweep needs at least 2 points")
+    if args.spectrum and not args.at:
+        raise error("--spectrum is for steady states: give --at VALUE [VALUE ...]")
+    if args.max_order is not None:
+        if not args.ramp:
+            raise error("--max-order is for the order map of a ramp: give --ramp START END "
+                        "DURATION")
+        if not (math.isfinite(args.max_order) and 0 < args.max_order <= 1000):
+            raise error(f"--max-order {args.max_order:g}: give a positive order, at most "
+                        "1000")
     if args.var is not None and args.var not in system.equations:
         raise error(f"--var {args.var!r} is not an unknown ({', '.join(system.equations)})"
                     f"{suggest(args.var, system.equations)}")
+
+
+def _gear_model(path):
+    """The geartrain model of a train file (top-level ``gears:``), else None: `anm simulate`
+    then draws against the reference gear's speed in rpm (GearModel.rpm) and in physical
+    units."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError):
+        return None
+    if not isinstance(data, dict) or "gears" not in data:
+        return None
+    from .gears import load_train, model
+
+    return model(load_train(path))
+
+
+def _speed_text(gm, value) -> str:
+    """" (3000 rpm)" for a geartrain, else ""."""
+    return "" if gm is None else f" ({float(gm.rpm(value)):.6g} rpm)"
+
+
+def _sweep_lines(lines, states, other, var, gm, system, branch):
+    """The jumps of a sweep (against the opposite sweep `other`, where run), and with a
+    `branch` its folds and the sweep's distance to it, appended to the summary `lines`.
+    Returns the jumps."""
+    import numpy as np
+
+    from . import timeint
+    from .plot import train_units
+
+    found = timeint.sweep_jumps(states, var, other)
+    scale, unit = train_units(gm, var) if gm is not None else (1.0, "")
+    parameter = system.continuation.parameter if system.continuation else "omega"
+    for j in found:
+        lines.append(f"  {j.describe(unit=unit, scale=scale)}"
+                     + (f" ({float(gm.rpm(j.before)):.6g} -> {float(gm.rpm(j.after)):.6g} rpm)"
+                        if gm is not None else ""))
+    if not found:
+        lines.append(f"  no jump of max |{var}(t)| (no change between neighbouring points "
+                     f"stands out of the trend: anm.timeint.jumps)")
+    if branch is not None:
+        c = timeint.compare(branch, states, var)
+        folds = ", ".join(f"{f:.6g}{_speed_text(gm, f)}" for f in c["folds"]) or "none"
+        d = np.array([r["distance"] for r in c["points"]], dtype=float)
+        lines.append(f"  branch folds at {parameter} = {folds}")
+        if d.size and not np.all(np.isnan(d)):
+            k = int(np.nanargmax(d))
+            at = c["points"][k]["value"]
+            lines.append(f"  largest relative distance of the alternating RMS of {var} to the "
+                         f"branch's stable points {d[k]:.2g}, at {parameter} = {at:.6g}"
+                         f"{_speed_text(gm, at)}")
+    return found
+
+
+def _sweep_plots(results, var, gm, branch, found, png) -> list:
+    """The sweeps (or steady states) over the branch, jumps marked, in rpm for a train."""
+    from .io import load_simulation
+    from .plot import speed_axis, sweep_plot, train_units
+
+    sims = [load_simulation(p) for p in results.values()]
+    parameter = str(sims[0]["parameter"])
+    x, xlabel = speed_axis(gm, parameter)
+    scale, unit = train_units(gm, var) if gm is not None else (1.0, "")
+    jumps = [j for js in found.values() for j in js]
+    sweep_plot(sims, var=var, branch=branch, jumps=jumps, x=x, xlabel=xlabel, yscale=scale,
+               unit=unit, path=png)
+    return [f"  wrote {png}"]
+
+
+def _order_axis(gm, system):
+    """(factor, what) of the orders: a train's harmonics of the fundamental as orders of the
+    reference gear's speed, else multiples of omega."""
+    if gm is None:
+        return 1.0, "omega"
+    return float(gm.fundamental_order), f"{gm.train.speed_gear} speed"
+
+
+def _ramp_plots(r, var, gm, args, png) -> list:
+    """A ramp's tracked orders (`png`), its order map and waterfall (beside it:
+    <png>_order_map, <png>_waterfall)."""
+    from . import timeint
+    from .plot import order_map, ramp_plot, speed_axis, train_units, waterfall
+
+    x, xlabel = speed_axis(gm, r.parameter)
+    scale, unit = train_units(gm, var) if gm is not None else (1.0, "")
+    factor, what = _order_axis(gm, None)
+    kw = dict(x=x, xlabel=xlabel, yscale=scale, unit=unit, order_scale=factor, order_of=what)
+    ramp_plot(r, var, path=png, **kw)
+    top = args.max_order if args.max_order is not None else max(args.orders) + 1
+    sp = timeint.order_spectra(r, var, max_order=top)
+    omap = png.with_name(png.stem + "_order_map" + png.suffix)
+    wf = png.with_name(png.stem + "_waterfall" + png.suffix)
+    order_map(sp, path=omap, **kw)
+    waterfall(sp, path=wf, **kw)
+    return [f"  wrote {png}", f"  wrote {omap}", f"  wrote {wf}"]
+
+
+def _spectrum_lines(lines, states, gm, system, args) -> list:
+    """The spectrum of each steady state (a train's transmission errors and forces, else the
+    unknowns), as a table in the summary `lines`.  Returns the spectra."""
+    import numpy as np
+
+    from . import timeint
+
+    factor, what = _order_axis(gm, system)
+    spectra = []
+    for st in states:
+        parameter = system.continuation.parameter if system.continuation else "omega"
+        label = (f"{float(gm.rpm(st.value)):.6g} rpm" if gm is not None
+                 else f"{parameter} = {st.value:.6g}")
+        if gm is not None:
+            from .gears.forces import train_spectrum
+
+            sp = train_spectrum(gm, st, exact=args.exact, label=label)
+        else:
+            sp = timeint.spectrum(st, [args.var] if args.var else None, label=label)
+        spectra.append(sp)
+        names = list(sp.amplitude)
+        head = [f"{n} [{sp.units[n]}]" if sp.units.get(n) else n for n in names]
+        lines.append(f"  spectrum at {st.value:.8g}{_speed_text(gm, st.value)}: amplitude per "
+                     f"harmonic of the fundamental"
+                     + (f" (order: multiples of the {what})" if gm is not None else ""))
+        cols = ["harmonic"] + (["order", "f [Hz]"] if gm is not None else []) + head
+        width = [max(12, len(c) + 2) for c in cols]
+        lines.append("   " + "".join(c.rjust(w) for c, w in zip(cols, width)))
+        mean = ["mean"] + (["0", "0"] if gm is not None else []) + \
+            [f"{sp.mean[n]:.5g}" for n in names]
+        lines.append("   " + "".join(c.rjust(w) for c, w in zip(mean, width)))
+        big = max((np.max(a) for a in sp.amplitude.values() if a.size), default=0.0)
+        for i, k in enumerate(sp.harmonics):
+            amps = [sp.amplitude[n][i] for n in names]
+            # the harmonics that matter: any signal at 1e-3 of its own largest
+            if not any(a >= 1e-3 * max(np.max(sp.amplitude[n]), 1e-300)
+                       for a, n in zip(amps, names)) or big == 0:
+                continue
+            row = [str(int(k))]
+            if gm is not None:
+                order = k * factor
+                row += [f"{order:.6g}", f"{order * float(gm.rpm(st.value)) / 60:.6g}"]
+            row += [f"{a:.5g}" for a in amps]
+            lines.append("   " + "".join(c.rjust(w) for c, w in zip(row, width)))
+        if gm is not None and gm.level == "torsional":
+            lines.append("   (torsional model: rigid bearings, which carry the mesh forces F_)")
+    return spectra
+
+
+def _spectrum_plot(spectra, gm, system, png) -> list:
+    from .plot import spectrum_plot
+
+    factor, what = _order_axis(gm, system)
+    path = png.with_name(png.stem + "_spectrum" + png.suffix)
+    title = (f"{system.name}: amplitude per harmonic of the steady state (RK4)"
+             + (", orders of the " + what if gm is not None else ""))
+    spectrum_plot(spectra, order_scale=factor, order_of=what, path=path, title=title)
+    return [f"  wrote {path}"]
 
 
 def _plot(args) -> int:

@@ -233,3 +233,253 @@ def rattle_plot(ri, te: dict, backlash: dict, path=None, t_from: float = 0.0):
         fig.savefig(path)
         plt.close(fig)
     return fig
+
+
+# --- sweeps, ramps and spectra of `anm simulate` ----------------------------------------------
+
+def train_units(gm, var: str) -> tuple[float, str]:
+    """(factor, unit) that turn unknown `var` of geartrain model `gm` (an
+    :class:`anm.gears.GearModel`) into the unit shown: transmission errors and translations in
+    um, rotations in rad, their rates in rad/s and m/s."""
+    base = var[2:] if var.startswith("v_") else var
+    try:
+        s = gm.scale(var)
+    except (ValueError, IndexError):          # not a coordinate of the model
+        return 1.0, ""
+    if base.startswith("th_"):
+        return s, "rad/s" if var.startswith("v_") else "rad"
+    if var.startswith("v_"):
+        return s, "m/s"
+    return s * 1e6, "um"
+
+
+def speed_axis(gm, parameter: str = "omega"):
+    """(map, label) of the abscissa: the reference gear's speed in rpm for a geartrain model
+    `gm` (GearModel.rpm), else the parameter itself."""
+    if gm is None:
+        return (lambda v: np.asarray(v)), parameter
+    return gm.rpm, f"speed of {gm.train.speed_gear} [rpm]"
+
+
+def _with_unit(text: str, unit: str) -> str:
+    return f"{text} [{unit}]" if unit else text
+
+
+#: what each kind of simulation file shows, for titles
+SWEEP_TITLES = {"sweep-up": "run-up", "sweep-down": "run-down", "steady": "steady states"}
+
+
+def sweep_plot(sims, var: str | None = None, branch=None, jumps=(), x=None,
+               xlabel: str | None = None, yscale: float = 1.0, unit: str = "", path=None,
+               ax=None):
+    """The RK4 sweeps and steady states of `sims` (dicts of :func:`anm.io.load_simulation`):
+    the peak max |var(t)| against the parameter, over the ANM `branch` where one is given
+    (stable solid, unstable dashed, folds: :func:`branch_diagram` without its step points; its
+    stability is computed, once, where the branch lacks it), the
+    detected `jumps` (:class:`anm.timeint.Jump`) as arrows from the last point before to the
+    first after.  `x` maps the parameter to the abscissa (e.g. GearModel.rpm), `yscale` and
+    `unit` the amplitude to its unit.  The title says what is drawn ("run-up and run-down
+    (RK4) over the ANM branch")."""
+    from matplotlib.lines import Line2D
+
+    sims = list(sims)
+    if not sims:
+        raise ValueError("sweep_plot needs at least one simulation")
+    var = var or sims[0]["variables"][0]
+    for sim in sims:
+        check_overlay(sim, var, overlay=False)
+    own = ax is None
+    ax = _axes(ax, path)
+    xmap = x or (lambda v: np.asarray(v))
+    parameter = str(sims[0]["parameter"])
+    if branch is not None:
+        var = check_arguments(branch, var)
+        if not branch.has_stability() and branch.parameter in branch.system.parameters:
+            try:                    # stable and unstable segments: computed once if missing
+                branch.stability()
+            except Exception:  # noqa: BLE001 - then the branch is drawn as one curve
+                branch.floquet = None
+        branch_diagram(branch, var=var, ax=ax, x=xmap, yscale=yscale)
+        # the sweep is the subject here: the branch without its step markers
+        for line in list(ax.lines):
+            if line.get_label() == "step end points" or \
+                    line.get_label().startswith("under-resolved"):
+                line.remove()
+    for sim in sims:
+        marker, color, label = SWEEP_MARKERS.get(sim["kind"], ("x", "k", sim["kind"]))
+        ax.plot(xmap(sim["points/value"]), np.asarray(sim[f"points/peak/{var}"]) * yscale,
+                marker, ms=5, mfc="none", color=color, ls="none", label=f"RK4 {label}",
+                zorder=3)
+    for j in jumps:
+        color = SWEEP_MARKERS["sweep-up" if j.direction == "up" else "sweep-down"][1]
+        ax.annotate("", xy=(float(xmap(j.after)), j.amplitude_after * yscale),
+                    xytext=(float(xmap(j.before)), j.amplitude_before * yscale),
+                    arrowprops=dict(arrowstyle="-|>", color=color, lw=1.2, shrinkA=3,
+                                    shrinkB=3), zorder=4)
+    ax.set_xlabel(xlabel or parameter)
+    ax.set_ylabel(_with_unit(f"max |{var}(t)|", unit))
+    kinds = [SWEEP_TITLES.get(s["kind"], s["kind"]) for s in sims]
+    what = " and ".join(dict.fromkeys(kinds))
+    name = sims[0].get("system_name", "")
+    ax.set_title(f"{name + ': ' if name else ''}{what} (RK4)"
+                 + (" over the ANM branch" if branch is not None else ""))
+    _finish(ax, None, False)
+    if jumps:
+        handles, labels = ax.get_legend_handles_labels()
+        handles.append(Line2D([], [], color="0.3", lw=1.2, marker=">", ms=5))
+        labels.append(f"jumps found ({len(jumps)})")
+        ax.legend(handles, labels, fontsize=8)
+    return _finish_saved(ax, path, own)
+
+
+def _finish_saved(ax, path, own):
+    import matplotlib.pyplot as plt
+
+    if path is not None:
+        ax.figure.tight_layout()
+        ax.figure.savefig(path)
+        if own:
+            plt.close(ax.figure)
+    return ax
+
+
+def ramp_plot(r, var: str, x=None, xlabel: str | None = None, yscale: float = 1.0,
+              unit: str = "", order_scale: float = 1.0, order_of: str = "omega", path=None,
+              ax=None, title: str | None = None):
+    """The tracked orders of ramp `r` (:class:`anm.timeint.Ramp`): amplitude of order k of
+    `var` against the parameter (mapped by `x`); orders labelled as multiples of `order_of`
+    (k times `order_scale`, e.g. a geartrain's mesh order)."""
+    own = ax is None
+    ax = _axes(ax, path)
+    xmap = x or (lambda v: np.asarray(v))
+    for k in sorted(r.orders):
+        ax.plot(xmap(r.order_param), r.orders[k][var] * yscale, "-", lw=1.2,
+                label=f"order {_order_text(k * order_scale)}")
+    ax.set_xlabel(xlabel or r.parameter)
+    ax.set_ylabel(_with_unit(f"|{var}| of the order", unit))
+    ax.set_title(title or f"{var}: tracked orders of the ramp (RK4), multiples of {order_of}")
+    return _finish(ax, path, own)
+
+
+def _order_text(o: float) -> str:
+    return f"{o:.6g}"
+
+
+def order_map(spectra, x=None, xlabel: str | None = None, yscale: float = 1.0, unit: str = "",
+              order_scale: float = 1.0, order_of: str = "omega", floor: float = 1e-3,
+              path=None, ax=None, title: str | None = None):
+    """Order map of a ramp: the amplitude of every order (``spectra``, an
+    :class:`anm.timeint.OrderSpectra`) against the speed (`x` of its parameter) as a colour map
+    on a log scale from `floor` times the largest amplitude, with its labelled colour bar.
+    Whole orders show as horizontal lines, a resonance at a fixed frequency as a curve of
+    falling order.  Orders are multiples of `order_of` (times `order_scale`)."""
+    import matplotlib.colors as mcolors
+
+    own = ax is None
+    ax = _axes(ax, path)
+    xmap = x or (lambda v: np.asarray(v))
+    A = np.asarray(spectra.amplitude) * yscale
+    top = float(np.max(A)) if A.size and np.max(A) > 0 else 1.0
+    norm = mcolors.LogNorm(vmin=top * floor, vmax=top)
+    mesh = ax.pcolormesh(xmap(spectra.param), spectra.orders * order_scale,
+                         np.maximum(A, top * floor).T, norm=norm, cmap="viridis",
+                         shading="nearest", rasterized=True)
+    ax.figure.colorbar(mesh, ax=ax, label=_with_unit(f"|{spectra.name}| of the order", unit))
+    ax.set_xlabel(xlabel or "parameter")
+    ax.set_ylabel(f"order (multiples of {order_of})")
+    ax.set_title(title or f"{spectra.name}: order map of the ramp (RK4, Hann windows of "
+                 f"{spectra.window_periods} periods)")
+    if path is not None:
+        ax.figure.tight_layout()
+        ax.figure.savefig(path)
+        if own:
+            import matplotlib.pyplot as plt
+
+            plt.close(ax.figure)
+    return ax
+
+
+def waterfall(spectra, x=None, xlabel: str | None = None, yscale: float = 1.0,
+              unit: str = "", order_scale: float = 1.0, order_of: str = "omega",
+              lines: int = 30, path=None, title: str | None = None):
+    """Waterfall of a ramp: order spectra (``spectra``, an :class:`anm.timeint.OrderSpectra`)
+    at `lines` speeds evenly along it, drawn in 3-D (order, speed, amplitude) from the back,
+    coloured by speed."""
+    import matplotlib
+
+    if path is not None:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    xmap = x or (lambda v: np.asarray(v))
+    fig = plt.figure(figsize=(8, 5.5), dpi=120)
+    ax = fig.add_subplot(projection="3d")
+    A = np.asarray(spectra.amplitude) * yscale
+    idx = np.unique(np.linspace(0, len(spectra.param) - 1, min(lines, len(spectra.param)))
+                    .round().astype(int))
+    speeds = np.asarray(xmap(spectra.param), dtype=float)
+    cmap = plt.get_cmap("viridis")
+    lo, hi = speeds[idx].min(), speeds[idx].max()
+    orders = spectra.orders * order_scale
+    for i in idx[::-1]:
+        c = cmap(0.0 if hi == lo else (speeds[i] - lo) / (hi - lo))
+        ax.plot(orders, np.full_like(orders, speeds[i]), A[i], color=c, lw=1.0)
+    ax.set_xlabel(f"order (multiples of {order_of})", fontsize=9)
+    ax.set_ylabel(xlabel or "parameter", fontsize=9)
+    ax.set_zlabel(_with_unit(f"|{spectra.name}|", unit), fontsize=9)
+    ax.view_init(elev=28, azim=-60)
+    ax.set_title(title or f"{spectra.name}: waterfall of the ramp's order spectra (RK4)",
+                 fontsize=10)
+    sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(lo, hi))
+    fig.colorbar(sm, ax=ax, shrink=0.6, pad=0.1, label=xlabel or "parameter")
+    if path is not None:
+        fig.tight_layout()
+        fig.savefig(path)
+        plt.close(fig)
+    return ax
+
+
+def spectrum_plot(spectra, order_scale: float = 1.0, order_of: str = "omega", path=None,
+                  title: str | None = None):
+    """Spectra of steady states: one panel per signal of ``spectra`` (a list of
+    :class:`anm.timeint.Spectrum`, one per speed), the amplitude of every harmonic as bars
+    (one colour per speed), at its order (harmonic times `order_scale`), with the signal's
+    unit on a log axis down to 1e-4 of the largest; the mean is left out (the summary lists
+    it)."""
+    import matplotlib
+
+    if path is not None:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    spectra = list(spectra)
+    names = list(spectra[0].amplitude)
+    cols = 1 if len(names) == 1 else 2
+    rows = -(-len(names) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(7 * cols / 1.4, 2.6 * rows + 0.6), dpi=120,
+                             squeeze=False)
+    width = 0.8 / len(spectra)
+    for ax, name in zip(axes.flat, names):
+        for i, sp in enumerate(spectra):
+            k = sp.harmonics
+            ax.bar((k + (i - (len(spectra) - 1) / 2) * width) * order_scale,
+                   sp.amplitude[name], width=width * order_scale, color=f"C{i}",
+                   label=sp.label)
+        top = max((float(np.max(sp.amplitude[name])) for sp in spectra
+                   if sp.amplitude[name].size), default=0.0)
+        if top > 0:                 # harmonics span decades: a log scale, 1e-4 of the largest
+            ax.set_yscale("log")
+            ax.set_ylim(top * 1e-4, top * 2)
+        ax.set_ylabel(_with_unit(f"|{name}|", spectra[0].units.get(name, "")))
+        ax.set_xlabel(f"order (multiples of {order_of})")
+        ax.grid(alpha=0.3)
+        if len(spectra) > 1 or spectra[0].label:
+            ax.legend(fontsize=8)
+    for ax in list(axes.flat)[len(names):]:
+        ax.set_visible(False)
+    fig.suptitle(title or "amplitude per harmonic of the steady state (RK4)", fontsize=11)
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path)
+        plt.close(fig)
+    return fig

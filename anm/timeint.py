@@ -45,6 +45,8 @@ class ODE:
     exact: bool
     f_phase: object = None           # f(t, y, p, phi): time functions of the phase phi
                                      # (phi = omega t for constant omega; its integral in a ramp)
+    eliminated_phase: Mapping[str, object] = None   # the same as `eliminated`, g(t, y, p, phi)
+                                                    # (a ramp gives them: :func:`ramp`)
 
     def p(self, **values) -> jnp.ndarray:
         v = {**self.system.parameters, **values}
@@ -133,9 +135,10 @@ def _ode(key, system: System, exact: bool) -> ODE:
     if missing:
         raise InputError(f"no right side for {', '.join(missing)}", source=system.source)
     f_phase = compile_([parser.rhs[n] for n in states])
-    elim = {str(s_): constant_omega(compile_([e])) for s_, e in explicit.items()}
+    elim_phase = {str(s_): compile_([e]) for s_, e in explicit.items()}
+    elim = {n: constant_omega(g) for n, g in elim_phase.items()}
     out = ODE(system=system, names=tuple(states), params=params, f=constant_omega(f_phase),
-              eliminated=elim, exact=exact, f_phase=f_phase)
+              eliminated=elim, exact=exact, f_phase=f_phase, eliminated_phase=elim_phase)
     _ODE_CACHE[(key, exact)] = out
     return out
 
@@ -246,6 +249,12 @@ def vmapped(g):
     return jax.jit(jax.vmap(g, in_axes=(0, 0, None)))
 
 
+@functools.lru_cache(maxsize=64)
+def _vmapped_phase(g):
+    """g(t, y, p, phi) over arrays of samples, p varying too (a ramp)."""
+    return jax.jit(jax.vmap(g, in_axes=(0, 0, 0, 0)))
+
+
 #: Above this many samples a period (a stiff model's time step), :func:`_peak` searches from
 #: the best sample instead of an oversampled grid of every sampled harmonic.
 PEAK_SAMPLES = 4096
@@ -351,6 +360,59 @@ def steady_state(system: System | ODE, value: float | None = None, y0=None, *,
                        periods=periods, mismatch=mismatch, message=msg, y_end=Y[-1].copy())
 
 
+@dataclasses.dataclass
+class Spectrum:
+    """Amplitude per harmonic of the signals of one steady state (:func:`spectrum`,
+    :func:`anm.gears.forces.train_spectrum`).
+
+    value: the parameter; harmonics: 1..H (of the fundamental omega / period); amplitude:
+    name -> sqrt(c_k^2 + s_k^2) for each harmonic; mean: name -> the mean c_0 (apart: a static
+    load or deflection would dwarf the rest); units: name -> unit ("" where dimensionless);
+    label: what the value is, for legends (e.g. "3000 rpm")."""
+
+    value: float
+    harmonics: np.ndarray
+    amplitude: dict
+    mean: dict
+    units: dict
+    label: str = ""
+
+
+def spectrum_of(samples: Mapping[str, np.ndarray], value: float, harmonics: int,
+                units: Mapping[str, str] | None = None, label: str = "") -> Spectrum:
+    """The :class:`Spectrum` of one period of samples (name -> m equally spaced samples of one
+    period), harmonics 1..`harmonics` (at most those the samples resolve)."""
+    amp, mean = {}, {}
+    H = None
+    for name, x in samples.items():
+        x = np.asarray(x, dtype=float)
+        c = fourier_coefficients(x, harmonics)
+        H = (len(c) - 1) // 2
+        mean[name] = float(c[0])
+        amp[name] = np.hypot(c[1::2], c[2::2])
+    return Spectrum(value=float(value), harmonics=np.arange(1, (H or 0) + 1), amplitude=amp,
+                    mean=mean, units=dict(units or {}), label=label)
+
+
+def spectrum(state: SteadyState, names: Sequence[str] | None = None,
+             harmonics: int | None = None, label: str = "") -> Spectrum:
+    """The :class:`Spectrum` of unknowns `names` (default all) of a steady state, from its
+    Fourier coefficients (H harmonics, or `harmonics` of them)."""
+    names = list(names or state.coefficients)
+    amp, mean = {}, {}
+    for n in names:
+        if n not in state.coefficients:
+            raise InputError(f"{n!r} is not an unknown of the steady state "
+                             f"({', '.join(state.coefficients)})")
+        c = np.asarray(state.coefficients[n])
+        H = (len(c) - 1) // 2 if harmonics is None else min(harmonics, (len(c) - 1) // 2)
+        mean[n] = float(c[0])
+        amp[n] = np.hypot(c[1:2 * H + 1:2], c[2:2 * H + 1:2])
+    H = len(next(iter(amp.values()))) if amp else 0
+    return Spectrum(value=state.value, harmonics=np.arange(1, H + 1), amplitude=amp, mean=mean,
+                    units={n: "" for n in names}, label=label)
+
+
 def sweep(system: System | ODE, values: Sequence[float], y0=None, progress: bool = False,
           **kw) -> list[SteadyState]:
     """Quasi-static sweep: a steady state at each value in order, each starting from the last
@@ -407,9 +469,12 @@ def _rk4_ramp(f_phase, y0, t0, dt, n_out: int, every: int, p, k: int, a, b, dura
 class Ramp:
     """A run-up or run-down with the parameter varying in time, and its order tracking.
 
-    t, Y: decimated signal; param: the parameter at each sample; phase: the reference phase
-    (integral of omega); orders: k -> amplitude of order k of each state (dict name -> array),
-    evaluated on `order_param` (the parameter at the centre of each tracking window).
+    t, Y: decimated signal, one column per name of `names`: the state, then the algebraic
+    unknowns the ODE eliminates (where it gives them as functions of the phase, as the natural
+    equations of a system file do; e.g. a geartrain's transmission errors); param: the parameter
+    at each sample; phase: the reference phase (integral of omega); orders: k -> amplitude of
+    order k of each name (dict name -> array), evaluated on `order_param` (the parameter at the
+    centre of each tracking window of `window_periods` periods).
     """
 
     parameter: str
@@ -420,6 +485,13 @@ class Ramp:
     phase: np.ndarray
     order_param: np.ndarray
     orders: dict
+    window_periods: int = 8
+
+    def signal(self, name: str) -> np.ndarray:
+        """The samples of `name` (a column of Y)."""
+        if name not in self.names:
+            raise KeyError(f"{name!r} is not a signal of this ramp ({', '.join(self.names)})")
+        return self.Y[:, self.names.index(name)]
 
 
 def ramp(system: System | ODE, start: float, end: float, duration: float, *, parameter=None,
@@ -428,8 +500,9 @@ def ramp(system: System | ODE, start: float, end: float, duration: float, *, par
          exact: bool = False, progress: bool = False, chunks: int = 50) -> Ramp:
     """Integrate while the continuation parameter (or `parameter`) goes linearly from `start`
     to `end` in `duration` (the thesis' run-ups, e.g. 1000 -> 3000 rpm in 60 s), and track the
-    orders of the reference frequency omega: the amplitude of harmonic k of each state, by
-    demodulation ``2 |mean(x exp(-i k phi))|`` over windows of `window_periods` periods."""
+    orders of the reference frequency omega: the amplitude of harmonic k of each signal (the
+    state and the eliminated unknowns: :class:`Ramp`), by Hann-weighted demodulation
+    ``2 |sum w x exp(-i k phi)| / sum w`` over windows of `window_periods` periods."""
     o, system = _as_ode(system, exact)
     parameter = parameter or (system.continuation.parameter if system.continuation else "omega")
     if parameter not in o.params:
@@ -464,48 +537,245 @@ def ramp(system: System | ODE, start: float, end: float, duration: float, *, par
     Y, phase = np.concatenate(Ys), np.concatenate(phases)
     t = dt * steps_per_sample * np.arange(1, n_out + 1)
     param = start + (end - start) * np.clip(t / duration, 0, 1)
+    names = o.names
+    if o.eliminated_phase:          # the eliminated unknowns, at each sample's parameters
+        P = np.tile(np.asarray(p), (len(t), 1))
+        P[:, o.params.index(parameter)] = param
+        cols = [np.asarray(_vmapped_phase(g)(jnp.asarray(t), jnp.asarray(Y), jnp.asarray(P),
+                                             jnp.asarray(phase)))[:, 0]
+                for g in o.eliminated_phase.values()]
+        Y = np.column_stack([Y, *cols])
+        names = (*names, *o.eliminated_phase)
     # order tracking on windows of whole reference periods
+    op, amp = _order_windows(phase, param, Y, np.asarray(orders, dtype=float), window_periods)
+    tracked = {k: {n: amp[:, j, i] for i, n in enumerate(names)} for j, k in enumerate(orders)}
+    return Ramp(parameter=parameter, names=names, t=t, Y=Y, param=param, phase=phase,
+                order_param=op, orders=tracked, window_periods=window_periods)
+
+
+def _order_windows(phase, param, X, orders, N: int):
+    """Amplitudes of `orders` of the columns of X (samples, signals) on windows of N whole
+    reference periods, half overlapping: the Hann-weighted Fourier sum over each window's
+    samples at each order, amplitude-corrected (``2 |sum w x exp(-i k phi)| / sum w``, the
+    mean for order 0).  Returns (the mean parameter of each window, amplitudes (windows,
+    orders, signals)).
+
+    The Hann window, not a plain mean: a window's first and last samples do not fall on its
+    edges in phase, and the plain mean then leaks 1/(samples a window) of the strong orders
+    into the weak ones (on the Duffing run-up, order 3 came out 2-200 times the harmonic
+    balance value; Hann: within 5 % once past the start transient, tests/test_sweeps.py)."""
     cycles = phase / (2 * np.pi)
-    edges = np.arange(np.floor(cycles[0]), np.floor(cycles[-1]) - window_periods + 1,
-                      window_periods / 2)
-    op, tracked = [], {k: {n: [] for n in o.names} for k in orders}
+    edges = np.arange(np.floor(cycles[0]), np.floor(cycles[-1]) - N + 1, N / 2)
+    X = X.reshape(len(phase), -1)
+    op, rows = [], []
     for e in edges:
-        sel = (cycles >= e) & (cycles < e + window_periods)
+        sel = (cycles >= e) & (cycles < e + N)
         if sel.sum() < 4:
             continue
+        ph = phase[sel]
+        w = 0.5 * (1 - np.cos((ph - 2 * np.pi * e) / N))
+        z = np.exp(-1j * np.outer(orders, ph)) @ (w[:, None] * X[sel]) / np.sum(w)
+        a = 2 * np.abs(z)
+        a[orders == 0] /= 2
         op.append(param[sel].mean())
-        for k in orders:
-            z = np.exp(-1j * k * phase[sel])
-            for i, n in enumerate(o.names):
-                m = np.mean(Y[sel, i] * z)
-                tracked[k][n].append(abs(m) if k == 0 else 2 * abs(m))
-    return Ramp(parameter=parameter, names=o.names, t=t, Y=Y, param=param, phase=phase,
-                order_param=np.array(op),
-                orders={k: {n: np.array(v) for n, v in d.items()} for k, d in tracked.items()})
+        rows.append(a)
+    if not rows:
+        return np.zeros(0), np.zeros((0, len(orders), X.shape[1]))
+    return np.array(op), np.array(rows)
 
 
-def compare(branch, states: Sequence[SteadyState], var: str | None = None) -> dict:
-    """Sweep points against a branch: per point, the relative distance of the RMS of `var` to
-    that of the nearest *stable* branch point at the same parameter value (the RMS of a sampled
-    period is spectrally accurate, unlike a sampled peak); the jumps of the sweep (changes of
-    the peak between neighbours ten times the typical one) and the branch folds."""
+@dataclasses.dataclass
+class OrderSpectra:
+    """Order spectra along a ramp (:func:`order_spectra`): ``amplitude[i, m]`` is the
+    amplitude of order ``orders[m]`` (multiples of the reference frequency, in steps of
+    1 / window_periods) in window i, centred at the parameter ``param[i]``."""
+
+    name: str
+    param: np.ndarray
+    orders: np.ndarray
+    amplitude: np.ndarray
+    window_periods: int
+
+
+def order_spectra(r: Ramp, name: str, max_order: float = 4.0,
+                  window_periods: int | None = None) -> OrderSpectra:
+    """The order spectra of signal `name` of ramp `r` (the data of an order map and a
+    waterfall): on windows of `window_periods` whole reference periods (default: the ramp's
+    tracking windows), half overlapping, the Hann-windowed Fourier transform over the phase at
+    orders 0, 1/N, 2/N, ... `max_order` (N = window_periods), amplitude-corrected.
+
+    A stationary order k in a window is exact at its bin (its neighbours 1/N away show half of
+    it, the Hann window's main lobe), so at whole orders these are the tracked orders of
+    :func:`ramp` while the speed changes slowly; content at other orders (a resonance passing,
+    a subharmonic) appears between them."""
+    N = int(window_periods or r.window_periods)
+    if N < 1:
+        raise InputError(f"window_periods {N}: give at least 1")
+    if not max_order > 0:
+        raise InputError(f"max_order {max_order}: give a positive order")
+    orders = np.arange(0, int(np.floor(max_order * N)) + 1) / N
+    params, amp = _order_windows(r.phase, r.param, r.signal(name), orders, N)
+    if not len(params):
+        raise InputError(f"the ramp is shorter than one window of {N} reference periods: "
+                         "ramp longer or take shorter windows")
+    return OrderSpectra(name=name, param=params, orders=orders, amplitude=amp[:, :, 0],
+                        window_periods=N)
+
+
+#: A jump of a sweep (:func:`jumps`) is a change between two neighbouring points that
+#:
+#: * is at least JUMP_RATIO times each neighbouring change (not the steep end of a smooth
+#:   trend: a fold's approach grows towards the jump) and JUMP_TYPICAL times the sweep's median
+#:   change (not the ripple of small resonances), and that persists: the JUMP_PERSISTS points
+#:   after it stay away from the level before it, those before it away from the level after
+#:   it, by half the change (not a resonance peak narrower than the sweep step, which rises
+#:   and falls within a few points); or
+#: * where the opposite sweep is known and differs at the point before the change by more
+#:   than half of it (hysteresis: two states coexist there), is at least HYSTERESIS_RATIO
+#:   and HYSTERESIS_TYPICAL times those changes.
+#:
+#: The evidence (docs/timeint.md): on the 41-point run-up and run-down of the Table 1 pair
+#: (exact model) the four jumps score 2.1-8.7 and 5.2-20 and all show hysteresis, the
+#: superharmonic resonances below omega = 0.4 at most 2.4 with 4.1 and none; a linear
+#: resonance (zeta 0.005-0.05) sampled at steps of 0.01-0.05 gave a false jump at 25-45 % of
+#: the grid offsets without the persistence test, none with it.
+JUMP_RATIO, JUMP_TYPICAL, JUMP_PERSISTS = 2.0, 5.0, 2
+HYSTERESIS_RATIO, HYSTERESIS_TYPICAL = 1.5, 3.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Jump:
+    """A jump of a quasi-static sweep, between two neighbouring sweep points.
+
+    direction: "up" (run-up: the parameter increases) or "down"; before, after: the parameter
+    at the last point before the jump and at the first after it (the jump happens between);
+    amplitude_before, amplitude_after: the swept amplitude there; ratio: the change over the
+    larger neighbouring change; typical: the change over the sweep's median change;
+    hysteresis: whether the opposite sweep's amplitude differs at `before` by more than half
+    the jump (two coexisting states: None where no opposite sweep was given or it has no point
+    there)."""
+
+    direction: str
+    before: float
+    after: float
+    amplitude_before: float
+    amplitude_after: float
+    ratio: float
+    typical: float
+    hysteresis: bool | None = None
+
+    @property
+    def change(self) -> float:
+        return self.amplitude_after - self.amplitude_before
+
+    def describe(self, unit: str = "", scale: float = 1.0) -> str:
+        """One line: "run-up: jump up between 0.833 and 0.859, 2.14 -> 2.88 um"; `scale`
+        and `unit`: the amplitude's unit."""
+        u = f" {unit}" if unit else ""
+        run = "run-up" if self.direction == "up" else "run-down"
+        way = "up" if self.change > 0 else "down"
+        seen = {True: ", hysteresis (the other sweep differs before it)",
+                False: ", no hysteresis at this step", None: ""}[self.hysteresis]
+        a, b = self.amplitude_before * scale, self.amplitude_after * scale
+        # enough digits to show the change on a large mean (an absolute angle)
+        digits = 6 if a == b else max(6, int(np.ceil(np.log10(max(abs(a), abs(b))
+                                                              / abs(b - a)))) + 3)
+        return (f"{run}: jump {way} between {self.before:.6g} and {self.after:.6g}, "
+                f"{a:.{digits}g} -> {b:.{digits}g}{u}{seen}")
+
+
+def jumps(values, amplitude, other=None) -> list[Jump]:
+    """The jumps of one sweep: `values` (the parameter, in sweep order) and `amplitude` (the
+    swept amplitude at each, e.g. the peak of an unknown); `other`: (values, amplitude) of the
+    opposite sweep over the same grid, for the hysteresis test.  A change between neighbours
+    is a jump when it is much larger than the local trend and than the typical change, and
+    persists (JUMP_RATIO, JUMP_TYPICAL, JUMP_PERSISTS), or, where the opposite sweep shows two
+    coexisting states before it, when it is larger (HYSTERESIS_RATIO, HYSTERESIS_TYPICAL).
+    With one sweep only, a jump followed within JUMP_PERSISTS points by a fall of the branch
+    it lands on back to the level before it reads as a resonance peak and is not reported:
+    run both sweeps."""
+    v = np.asarray(values, dtype=float)
+    a = np.asarray(amplitude, dtype=float)
+    if v.shape != a.shape or v.ndim != 1:
+        raise ValueError("values and amplitude: one value each per sweep point")
+    if len(v) < 3:
+        return []
+    direction = "up" if v[-1] > v[0] else "down"
+    d = np.diff(a)
+    size = np.abs(d)
+    median = float(np.median(size))
+    floor = 1e-9 * max(float(np.max(np.abs(a))), 1e-300)   # below: the steady state's noise
+    ov = oa = None
+    if other is not None:
+        ov, oa = (np.asarray(x, dtype=float) for x in other)
+    span = float(np.ptp(v)) or 1.0
+    out = []
+    for j in np.flatnonzero(size > floor):
+        nb = [size[k] for k in (j - 1, j + 1) if 0 <= k < len(d)]
+        ratio = size[j] / max(max(nb), floor)
+        typical = size[j] / max(median, floor)
+        hyst = None
+        if ov is not None and ov.size:
+            k = int(np.argmin(np.abs(ov - v[j])))
+            if abs(ov[k] - v[j]) <= 1e-9 * span:
+                hyst = bool(abs(oa[k] - a[j]) > 0.5 * size[j])
+        persists = all(abs(a[i] - a[j]) >= 0.5 * size[j]
+                       for i in range(j + 2, min(j + 2 + JUMP_PERSISTS, len(a)))) and \
+            all(abs(a[i] - a[j + 1]) >= 0.5 * size[j]
+                for i in range(max(j - JUMP_PERSISTS, 0), j))
+        if (ratio >= JUMP_RATIO and typical >= JUMP_TYPICAL and persists) or (
+                hyst and ratio >= HYSTERESIS_RATIO and typical >= HYSTERESIS_TYPICAL):
+            out.append(Jump(direction=direction, before=float(v[j]), after=float(v[j + 1]),
+                            amplitude_before=float(a[j]), amplitude_after=float(a[j + 1]),
+                            ratio=float(ratio), typical=float(typical), hysteresis=hyst))
+    return out
+
+
+def swept_amplitude(states: Sequence[SteadyState], var: str, measure: str = "peak") -> np.ndarray:
+    """The amplitude of `var` along a sweep: its peak max |var(t)| (``"peak"``), its RMS
+    (``"rms"``, mean included) or the RMS of its alternating part (``"ac"``, the mean removed,
+    from the harmonics)."""
+    if measure == "peak":
+        return np.array([s.peak[var] for s in states])
+    if measure == "rms":
+        return np.array([s.rms[var] for s in states])
+    if measure == "ac":
+        return np.array([ac_rms(s.coefficients[var]) for s in states])
+    raise ValueError(f"measure {measure!r}: peak, rms or ac")
+
+
+def ac_rms(coefficients) -> np.ndarray:
+    """RMS of the alternating part (the mean removed) of a signal of Fourier coefficients
+    [c0, c1, s1, ...] (..., 2H+1)."""
+    c = np.asarray(coefficients, dtype=float)
+    return np.sqrt(0.5 * np.sum(c[..., 1:] ** 2, axis=-1))
+
+
+def sweep_jumps(states: Sequence[SteadyState], var: str, other: Sequence[SteadyState] = None,
+                measure: str = "peak") -> list[Jump]:
+    """:func:`jumps` of a sweep's states (`other`: the opposite sweep's)."""
+    v = [s.value for s in states]
+    o = None if not other else ([s.value for s in other], swept_amplitude(other, var, measure))
+    return jumps(v, swept_amplitude(states, var, measure), other=o)
+
+
+def compare(branch, states: Sequence[SteadyState], var: str | None = None, other=None,
+            measure: str = "peak") -> dict:
+    """Sweep points against a branch: per point, the relative distance of the alternating RMS
+    (the mean removed: a large static mean would hide any difference) of `var` to that of the
+    nearest *stable* branch point at the same parameter value (the RMS of a sampled period is
+    spectrally accurate, unlike a sampled peak); the sweep's jumps (:func:`sweep_jumps` of
+    `measure`, `other` the opposite sweep) and the branch folds."""
     from .floquet import floquet
 
     var = var or branch.variables[0]
     rows = []
     for s in states:
         pts = [U for U in branch.at(s.value) if floquet(branch, U).stable]
-        rms = branch.rms(var, U=np.array(pts)) if pts else np.array([])
-        a = s.rms[var]
-        d = float(np.min(np.abs(rms - a)) / max(a, 1e-300)) if rms.size else np.nan
-        rows.append({"value": s.value, "peak": s.peak[var], "rms": a, "distance": d,
-                     "periodic": s.periodic})
-    peaks = np.array([r["peak"] for r in rows])
-    jumps = []
-    if len(peaks) > 2:
-        d = np.abs(np.diff(peaks))
-        typical = np.median(d)
-        for j in np.flatnonzero(d > 10 * max(typical, 1e-300)):
-            jumps.append({"from": states[j].value, "to": states[j + 1].value,
-                          "peak_before": peaks[j], "peak_after": peaks[j + 1]})
-    return {"points": rows, "jumps": jumps, "folds": [f["param"] for f in branch.folds()]}
+        ac = ac_rms(branch.coefficients(var, U=np.array(pts))) if pts else np.array([])
+        a = float(ac_rms(s.coefficients[var]))
+        d = float(np.min(np.abs(ac - a)) / max(a, 1e-300)) if ac.size else np.nan
+        rows.append({"value": s.value, "peak": s.peak[var], "rms": s.rms[var], "ac_rms": a,
+                     "distance": d, "periodic": s.periodic})
+    return {"points": rows, "jumps": sweep_jumps(states, var, other, measure),
+            "folds": [f["param"] for f in branch.folds()]}

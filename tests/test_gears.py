@@ -313,8 +313,8 @@ def test_sweeps_jump_at_the_anm_folds(table1):
     ju = ti.compare(b, up, "d_g1_g2")["jumps"]
     jd = ti.compare(b, down, "d_g1_g2")["jumps"]
     assert len(ju) == 1 and len(jd) == 1
-    assert m.rpm(ju[0]["from"]) <= hi <= m.rpm(ju[0]["to"]) + 1e-6
-    assert m.rpm(jd[0]["to"]) <= lo <= m.rpm(jd[0]["from"]) + 1e-6
+    assert m.rpm(ju[0].before) <= hi <= m.rpm(ju[0].after) + 1e-6
+    assert m.rpm(jd[0].after) <= lo <= m.rpm(jd[0].before) + 1e-6
 
 
 def test_lateral_model_matches_rk4():

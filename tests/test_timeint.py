@@ -79,8 +79,9 @@ def test_sweeps_jump_at_the_folds(duffing):
     cu, cd = ti.compare(b, up), ti.compare(b, down)
     assert len(cu["jumps"]) == 1 and len(cd["jumps"]) == 1
     ju, jd = cu["jumps"][0], cd["jumps"][0]
-    assert ju["peak_after"] < ju["peak_before"] and ju["from"] <= upper <= ju["to"]
-    assert jd["peak_after"] > jd["peak_before"] and jd["to"] <= lower <= jd["from"]
+    assert ju.amplitude_after < ju.amplitude_before and ju.before <= upper <= ju.after
+    assert jd.amplitude_after > jd.amplitude_before and jd.after <= lower <= jd.before
+    assert (ju.direction, jd.direction) == ("up", "down")
     # away from the folds every sweep point lies on the branch
     for r in cu["points"] + cd["points"]:
         if abs(r["value"] - upper) > step and abs(r["value"] - lower) > step:

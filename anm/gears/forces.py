@@ -65,3 +65,90 @@ def gear_forces(gm, branch, U, gear: str, n: int = 1024) -> GearForces:
     u, ud = q[rows], qd[rows]
     bearing = gr.bearing_stiffness * u + (gr.bearing_damping + tr.alpha * gr.mass) * ud
     return GearForces(t=t, mesh=per_mesh, meshing=sum(per_mesh.values()), bearing=bearing)
+
+
+def train_signals(gm, signals: dict, t, params: dict, exact: bool = False) -> tuple[dict, dict]:
+    """The quantities of a spectrum over one period of a solution, in physical units: returns
+    (samples, units), name -> array and name -> unit:
+
+    * ``d_<mesh>`` the transmission error [um] (planar: ``b_<mesh>`` on the back line too);
+    * ``F_<mesh>`` the mesh force [N] on its drive line of action: contact (stiffness k(t)
+      times the deflection past the backlash, smoothed as harmonic balance solves it or, with
+      `exact`, the exact twin ``anm simulate --exact`` integrates; Rayleigh beta damping in
+      contact) and the mesh damper; planar: ``Fback_<mesh>`` on the back line.  In a torsional
+      model the bearings are rigid and carry these forces;
+    * ``Fb_<gear>`` (lateral, along the line of action) or ``Fbx_<gear>``, ``Fby_<gear>``
+      (planar) the bearing force [N], k_b u + (c_b + alpha m) u'.
+
+    `signals`: the reduced coordinates and their velocities ``v_<coordinate>`` (model units,
+    as the generated system names them) over one period, `t` its model time, `params` the
+    parameters (omega, eta)."""
+    from .exact import mesh_stiffness, smooth_parts
+
+    ph = gm.physical(signals)
+    q, qd = ph["q"], ph["qd"]
+    tr = gm.train
+    phase = params["omega"] * np.asarray(t)
+    eta = params.get("eta", tr.smoothing)
+    out, units = {}, {}
+    for mesh in tr.meshes:
+        out["d_" + mesh.name] = ph["d_" + mesh.name] * 1e6
+        units["d_" + mesh.name] = "um"
+        if gm.level == "planar":
+            out["b_" + mesh.name] = ph["b_" + mesh.name] * 1e6
+            units["b_" + mesh.name] = "um"
+    for mesh in tr.meshes:
+        k = mesh_stiffness(gm, mesh, phase)
+        h = mesh.backlash / 2
+        flanks = ("drive", "back") if gm.level == "planar" else ("drive",)
+        for flank, g in zip(flanks, gm.G[mesh.name]):
+            delta, rate = g @ q, g @ qd
+            if exact:
+                if gm.level == "planar":
+                    on = delta > h if flank == "drive" else delta < -h
+                    f = np.where(on, k * (delta - (h if flank == "drive" else -h))
+                                 + tr.beta * k * rate, 0.0)
+                else:
+                    f = (np.where(delta > h, k * (delta - h) + tr.beta * k * rate, 0.0)
+                         + np.where(delta < -h, k * (delta + h) + tr.beta * k * rate, 0.0))
+            else:
+                _, gfun, H = smooth_parts(gm, mesh, delta, eta, flank)
+                f = k * gfun + tr.beta * k * H * rate
+            if flank == "drive":
+                f = f + mesh.damping * rate
+            key = ("F_" if flank == "drive" else "Fback_") + mesh.name
+            out[key], units[key] = f, "N"
+    ix = {c: i for i, c in enumerate(gm.coords)}
+    for g, gear in tr.gears.items():
+        comps = {"lateral": [("Fb_", f"u_{g}")],
+                 "planar": [("Fbx_", f"x_{g}"), ("Fby_", f"y_{g}")]}.get(gm.level, [])
+        for pre, c in comps:
+            u, ud = q[ix[c]], qd[ix[c]]
+            f = gear.bearing_stiffness * u + (gear.bearing_damping + tr.alpha * gear.mass) * ud
+            out[pre + g], units[pre + g] = f, "N"
+    return out, units
+
+
+def train_spectrum(gm, source, U=None, harmonics: int | None = None, exact: bool = False,
+                   n: int = 1024, label: str = ""):
+    """The :class:`anm.timeint.Spectrum` of :func:`train_signals` (transmission errors [um],
+    mesh and bearing forces [N]) of a steady state: an RK4 ``SteadyState`` of the train's
+    system (`source`; `exact` as it was integrated), or point `U` of a harmonic-balance branch
+    (`source` the branch, smoothed contact, `n` samples of its period).  `harmonics`: of the
+    fundamental (default: the system's)."""
+    from ..timeint import spectrum_of
+
+    H = harmonics or gm.equations.harmonics
+    if U is None:
+        st = source
+        signals = {name: st.Y[:, i] for i, name in enumerate(st.names)}
+        params = dict(gm.equations.parameters)
+        cont = gm.equations.continuation
+        params[cont.parameter if cont is not None else "omega"] = st.value
+        samples, units = train_signals(gm, signals, st.t, params, exact=exact)
+        value = st.value
+    else:
+        signals, t, params = gm.sample(source, U, n)
+        samples, units = train_signals(gm, signals, t, params, exact=False)
+        value = float(U[-1])
+    return spectrum_of(samples, value, H, units=units, label=label)
