@@ -12,8 +12,12 @@ taken from their explicit ``definitions``); smoothed non-smooth forms stay smoot
   has converged, then return one period, its Fourier coefficients in the HBM layout, RMS and
   peak values; ``periodic=False`` with the signal anyway when no periodic state is reached.
 * :func:`sweep` -- quasi-static run-up / run-down: the parameter is stepped and the state carried.
-* :func:`compare` -- sweep points against a continued branch: distance to the branch and jumps
-  against its folds.
+* :func:`ramp` -- the parameter ramped in time, with order tracking; :func:`order_spectra` --
+  the order spectra along it (order maps, waterfalls).
+* :func:`jumps` / :func:`sweep_jumps` -- the jumps of a sweep, as :class:`Jump` records;
+  :func:`compare` -- sweep points against a continued branch: distance to the branch, jumps and
+  its folds.
+* :func:`spectrum` -- amplitude per harmonic of a steady state (:class:`Spectrum`).
 """
 
 from __future__ import annotations
@@ -634,11 +638,11 @@ def order_spectra(r: Ramp, name: str, max_order: float = 4.0,
 #:   than half of it (hysteresis: two states coexist there), is at least HYSTERESIS_RATIO
 #:   and HYSTERESIS_TYPICAL times those changes.
 #:
-#: The evidence (docs/timeint.md): on the 41-point run-up and run-down of the Table 1 pair
-#: (exact model) the four jumps score 2.1-8.7 and 5.2-20 and all show hysteresis, the
-#: superharmonic resonances below omega = 0.4 at most 2.4 with 4.1 and none; a linear
-#: resonance (zeta 0.005-0.05) sampled at steps of 0.01-0.05 gave a false jump at 25-45 % of
-#: the grid offsets without the persistence test, none with it.
+#: The evidence (docs/timeint.md, "Jumps of a sweep"): on the 41-point run-up and run-down of
+#: the Table 1 pair (exact model) the four jumps score 2.1-8.7 and 5.2-20 and all show
+#: hysteresis, the superharmonic resonances below omega = 0.37 at most 2.4 and 4.1 and none; a
+#: linear resonance (zeta 0.005-0.02) sampled at steps of 0.01-0.05 gave a false jump at
+#: 22-43 % of the grid offsets without the persistence test, none with it.
 JUMP_RATIO, JUMP_TYPICAL, JUMP_PERSISTS = 2.0, 5.0, 2
 HYSTERESIS_RATIO, HYSTERESIS_TYPICAL = 1.5, 3.0
 

@@ -154,7 +154,7 @@ def test_table1_jumps_are_those_a_person_sees(table1):
     m, b = table1
     grid = np.linspace(m.system.continuation.start, m.system.continuation.end, 41)[7:34]
     system = m.system
-    kw = dict(steps_per_period=128, exact=True)
+    kw = dict(steps_per_period=128, exact=True, tol=1e-7)      # 5 s of RK4
     up, down = ti.sweep(system, grid, **kw), ti.sweep(system, grid[::-1], **kw)
     folds = sorted(f["param"] for f in b.folds())         # 0.4227 0.4436 0.6511 0.6950 ...
     for var in ("d_g1_g2", "th_g1"):
