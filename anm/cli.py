@@ -260,8 +260,7 @@ def _simulate(args) -> int:
                              f"; {s.message}")
             if k != "steady":
                 other = done.get("sweep-down" if k == "sweep-up" else "sweep-up")
-                found[k] = _sweep_lines(lines, states, other, var, gm, system,
-                                        branch if args.branch else None)
+                found[k] = _sweep_lines(lines, states, other, var, gm, system, branch)
     if args.spectrum:
         spectra = _spectrum_lines(lines, done["steady"], gm, system, args)
     lines.append(f"  wall time {time.perf_counter() - t0:.2f} s")
@@ -365,9 +364,8 @@ def _sweep_lines(lines, states, other, var, gm, system, branch):
     scale, unit = train_units(gm, var) if gm is not None else (1.0, "")
     parameter = system.continuation.parameter if system.continuation else "omega"
     for j in found:
-        lines.append(f"  {j.describe(unit=unit, scale=scale)}"
-                     + (f" ({float(gm.rpm(j.before)):.6g} -> {float(gm.rpm(j.after)):.6g} rpm)"
-                        if gm is not None else ""))
+        lines.append("  " + j.describe(f"max |{var}(t)|", unit, scale,
+                                       x=None if gm is None else gm.rpm, xunit="rpm"))
     if not found:
         lines.append(f"  no jump of max |{var}(t)| (no change between neighbouring points "
                      f"stands out of the trend: anm.timeint.jumps)")
@@ -459,12 +457,12 @@ def _spectrum_lines(lines, states, gm, system, args) -> list:
         mean = ["mean"] + (["0", "0"] if gm is not None else []) + \
             [f"{sp.mean[n]:.5g}" for n in names]
         lines.append("   " + "".join(c.rjust(w) for c, w in zip(mean, width)))
-        big = max((np.max(a) for a in sp.amplitude.values() if a.size), default=0.0)
+        top = {n: float(np.max(sp.amplitude[n])) if sp.amplitude[n].size else 0.0
+               for n in names}
         for i, k in enumerate(sp.harmonics):
             amps = [sp.amplitude[n][i] for n in names]
-            # the harmonics that matter: any signal at 1e-3 of its own largest
-            if not any(a >= 1e-3 * max(np.max(sp.amplitude[n]), 1e-300)
-                       for a, n in zip(amps, names)) or big == 0:
+            # the harmonics that matter: those of any signal at 1e-3 of its own largest
+            if not any(top[n] > 0 and a >= 1e-3 * top[n] for a, n in zip(amps, names)):
                 continue
             row = [str(int(k))]
             if gm is not None:

@@ -178,7 +178,9 @@ def simulation_plot(sim: dict, var: str | None = None, path=None, ax=None):
         overlay_simulation(ax, sim, var)
         ax.set_ylabel(f"max |{var}(t)|")
     ax.set_xlabel(str(sim["parameter"]))
-    ax.set_title(f"{sim.get('system_name', '')}: {sim['kind']} (RK4)")
+    what = "tracked orders of the ramp" if sim["kind"] == "ramp" else \
+        SWEEP_TITLES.get(sim["kind"], sim["kind"])
+    ax.set_title(f"{sim.get('system_name', '')}: {what} (RK4)")
     return _finish(ax, path, own)
 
 

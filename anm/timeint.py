@@ -672,20 +672,24 @@ class Jump:
     def change(self) -> float:
         return self.amplitude_after - self.amplitude_before
 
-    def describe(self, unit: str = "", scale: float = 1.0) -> str:
-        """One line: "run-up: jump up between 0.833 and 0.859, 2.14 -> 2.88 um"; `scale`
-        and `unit`: the amplitude's unit."""
-        u = f" {unit}" if unit else ""
-        run = "run-up" if self.direction == "up" else "run-down"
-        way = "up" if self.change > 0 else "down"
-        seen = {True: ", hysteresis (the other sweep differs before it)",
-                False: ", no hysteresis at this step", None: ""}[self.hysteresis]
+    def describe(self, what: str = "", unit: str = "", scale: float = 1.0, x=None,
+                 xunit: str = "") -> str:
+        """One line: "run-up: jump up between 0.833 and 0.859, max |x(t)| 2.14 -> 2.88 um,
+        hysteresis ..."; `what` names the amplitude, `scale` and `unit` give its unit, `x`
+        maps the parameter to another unit `xunit` shown beside it (e.g. GearModel.rpm)."""
         a, b = self.amplitude_before * scale, self.amplitude_after * scale
         # enough digits to show the change on a large mean (an absolute angle)
         digits = 6 if a == b else max(6, int(np.ceil(np.log10(max(abs(a), abs(b))
                                                               / abs(b - a)))) + 3)
-        return (f"{run}: jump {way} between {self.before:.6g} and {self.after:.6g}, "
-                f"{a:.{digits}g} -> {b:.{digits}g}{u}{seen}")
+        run = "run-up" if self.direction == "up" else "run-down"
+        way = "up" if self.change > 0 else "down"
+        where = f"between {self.before:.6g} and {self.after:.6g}"
+        if x is not None:
+            where += f" ({float(x(self.before)):.6g} and {float(x(self.after)):.6g} {xunit})"
+        seen = {True: ", hysteresis (the other sweep differs before it)",
+                False: ", no hysteresis at this step", None: ""}[self.hysteresis]
+        return (f"{run}: jump {way} {where}, {what + ' ' if what else ''}{a:.{digits}g} -> "
+                f"{b:.{digits}g}{' ' + unit if unit else ''}{seen}")
 
 
 def jumps(values, amplitude, other=None) -> list[Jump]:

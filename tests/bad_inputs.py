@@ -742,6 +742,13 @@ def cli():
     yield c("simulate-orders=0", "--ramp", "0.5", "1", "10", "--orders", "0", base=sim,
             fails=())                                  # order 0: the mean, tracked
     yield c("simulate-var=nosuch", "--at", "1", "--var", "nosuch", base=sim, names="nosuch")
+    yield c("simulate-spectrum-without-at", "--sweep", "up", "--spectrum", base=sim,
+            names="--spectrum")
+    yield c("simulate-max-order-without-ramp", "--at", "1", "--max-order", "3", base=sim,
+            names="--max-order")
+    for o in ("0", "nan", "1e9"):
+        yield c(f"simulate-max-order={o}", "--ramp", "0.5", "1", "10", "--max-order", o,
+                base=sim, names="--max-order")
     yield c("simulate-output=directory", "--at", "1", base=sim[:-3] + ("{out}",) + sim[-2:],
             names="directory")
     yield c("recast-output=directory", base=("recast", "{file}", "-o", "{out}"),

@@ -37,7 +37,8 @@ def test_a_level_change_is_a_jump_with_its_place_and_amplitudes():
     assert j.hysteresis is None and j.change == pytest.approx(-0.8 + 0.2 * 0.05)
     (d,) = ti.jumps(w[::-1], a[::-1])
     assert (d.direction, d.before, d.after) == ("down", w[13], w[12])
-    assert "run-down: jump up between 0.65 and 0.6" in d.describe()
+    assert d.describe("max |x(t)|", "um", 10.0) == \
+        "run-down: jump up between 0.65 and 0.6, max |x(t)| 3.3 -> 11.2 um"
 
 
 def test_hysteresis_lets_a_smaller_jump_count():
