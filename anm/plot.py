@@ -372,18 +372,20 @@ def order_map(spectra, x=None, xlabel: str | None = None, yscale: float = 1.0, u
               path=None, ax=None, title: str | None = None):
     """Order map of a ramp: the amplitude of every order (``spectra``, an
     :class:`anm.timeint.OrderSpectra`) against the speed (`x` of its parameter) as a colour map
-    on a log scale from `floor` times the largest amplitude, with its labelled colour bar.
-    Whole orders show as horizontal lines, a resonance at a fixed frequency as a curve of
-    falling order.  Orders are multiples of `order_of` (times `order_scale`)."""
+    on a log scale from `floor` times the largest amplitude, with its labelled colour bar; the
+    mean (order 0) is left out.  Whole orders show as horizontal lines, a resonance at a fixed
+    frequency as a curve of falling order.  Orders are multiples of `order_of` (times
+    `order_scale`)."""
     import matplotlib.colors as mcolors
 
     own = ax is None
     ax = _axes(ax, path)
     xmap = x or (lambda v: np.asarray(v))
-    A = np.asarray(spectra.amplitude) * yscale
+    keep = spectra.orders > 0                   # the mean apart: it would set the scale
+    A = np.asarray(spectra.amplitude)[:, keep] * yscale
     top = float(np.max(A)) if A.size and np.max(A) > 0 else 1.0
     norm = mcolors.LogNorm(vmin=top * floor, vmax=top)
-    mesh = ax.pcolormesh(xmap(spectra.param), spectra.orders * order_scale,
+    mesh = ax.pcolormesh(xmap(spectra.param), spectra.orders[keep] * order_scale,
                          np.maximum(A, top * floor).T, norm=norm, cmap="viridis",
                          shading="nearest", rasterized=True)
     ax.figure.colorbar(mesh, ax=ax, label=_with_unit(f"|{spectra.name}| of the order", unit))
@@ -406,7 +408,7 @@ def waterfall(spectra, x=None, xlabel: str | None = None, yscale: float = 1.0,
               lines: int = 30, path=None, title: str | None = None):
     """Waterfall of a ramp: order spectra (``spectra``, an :class:`anm.timeint.OrderSpectra`)
     at `lines` speeds evenly along it, drawn in 3-D (order, speed, amplitude) from the back,
-    coloured by speed."""
+    coloured by speed; the mean (order 0) is left out."""
     import matplotlib
 
     if path is not None:
@@ -416,13 +418,14 @@ def waterfall(spectra, x=None, xlabel: str | None = None, yscale: float = 1.0,
     xmap = x or (lambda v: np.asarray(v))
     fig = plt.figure(figsize=(8, 5.5), dpi=120)
     ax = fig.add_subplot(projection="3d")
-    A = np.asarray(spectra.amplitude) * yscale
+    keep = spectra.orders > 0                   # the mean apart: it would set the scale
+    A = np.asarray(spectra.amplitude)[:, keep] * yscale
     idx = np.unique(np.linspace(0, len(spectra.param) - 1, min(lines, len(spectra.param)))
                     .round().astype(int))
     speeds = np.asarray(xmap(spectra.param), dtype=float)
     cmap = plt.get_cmap("viridis")
     lo, hi = speeds[idx].min(), speeds[idx].max()
-    orders = spectra.orders * order_scale
+    orders = spectra.orders[keep] * order_scale
     for i in idx[::-1]:
         c = cmap(0.0 if hi == lo else (speeds[i] - lo) / (hi - lo))
         ax.plot(orders, np.full_like(orders, speeds[i]), A[i], color=c, lw=1.0)

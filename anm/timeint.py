@@ -578,9 +578,12 @@ def _order_windows(phase, param, X, orders, N: int):
             continue
         ph = phase[sel]
         w = 0.5 * (1 - np.cos((ph - 2 * np.pi * e) / N))
-        z = np.exp(-1j * np.outer(orders, ph)) @ (w[:, None] * X[sel]) / np.sum(w)
+        mean = w @ X[sel] / np.sum(w)
+        # the other orders of the signal less its mean: a static mean (a train's deflection)
+        # would show in the orders next to 0 through the window's main lobe
+        z = np.exp(-1j * np.outer(orders, ph)) @ (w[:, None] * (X[sel] - mean)) / np.sum(w)
         a = 2 * np.abs(z)
-        a[orders == 0] /= 2
+        a[orders == 0] = np.abs(mean)
         op.append(param[sel].mean())
         rows.append(a)
     if not rows:
