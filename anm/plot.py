@@ -277,9 +277,8 @@ def sweep_plot(sims, var: str | None = None, branch=None, jumps=(), x=None,
     """The RK4 sweeps and steady states of `sims` (dicts of :func:`anm.io.load_simulation`):
     the peak max |var(t)| against the parameter, over the ANM `branch` where one is given
     (stable solid, unstable dashed, folds: :func:`branch_diagram` without its step points; its
-    stability is computed, once, where the branch lacks it), the
-    detected `jumps` (:class:`anm.timeint.Jump`) as arrows from the last point before to the
-    first after.  `x` maps the parameter to the abscissa (e.g. GearModel.rpm), `yscale` and
+    stability is computed, once, where the branch lacks it), the detected `jumps`
+    (:class:`anm.timeint.Jump`) as arrows from the last point before to the first after.  `x` maps the parameter to the abscissa (e.g. GearModel.rpm), `yscale` and
     `unit` the amplitude to its unit.  The title says what is drawn ("run-up and run-down
     (RK4) over the ANM branch")."""
     from matplotlib.lines import Line2D

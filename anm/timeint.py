@@ -506,7 +506,8 @@ def ramp(system: System | ODE, start: float, end: float, duration: float, *, par
     to `end` in `duration` (the thesis' run-ups, e.g. 1000 -> 3000 rpm in 60 s), and track the
     orders of the reference frequency omega: the amplitude of harmonic k of each signal (the
     state and the eliminated unknowns: :class:`Ramp`), by Hann-weighted demodulation
-    ``2 |sum w x exp(-i k phi)| / sum w`` over windows of `window_periods` periods."""
+    ``2 |sum w (x - m) exp(-i k phi)| / sum w`` over windows of `window_periods` periods
+    (m the window's weighted mean)."""
     o, system = _as_ode(system, exact)
     parameter = parameter or (system.continuation.parameter if system.continuation else "omega")
     if parameter not in o.params:
@@ -560,14 +561,14 @@ def ramp(system: System | ODE, start: float, end: float, duration: float, *, par
 def _order_windows(phase, param, X, orders, N: int):
     """Amplitudes of `orders` of the columns of X (samples, signals) on windows of N whole
     reference periods, half overlapping: the Hann-weighted Fourier sum over each window's
-    samples at each order, amplitude-corrected (``2 |sum w x exp(-i k phi)| / sum w``, the
-    mean for order 0).  Returns (the mean parameter of each window, amplitudes (windows,
-    orders, signals)).
+    samples at each order, amplitude-corrected (``2 |sum w (x - m) exp(-i k phi)| / sum w``,
+    m the weighted mean; |m| for order 0).  Returns (the mean parameter of each window,
+    amplitudes (windows, orders, signals)).
 
     The Hann window, not a plain mean: a window's first and last samples do not fall on its
-    edges in phase, and the plain mean then leaks 1/(samples a window) of the strong orders
-    into the weak ones (on the Duffing run-up, order 3 came out 2-200 times the harmonic
-    balance value; Hann: within 5 % once past the start transient, tests/test_sweeps.py)."""
+    edges in phase, and a plain mean leaks 1/(samples a window) of the strong orders into the
+    weak ones (on the Duffing run-up, order 3 came out 2-200 times the harmonic-balance value;
+    with Hann within 3 % where the ramp is quasi-static, tests/test_sweeps.py)."""
     cycles = phase / (2 * np.pi)
     edges = np.arange(np.floor(cycles[0]), np.floor(cycles[-1]) - N + 1, N / 2)
     X = X.reshape(len(phase), -1)
