@@ -100,7 +100,28 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("-o", "--output", help="PNG (default <branch>.png)")
     pl.add_argument("--var", help="unknown (default: first)")
     pl.add_argument("--harmonic", type=int, help="plot this harmonic's magnitude instead")
+    pl.add_argument("--dynamic-factor", action="store_true",
+                    help="a geartrain's branch: the dynamic factor (largest mesh force / static "
+                    "mesh force) of every mesh against rpm instead (default PNG "
+                    "<branch>_dynamic_factor.png)")
+    pl.add_argument("--train", help="with --dynamic-factor: the train file the branch was "
+                    "computed from (the branch file holds its generated equations only)")
     pl.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
+    cb = sub.add_parser("campbell", help="Campbell diagram of a geartrain: its modes against the "
+                        "mesh orders, critical speeds in rpm, mode shapes")
+    cb.add_argument("train", help="geartrain YAML file (docs/gears.md)")
+    cb.add_argument("--model", choices=["torsional", "lateral", "planar"],
+                    help="model level (default: the file's)")
+    cb.add_argument("--rpm", type=float, nargs=2, metavar=("FROM", "TO"),
+                    help="speed range of the reference gear [rpm] (default: the file's speed.rpm)")
+    cb.add_argument("--mesh-harmonics", type=int, default=3,
+                    help="harmonics of each mesh frequency drawn as orders (default 3)")
+    cb.add_argument("--shaft-orders", action="store_true",
+                    help="also draw once per revolution of every shaft")
+    cb.add_argument("--plot", help="the diagram (PNG, PDF, ...); the mode shapes go beside it as "
+                    "<name>_modes.<ext> unless --modes-plot is given")
+    cb.add_argument("--modes-plot", help="the mode shapes figure")
+    cb.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
     ra = sub.add_parser("rattle", help="rattle index of every mesh of a geartrain (RK4 of the "
                         "exact model)")
     ra.add_argument("train", help="geartrain YAML file (docs/gears.md)")
@@ -163,6 +184,8 @@ def _run(args) -> int:
             return _plot(args)
         if args.command == "rattle":
             return _rattle(args)
+        if args.command == "campbell":
+            return _campbell(args)
         if args.command == "sweep":
             return _sweep(args)
     except Exception as exc:  # noqa: BLE001 - the CLI's job is a one-line message
@@ -490,6 +513,8 @@ def _plot(args) -> int:
     from .io import load, load_simulation
     from .plot import branch_diagram, check_arguments, check_overlay
 
+    if args.dynamic_factor or args.train:
+        return _dynamic_factor(args)
     sims = [load_simulation(p) for p in args.overlay]       # (quicker to read than a branch)
     branch = load(args.branch)
     var = check_arguments(branch, args.var, args.harmonic, source=args.branch, option="--")
@@ -863,6 +888,85 @@ def _rattle(args) -> int:
 
         rattle_plot(ri, te, {m.name: m.backlash for m in train.meshes}, png)
         print(f"  wrote {png}")
+    return 0
+
+
+def _campbell(args) -> int:
+    from .errors import InputError
+    from .gears import campbell, campbell_plot, mode_shapes_plot, model, train_from_dict
+    from .system import read_yaml
+
+    data, lines, text = read_yaml(args.train, "train")
+    if not (isinstance(data, dict) and "gears" in data):
+        raise InputError("not a geartrain description (no `gears:`): anm campbell takes a "
+                         "train file (docs/gears.md), e.g. systems/trains/table1_pair.yaml",
+                         source=args.train)
+    train = train_from_dict(data, source=args.train, text=text, lines=lines)
+    if args.mesh_harmonics < 1:
+        raise InputError(f"--mesh-harmonics {args.mesh_harmonics}: give 1 or more")
+    if args.rpm is not None and not 0 <= args.rpm[0] < args.rpm[1] < float("inf"):
+        raise InputError(f"--rpm {args.rpm[0]:g} {args.rpm[1]:g}: give the lowest and the "
+                         "highest speed [rpm], 0 <= FROM < TO")
+    png = Path(args.plot) if args.plot else None
+    modes_png = Path(args.modes_plot) if args.modes_plot else (
+        png.with_name(f"{png.stem}_modes{png.suffix}") if png else None)
+    for path, option in ((png, "--plot"), (modes_png, "--modes-plot")):
+        if path is not None:
+            _check_image_path(path, option)
+    c = campbell(model(train, args.model), args.rpm, mesh_harmonics=args.mesh_harmonics,
+                 shaft_orders=args.shaft_orders)
+    print(c.table())
+    try:
+        if png is not None:
+            png.parent.mkdir(parents=True, exist_ok=True)
+            campbell_plot(c, path=png)
+            print(f"wrote {png}")
+        if modes_png is not None:
+            modes_png.parent.mkdir(parents=True, exist_ok=True)
+            if c.shown_modes():
+                mode_shapes_plot(c, path=modes_png)
+                print(f"wrote {modes_png}")
+            else:
+                print(f"no mode below {c.f_max:.4g} Hz: no mode shapes to draw")
+    except OSError as exc:
+        raise InputError(f"cannot write the plot: {exc.strerror or _one_line(exc)}") from None
+    return 0
+
+
+def _dynamic_factor(args) -> int:
+    from .errors import InputError
+    from .gears import dynamic_factor, dynamic_factor_plot, model_of_branch
+    from .io import load
+
+    if not args.dynamic_factor:
+        raise InputError("--train goes with --dynamic-factor (the train of the branch)")
+    extra = [o for o, v in (("--var", args.var), ("--harmonic", args.harmonic),
+                            ("--overlay", args.overlay)) if v]
+    if extra:
+        raise InputError(f"--dynamic-factor draws every mesh against rpm: {', '.join(extra)} "
+                         "does not apply (leave it out)")
+    stem = Path(args.branch)
+    png = Path(args.output) if args.output else stem.with_name(f"{stem.stem}_dynamic_factor.png")
+    _check_image_path(png, "-o")
+    branch = load(args.branch)
+    if args.train is None:
+        try:
+            gm = model_of_branch(branch)
+        except InputError:
+            raise InputError("--dynamic-factor needs the train the branch was computed from: "
+                             "add --train TRAIN.yaml (the branch file holds its generated "
+                             "equations only)", source=args.branch) from None
+    else:
+        gm = model_of_branch(branch, args.train)
+    df = dynamic_factor(gm, branch)
+    print(df.table())
+    try:
+        png.parent.mkdir(parents=True, exist_ok=True)
+        dynamic_factor_plot(df, path=png)
+    except OSError as exc:
+        raise InputError(f"cannot write the plot file {png}: "
+                         f"{exc.strerror or _one_line(exc)}") from None
+    print(f"wrote {png}")
     return 0
 
 
