@@ -352,7 +352,7 @@ def _check_axes(ax):
     import re
 
     assert re.search(r"\[.+\]", ax.get_xlabel()) and re.search(r"\[.+\]", ax.get_ylabel())
-    assert ax.get_title() or ax.figure._suptitle is not None
+    assert ax.get_title() or ax.figure.get_suptitle()
     leg = ax.get_legend()
     if leg is not None:
         assert all(t.get_fontsize() >= 8 for t in leg.get_texts())
@@ -368,7 +368,7 @@ def test_figures_have_labels_units_and_titles(pair_branch):
     assert "Campbell" in ax.get_title()
     fig = gears.mode_shapes_plot(c)
     assert len([a for a in fig.axes if a.get_visible()]) == len(c.shown_modes())
-    assert "Mode shapes" in fig._suptitle.get_text()
+    assert "Mode shapes" in fig.get_suptitle()
     assert all("[-]" in a.get_ylabel() for a in fig.axes if a.get_visible() and a.get_ylabel())
     ax = gears.dynamic_factor_plot(gears.dynamic_factor(m, b, per_step=2))
     _check_axes(ax)
