@@ -300,6 +300,8 @@ def test_model_of_branch(pair_branch, tmp_path):
         gears.model_of_branch(loaded, TRAINS / "table2_pair.yaml")
     with pytest.raises(anm.InputError, match="omega"):
         gears.dynamic_factor(m, _Fake(b, "T_g2"))
+    with pytest.raises(anm.InputError, match="points of the branch"):
+        gears.mesh_forces(m, b, b.at(100.0))          # no point at omega = 100
 
 
 class _Fake:

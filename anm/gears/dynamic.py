@@ -170,6 +170,10 @@ def mesh_forces(gm, branch, U, n: int | None = None) -> tuple[np.ndarray, dict]:
     from .exact import mesh_stiffness, smooth_parts
 
     U = np.atleast_2d(np.asarray(U, dtype=float))
+    if U.shape[-1] != branch.points.shape[-1]:
+        raise InputError(f"mesh_forces takes points of the branch (vectors of "
+                         f"{branch.points.shape[-1]} entries), got an array of shape "
+                         f"{np.shape(U)}: none, or of another branch?")
     n = n or max(256, 32 * branch.H)
     tau = 2 * np.pi * np.arange(n) / n
     params = _params(gm, branch, U)
