@@ -79,6 +79,9 @@ class Branch:
         self.floquet = floquet
         #: the error estimates at the points (anm.accuracy.error_estimates; None until computed)
         self.accuracy = None
+        #: the physical quantities stored in the file it was read from (anm.units.Table), or
+        #: None: anm.units.table(branch) computes them from the points
+        self.physical = None
 
     @property
     def problem(self):

@@ -14,6 +14,12 @@ from pathlib import Path
 from .system import SOLVERS
 
 EXIT_INPUT = 2
+#: the norms a branch diagram draws (anm.units.NORMS, kept here so that `anm --help` imports
+#: nothing heavy)
+_NORMS = ("rms", "p2p", "max", "mean")
+_NORM_HELP = ("what the diagram draws of the unknown: rms (alternating RMS, the mean removed), "
+              "p2p (peak-to-peak), max (max |x(t)|), mean; default rms for a system with units "
+              "(geartrains, in um against rpm), max otherwise")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -31,7 +37,9 @@ def _parser() -> argparse.ArgumentParser:
                    "<system>.h5)")
     c.add_argument("--plot", help="branch diagram PNG (default: beside the HDF5 file)")
     c.add_argument("--no-plot", action="store_true", help="do not draw the branch diagram")
-    c.add_argument("--var", help="unknown whose amplitude the diagram shows (default: first)")
+    c.add_argument("--var", help="unknown whose amplitude the diagram shows (default: a "
+                   "train's first transmission error, else the first unknown)")
+    c.add_argument("--norm", choices=list(_NORMS), help=_NORM_HELP)
     c.add_argument("--harmonics", type=int, help="override `harmonics`")
     c.add_argument("--order", type=int, help="override the series order")
     c.add_argument("--max-steps", type=int, help="override `max_steps`")
@@ -64,15 +72,19 @@ def _parser() -> argparse.ArgumentParser:
     m = sub.add_parser("simulate", help="RK4 time integration: steady states, sweeps, ramps")
     m.add_argument("system", help="system YAML file")
     what = m.add_mutually_exclusive_group(required=True)
-    what.add_argument("--at", type=float, nargs="+", metavar="VALUE",
-                      help="steady state(s) at these values of the continuation parameter")
+    what.add_argument("--at", nargs="+", metavar="VALUE",
+                      help="steady state(s) at these values of the continuation parameter; "
+                      "a speed with its unit (3000rpm) where the system has a speed scale "
+                      "(geartrains)")
     what.add_argument("--sweep", choices=["up", "down", "both"],
                       help="quasi-static run-up/run-down over the continuation range")
-    what.add_argument("--ramp", type=float, nargs=3, metavar=("START", "END", "DURATION"),
-                      help="parameter ramped from START to END in DURATION (time units), with "
-                      "order tracking")
-    m.add_argument("--range", type=float, nargs=2, metavar=("FROM", "TO"),
-                   help="sweep range (default: the continuation start and end)")
+    what.add_argument("--ramp", nargs=3, metavar=("START", "END", "DURATION"),
+                      help="parameter ramped from START to END in DURATION (model time units), "
+                      "with order tracking; a train's speeds and time with units: "
+                      "--ramp 1000rpm 5000rpm 0.5s")
+    m.add_argument("--range", nargs=2, metavar=("FROM", "TO"),
+                   help="sweep range (default: the continuation start and end); in rpm with "
+                   "the unit: --range 1000rpm 5000rpm")
     m.add_argument("--points", type=int, default=41, help="sweep points (default 41)")
     m.add_argument("--orders", type=int, nargs="+", default=[1, 2, 3],
                    help="orders tracked in a ramp (default 1 2 3)")
@@ -98,7 +110,9 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("branch", help="HDF5 branch file")
     pl.add_argument("--overlay", nargs="+", default=[], help="simulation HDF5 files to overlay")
     pl.add_argument("-o", "--output", help="PNG (default <branch>.png)")
-    pl.add_argument("--var", help="unknown (default: first)")
+    pl.add_argument("--var", help="unknown (default: a train's first transmission error, "
+                    "else the first unknown)")
+    pl.add_argument("--norm", choices=list(_NORMS), help=_NORM_HELP)
     pl.add_argument("--harmonic", type=int, help="plot this harmonic's magnitude instead")
     pl.add_argument("--dynamic-factor", action="store_true",
                     help="a geartrain's branch: the dynamic factor (largest mesh force / static "
@@ -148,6 +162,14 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--workers", type=int, default=2, help="LocalCluster workers (default 2)")
     sw.add_argument("--no-progress", action="store_true")
     sw.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
+    ex = sub.add_parser("export", help="write a result file (branch, simulation or study) as "
+                        "a CSV table with units in the header")
+    ex.add_argument("file", help="HDF5 file of anm continue, anm simulate or anm sweep")
+    ex.add_argument("--csv", nargs="?", const="", required=True, metavar="OUT.csv",
+                    help="write CSV (default <file>.csv beside it)")
+    ex.add_argument("--run", help="a study's run (run_0003) to export as a branch (default: the "
+                    "study's summary table)")
+    ex.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
     k = sub.add_parser("check", help="validate a system file and print its quadratic form")
     k.add_argument("system", help="system YAML file")
     k.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
@@ -188,6 +210,8 @@ def _run(args) -> int:
             return _campbell(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "export":
+            return _export(args)
     except Exception as exc:  # noqa: BLE001 - the CLI's job is a one-line message
         from .errors import AnmError
 
@@ -218,9 +242,12 @@ def _simulate(args) -> int:
     from .system import load_system
 
     system = load_system(args.system)
+    _simulate_values(args, system)                  # rpm and s converted to model units
     _check_simulate_arguments(args, system)
     gm = _gear_model(args.system)
-    var = args.var or next(iter(system.equations))
+    units = system.units
+    var = args.var or (units.show[0] if units is not None and units.show else
+                       next(iter(system.equations)))
     kind = "steady" if args.at else ("ramp" if args.ramp else f"sweep-{args.sweep}")
     stem = Path(args.system).stem
     out = Path(args.output or f"{stem}_{kind.replace('-both', '')}.h5")
@@ -236,7 +263,8 @@ def _simulate(args) -> int:
                          progress=not args.no_progress)
         save_simulation(out, system, "ramp", r, settings | {"ramp": args.ramp})
         results = {"ramp": out}
-        lines.append(f"{system.name}: ramp {r.parameter} {start:g} -> {end:g} in {duration:g}, "
+        lines.append(f"{system.name}: ramp {r.parameter} {start:g} -> {end:g} in {duration:g}"
+                     f"{_ramp_units(system, start, end, duration)}, "
                      f"{len(r.t)} samples, orders {args.orders} tracked")
     else:
         if args.at:
@@ -276,11 +304,11 @@ def _simulate(args) -> int:
             path = out if len(done) == 1 else out.with_name(f"{out.stem}_{k.split('-')[-1]}.h5")
             save_simulation(path, system, k, states, settings)
             results[k] = path
-            lines.append(f"{system.name}: {k}, {len(states)} points, "
+            lines.append(f"{system.name}: {k}, {len(states)} points"
+                         f"{_sweep_range(system, states, k)}, "
                          f"{sum(not s.periodic for s in states)} not periodic")
             for s in states if k == "steady" else []:
-                lines.append(f"  {s.value:.8g}: peak {var} {s.peak[var]:.8g}, rms {s.rms[var]:.8g}"
-                             f"; {s.message}")
+                lines.append(_steady_line(system, s, var))
             if k != "steady":
                 other = done.get("sweep-down" if k == "sweep-up" else "sweep-up")
                 found[k] = _sweep_lines(lines, states, other, var, gm, system, branch)
@@ -297,6 +325,162 @@ def _simulate(args) -> int:
     lines += [f"  wrote {p}" for p in results.values()]
     print("\n".join(lines))
     return 0
+
+
+# -- units on the command line (anm.units): values in rpm and s, results in the system's units
+
+
+def _speed_of(system) -> bool:
+    """Whether values of the continuation parameter convert to a speed (the system has a
+    speed scale and is continued in omega)."""
+    u = getattr(system, "units", None)
+    parameter = system.continuation.parameter if system.continuation else "omega"
+    return u is not None and u.speed is not None and parameter == "omega"
+
+
+def _value(system, v, digits: int = 10) -> str:
+    """A value of the continuation parameter as the summaries say it: "4246.62 rpm" where it
+    is a speed, else the number."""
+    if _speed_of(system):
+        return f"{system.units.rpm(v):.7g} {system.units.speed.unit}"
+    return f"{v:.{digits}g}"
+
+
+def _at(branch, v, digits: int = 10) -> str:
+    """ "omega = 0.443569855", or for a system with a speed "4246.62 rpm (omega =
+    0.443569855)"."""
+    text = f"{branch.parameter} = {v:.{digits}g}"
+    if _speed_of(branch.system) and branch.parameter == "omega":
+        return f"{_value(branch.system, v)} ({text})"
+    return text
+
+
+def _simulate_values(args, system) -> None:
+    """`anm simulate`'s --at, --range and --ramp converted to model units in `args` (a speed
+    with its unit, 3000rpm, by the system's speed scale; a duration in s by its time scale;
+    a bare number is in model units).  A unit on a system without that scale, or on a
+    parameter that is not the speed, is an InputError naming the option."""
+    from .errors import InputError
+    from .units import parse_duration, parse_speed
+
+    parameter = system.continuation.parameter if system.continuation else "omega"
+
+    def speeds(values, option):
+        out = [parse_speed(v, system, option) for v in values]
+        if any(g for _, g in out) and parameter != "omega":
+            raise InputError(f"{option} {' '.join(values)}: the continuation parameter of "
+                             f"{system.name} is {parameter}, not the speed: give values of "
+                             f"{parameter} (bare numbers)", source=system.source)
+        return out
+
+    if args.at:
+        args.at = [v for v, _ in speeds(args.at, "--at")]
+    for option in ("range", "ramp"):
+        raw = getattr(args, option)
+        if not raw:
+            continue
+        (a, ga), (b, gb) = speeds(raw[:2], f"--{option}")
+        if ga != gb:
+            raise InputError(f"--{option} {' '.join(raw)}: give both speeds with their unit "
+                             f"({system.units.speed.unit}) or both as omega (bare numbers)",
+                             source=system.source)
+        if option == "range":
+            args.range = [a, b]
+            continue
+        d, gd = parse_duration(raw[2], system, "--ramp")
+        if ga and not gd:
+            raise InputError(f"--ramp {' '.join(raw)}: with speeds in "
+                             f"{system.units.speed.unit} give the duration in "
+                             f"{system.units.time.unit if system.units.time else 's'} (e.g. "
+                             "0.5s); a bare number is in model time units",
+                             source=system.source)
+        args.ramp = [a, b, d]
+
+
+def _ramp_units(system, start, end, duration) -> str:
+    """ " (1000 -> 5000 rpm in 0.5 s)" for a system with units, else ""."""
+    u = system.units
+    if not _speed_of(system):
+        return ""
+    t = f" in {duration * u.time.scale:.4g} {u.time.unit}" if u.time is not None else ""
+    return f" ({_value(system, start)} -> {_value(system, end)}{t})"
+
+
+def _sweep_range(system, states, kind: str) -> str:
+    if not (_speed_of(system) and kind != "steady" and states):
+        return ""
+    return f" over {_value(system, states[0].value)} .. {_value(system, states[-1].value)}"
+
+
+def _steady_line(system, state, var: str) -> str:
+    """The summary of one steady state: in model units (peak and RMS of `var`), or for a
+    system with units the speed and the mean, alternating RMS and peak-to-peak of each shown
+    quantity (and of `var`) in their units."""
+    u = system.units
+    if u is None:
+        return (f"  {state.value:.8g}: peak {var} {state.peak[var]:.8g}, rms "
+                f"{state.rms[var]:.8g}; {state.message}")
+    head = (f"  {_value(system, state.value)} ({system.continuation.parameter} = "
+            f"{state.value:.8g})" if _speed_of(system) else f"  {state.value:.8g}")
+    lines = [f"{head}: {state.message}"]
+    for name in dict.fromkeys([*u.show, var]):
+        s = u.unknowns.get(name)
+        if s is None or name not in state.coefficients:
+            continue
+        mean = state.coefficients[name][0] * s.scale
+        ac = state.ac_rms.get(name, float("nan")) * s.scale
+        p2p = state.p2p.get(name, float("nan")) * s.scale
+        lines.append(f"    {u.label(name)} ({name}): mean {mean:.5g} {s.unit}, alternating RMS "
+                     f"{ac:.5g} {s.unit}, peak-to-peak {p2p:.5g} {s.unit}")
+    return "\n".join(lines)
+
+
+def _train_physical(branch, path):
+    """The physical quantities of a geartrain's branch with its mesh forces [N]
+    (anm.gears.forces.physical_table), or None for any other system file (its table is made
+    where the branch is written)."""
+    from .system import read_yaml
+
+    if getattr(branch.system, "units", None) is None:
+        return None
+    data, lines, text = read_yaml(path)
+    if not (isinstance(data, dict) and "gears" in data and "equations" not in data):
+        return None
+    from .gears import model, train_from_dict
+    from .gears.forces import physical_table
+
+    gm = model(train_from_dict(data, source=str(path), text=text, lines=lines))
+    return physical_table(gm, branch)
+
+
+def _quantity_lines(branch) -> list[str]:
+    """The summary's lines on the quantities a system with units shows (a train: its
+    transmission errors): the range of the static mean, and the largest alternating RMS and
+    peak-to-peak at the points, with where they are."""
+    import numpy as np
+
+    from .units import column, table
+
+    u = getattr(branch.system, "units", None)
+    t = getattr(branch, "physical", None) or table(branch)
+    if u is None or t is None or not len(t):
+        return []
+    out = []
+    derived = [c[:-4] for c in t.columns if c.endswith(".rms") and c[:-4] not in u.unknowns]
+    for name in (*u.show, *derived):            # and the quantities that are not unknowns
+        if column(name, "rms") not in t:
+            continue
+        unit = t.units[column(name, "rms")]
+        label = u.label(name) if name in u.unknowns else \
+            t.meanings[column(name, "rms")].split(":")[0]
+        mean = t[column(name, "mean")]
+        parts = [f"static mean {np.min(mean):.4g} .. {np.max(mean):.4g} {unit}"]
+        for which, what in (("rms", "alternating RMS"), ("p2p", "peak-to-peak")):
+            v = t[column(name, which)]
+            k = int(np.nanargmax(v))
+            parts.append(f"{what} up to {v[k]:.4g} {unit} at {_at(branch, branch.param[k], 8)}")
+        out.append(f"  {label} ({name}): " + "; ".join(parts))
+    return out
 
 
 #: the largest omega `anm simulate` integrates (above, a period is below 1e-5 time units)
@@ -511,20 +695,23 @@ def _spectrum_plot(spectra, gm, system, png) -> list:
 
 def _plot(args) -> int:
     from .io import load, load_simulation
-    from .plot import branch_diagram, check_arguments, check_overlay
+    from .plot import check_arguments, check_overlay
 
     if args.dynamic_factor or args.train:
         return _dynamic_factor(args)
     sims = [load_simulation(p) for p in args.overlay]       # (quicker to read than a branch)
     branch = load(args.branch)
-    var = check_arguments(branch, args.var, args.harmonic, source=args.branch, option="--")
+    units = branch.system.units
+    var = check_arguments(branch, args.var or (units.show[0] if units is not None and units.show
+                                               else None),
+                          args.harmonic, source=args.branch, option="--")
     for p, sim in zip(args.overlay, sims):
         check_overlay(sim, var, source=p)
     png = Path(args.output) if args.output else Path(args.branch).with_suffix(".png")
     _check_image_path(png, "-o")
     try:
         png.parent.mkdir(parents=True, exist_ok=True)   # as the HDF5 outputs' folders are
-        branch_diagram(branch, var=var, harmonic=args.harmonic, path=png, overlays=sims)
+        _diagram(branch, var, args.norm, args.harmonic, png, sims)
     except OSError as exc:                              # a full disk, a read-only place...
         from .errors import InputError
 
@@ -532,6 +719,20 @@ def _plot(args) -> int:
                          f"{exc.strerror or _one_line(exc)}") from None
     print(f"wrote {png}")
     return 0
+
+
+def _diagram(branch, var, norm, harmonic, png, overlays=()) -> None:
+    """The branch diagram of `anm continue` and `anm plot`: as before for a system without
+    units and no --norm (max |var(t)| against the parameter), else in the system's units
+    (anm.plot.physical_diagram: a train's transmission error, alternating RMS in um, against
+    rpm)."""
+    from .plot import branch_diagram, physical_diagram
+
+    if getattr(branch.system, "units", None) is None and norm is None:
+        branch_diagram(branch, var=var, harmonic=harmonic, path=png, overlays=overlays)
+    else:
+        physical_diagram(branch, var=var, norm=norm, harmonic=harmonic, path=png,
+                         overlays=overlays)
 
 
 def _check_image_path(png: Path, option: str) -> None:
@@ -610,30 +811,36 @@ class _Neutral(Exception):
     """Carries the stability line of a conservative branch."""
 
 
-def _unstable_ranges(branch, stable, special) -> str:
+def _unstable_ranges(branch, stable, special, speed=None) -> str:
     """The parameter intervals where the branch is unstable, each bounded by the located special
     point where stability changes (numbered as in the summary: "1.1034 [1] .. 1.1002 [2]"); a
     change with no special point located between its two points is bounded by the unstable
-    point next to it ("~1.1022"); the ends of the branch bound the first and last intervals."""
+    point next to it ("~1.1022"); the ends of the branch bound the first and last intervals.
+    `speed`: the conversion of the parameter to a speed, in which the bounds are then said."""
     s, param = branch.s, branch.param
+    if speed is not None:
+        param = speed(param)
+
+    def said(v, digits):
+        return f"{speed(v):.7g}" if speed is not None else f"{v:.{digits}g}"
 
     def bound(k):
         """The bound of a change of stability between points k and k + 1."""
         inside = [(i, r) for i, r in enumerate(special, 1) if s[k] <= r["s"] <= s[k + 1]]
         if inside:
             i, r = min(inside, key=lambda ir: abs(ir[1]["s"] - 0.5 * (s[k] + s[k + 1])))
-            return f"{r['param']:.10g} [{i}]"
-        return f"~{param[k if not stable[k] else k + 1]:.6g}"
+            return f"{said(r['param'], 10)} [{i}]"
+        return f"~{param[k if not stable[k] else k + 1]:.{7 if speed else 6}g}"
 
     out, begin = [], None
     for k, ok in enumerate(stable):
         if not ok and begin is None:
-            begin = f"{param[0]:.8g} (start)" if k == 0 else bound(k - 1)
+            begin = f"{param[0]:.{7 if speed else 8}g} (start)" if k == 0 else bound(k - 1)
         if ok and begin is not None:
             out.append(f"{begin} .. {bound(k - 1)}")
             begin = None
     if begin is not None:
-        out.append(f"{begin} .. {param[-1]:.8g} (end)")
+        out.append(f"{begin} .. {param[-1]:.{7 if speed else 8}g} (end)")
     return "; ".join(out)
 
 
@@ -653,8 +860,8 @@ def _accuracy_note(branch) -> str:
     if k < 0:
         return "  no error estimate (no point could be judged)"
     e = est.error[k]
-    line = (f"  largest estimated error {e:.1e} ({est.unknown[k]}) at {branch.parameter} = "
-            f"{branch.param[k]:.8g}")
+    line = (f"  largest estimated error {e:.1e} ({est.unknown[k]}) at "
+            f"{_at(branch, branch.param[k], 8)}")
     if e > TARGET:
         over = int(np.sum(est.error > TARGET))
         line += (f"; above {TARGET:g} at {over} of {len(branch)} points: raise `harmonics` "
@@ -761,6 +968,8 @@ def _continue(args) -> int:
         branch = continuation(system, progress=not args.no_progress, stability=live,
                               **overrides)
     settings = {"command": "anm continue", "overrides": overrides}
+    if source is None and len(branch):
+        branch.physical = _train_physical(branch, args.system)   # a train's mesh forces [N]
     interrupted = branch.status == "interrupted"
     target = _branch_target(out, interrupted)
     written, write_note = _save_branch(branch, target, settings)   # before the stability pass
@@ -780,19 +989,23 @@ def _continue(args) -> int:
                                f"{system.free!r}): on the unit circle to {dev:.1e}, neutral")
             n_u = int(np.sum(~stable))
             special = branch.special_points()
-            ranges = _unstable_ranges(branch, stable, special)
+            speed = _speed_of(branch.system) and branch.parameter == "omega"
+            ranges = _unstable_ranges(branch, stable, special,
+                                      branch.system.units.rpm if speed else None)
             methods = [f.method for f in branch.floquet]
             how = "monodromy" if "hill" not in methods else "Hill" if "monodromy" not in \
                 methods else f"monodromy, Hill at {methods.count('hill')} points"
+            where = "" if speed else f"{branch.parameter} = "
+            unit = f" {branch.system.units.speed.unit}" if speed else ""
             stability_note = (f"  stability ({how}): {len(stable) - n_u} stable, {n_u} unstable "
-                              "points" + (f"; unstable on {branch.parameter} = {ranges}"
+                              "points" + (f"; unstable on {where}{ranges}{unit}"
                                           if ranges else ""))
             listed = True               # the special points, folds included, listed below
             for k, r in enumerate(special, 1):
                 mult = ", ".join(f"{m:.6g}" if abs(m.imag) < 1e-12 else f"{m:.4g}"
                                  for m in np.asarray(r["multipliers"]))
-                stability_note += (f"\n  [{k}] {r['kind']} at {branch.parameter} = "
-                                   f"{r['param']:.10g} (multipliers {mult})"
+                stability_note += (f"\n  [{k}] {r['kind']} at {_at(branch, r['param'])} "
+                                   f"(multipliers {mult})"
                                    + _resolution_flag(branch, r))
         except _Neutral as note:
             stability_note = str(note)
@@ -813,11 +1026,14 @@ def _continue(args) -> int:
         f" ({s['newton_iterations']} iterations), harmonics {branch.H}, order "
         f"{system.continuation.order if not args.order else args.order}",
         *([f"  solver: {s['solver']}"] if s.get("solver") else []),
-        f"  {branch.parameter} reached [{branch.param.min():.8g}, {branch.param.max():.8g}]",
+        f"  {branch.parameter} reached [{branch.param.min():.8g}, {branch.param.max():.8g}]"
+        + (f" = {_value(system, branch.param.min())} .. {_value(system, branch.param.max())}"
+           if _speed_of(system) and branch.parameter == "omega" else ""),
         *([] if listed else [
-            "  folds at " + (", ".join(f"{branch.parameter} = {f['param']:.10g}"
+            "  folds at " + (", ".join(_at(branch, f["param"])
                                        + _resolution_flag(branch, f) for f in folds)
                              if folds else "none")]),
+        *_quantity_lines(branch),
         *([stability_note] if stability_note else []),
         *([accuracy_note] if accuracy_note else []),
         f"  wall time {wall:.2f} s (continuation {s['wall_time']:.3f} s)",
@@ -825,9 +1041,9 @@ def _continue(args) -> int:
                                               if written != out else ""),
     ]
     if png is not None:
-        from .plot import branch_diagram, multipliers_plot
+        from .plot import multipliers_plot
 
-        branch_diagram(branch, var=args.var, path=png)
+        _diagram(branch, args.var, args.norm, None, png)
         lines.append(f"  wrote {png}")
         if branch.has_stability():
             mpng = png.with_name(png.stem + "_multipliers" + png.suffix)
@@ -967,6 +1183,14 @@ def _dynamic_factor(args) -> int:
         raise InputError(f"cannot write the plot file {png}: "
                          f"{exc.strerror or _one_line(exc)}") from None
     print(f"wrote {png}")
+    return 0
+
+
+def _export(args) -> int:
+    from .export import export_csv
+
+    out, rows, cols = export_csv(args.file, args.csv or None, run=args.run)
+    print(f"wrote {out} ({rows} rows, {cols} columns)")
     return 0
 
 

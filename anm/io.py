@@ -25,8 +25,9 @@ from .floquet import Floquet
 from .status import Status
 from .system import System
 from .version import __version__
+from .units import ramp_tables, states_table
 from .writer import (FORMAT, FORMAT_VERSION, LAYOUT, header, replacing, save,  # noqa: F401
-                     write_branch)
+                     write_branch, write_table)
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "LAYOUT", "SIM_FORMAT", "SIM_FORMAT_VERSION", "load",
            "load_simulation", "open_hdf5", "read_branch", "save", "save_simulation",
@@ -434,6 +435,7 @@ def _read_branch(r: _Reader) -> Branch:
                 isinstance(v, np.ndarray) and v.shape == ()) else v
     floquet = _read_floquet(r, P)
     accuracy = _read_accuracy(r, P)
+    physical = read_table(r, "points/physical", P)
     found = {}
     for name in ("special_points", "events"):
         g = r.group(name, required=False)
@@ -453,11 +455,42 @@ def _read_branch(r: _Reader) -> Branch:
                points=U, status=status, message=message, stats=stats, stride=stride)
     b.floquet = floquet(b) if floquet else None
     b.accuracy = accuracy
+    b.physical = physical
     if "events" in found:
         b.events = found["events"][0]
     if "special_points" in found and found["special_points"][1]:
         b.special = found["special_points"][0]
     return b
+
+
+def read_table(r: _Reader, name: str, P: int):
+    """The :class:`anm.units.Table` of group `name` (:func:`anm.writer.write_table`), its
+    columns of `P` values checked, or None where the file has none (files before it, systems
+    without units)."""
+    from .units import Table
+
+    g = r.root.get(name)
+    if g is None:
+        return None
+    if not isinstance(g, h5py.Group):
+        raise r.damaged(f"{name} is a dataset where a group is expected")
+    raw = r.attr("columns", "str", g=g)
+    try:
+        columns = json.loads(raw)
+    except ValueError:
+        columns = None
+    if not (isinstance(columns, list) and all(isinstance(c, str) and c for c in columns)):
+        raise r.damaged(f"attribute `columns` of {name} is {_clip(raw)!r} where a JSON list of "
+                        "column names is expected")
+    t = Table()
+    for c in columns:
+        path = f"{name}/{c.replace('.', '/')}"
+        values = r.dataset(path, REAL, (P,), why=f"one per point: {P}")
+        d = r.root[path]
+        unit = r.attr("unit", "str", g=d, default="")
+        meaning = r.attr("meaning", "str", g=d, default="")
+        t.add(c, values, unit, meaning)
+    return t
 
 
 def _finite(r: _Reader, name: str, values) -> None:
@@ -590,9 +623,10 @@ def save_simulation(path, system, kind: str, result, settings: dict | None = Non
     Layout: root attributes format="anm-simulation", format_version, kind ("steady",
     "sweep-up", "sweep-down", "ramp"), anm_version, created, parameter, variables; datasets
     system_yaml, settings_json; for steady states and sweeps ``points/value, rms/<var>,
-    peak/<var>, periodic, periods, mismatch, coefficients/<var> (P, 2H+1), period_t (P, m),
-    period_Y (P, m, n_state)``; for a ramp ``t, Y, param, phase, orders/order_<k>/<var>,
-    order_param``.
+    peak/<var>, ac_rms/<var>, p2p/<var>, periodic, periods, mismatch, coefficients/<var>
+    (P, 2H+1), period_t (P, m), period_Y (P, m, n_state)``; for a ramp ``t, Y, param, phase,
+    orders/order_<k>/<var>, order_param``.  A system with units adds ``points/physical`` (a
+    ramp: ``physical/samples`` and ``physical/orders``), the tables of :mod:`anm.units`.
     """
 
     with replacing(path) as tmp, h5py.File(tmp, "w") as f:
@@ -612,6 +646,10 @@ def save_simulation(path, system, kind: str, result, settings: dict | None = Non
                 h = g.create_group(f"order_{k}")
                 for n, v in d.items():
                     h.create_dataset(n, data=v)
+            tables = ramp_tables(system, result)
+            if tables is not None:
+                for name, t in zip(("samples", "orders"), tables):
+                    write_table(f.create_group(f"physical/{name}"), t)
         else:
             states = result
             names = sorted(states[0].coefficients)
@@ -621,10 +659,16 @@ def save_simulation(path, system, kind: str, result, settings: dict | None = Non
             g.create_dataset("periodic", data=[s.periodic for s in states])
             g.create_dataset("periods", data=[s.periods for s in states])
             g.create_dataset("mismatch", data=[s.mismatch for s in states])
-            for key in ("rms", "peak"):
+            for key in ("rms", "peak", "ac_rms", "p2p"):
+                if key in ("ac_rms", "p2p") and not all(n in getattr(s, key, {})
+                                                        for s in states for n in names):
+                    continue            # states made without them
                 h = g.create_group(key)
                 for n in names:
                     h.create_dataset(n, data=[getattr(s, key)[n] for s in states])
+            physical = states_table(system, [s.value for s in states], states)
+            if physical is not None:
+                write_table(g.create_group("physical"), physical)
             h = g.create_group("coefficients")
             for n in names:
                 h.create_dataset(n, data=np.array([s.coefficients[n] for s in states]))
@@ -687,7 +731,7 @@ def _read_simulation(r: _Reader) -> dict:
         r.group("points")
         P = len(r.dataset("points/value", REAL, (None,)))
         why = f"one per entry of points/value: {P}"
-        for key in ("rms", "peak", "coefficients"):
+        for key in ("rms", "peak", "ac_rms", "p2p", "coefficients"):
             if r.group(f"points/{key}", required=key == "peak") is None:
                 continue
             for var in variables:
@@ -699,6 +743,10 @@ def _read_simulation(r: _Reader) -> dict:
         t = r.dataset("points/period_t", REAL, (P, None), required=False, why=why)
         r.dataset("points/period_Y", REAL, (P, None if t is None else t.shape[1], None),
                   required=False, why=why + " of points/period_t's samples")
+        tables = {"physical": read_table(r, "points/physical", P)}
+    if kind == "ramp":
+        tables = {"physical/samples": read_table(r, "physical/samples", T),
+                  "physical/orders": read_table(r, "physical/orders", M)}
     out = {}
     for k in f.attrs:
         v = r.value(f, k, f"attribute `{k}`")
@@ -713,4 +761,6 @@ def _read_simulation(r: _Reader) -> dict:
             except Exception as exc:  # noqa: BLE001 - e.g. a damaged compressed chunk
                 raise r.damaged(f"dataset {name} cannot be read ({_one_line(exc)})") from None
     f.visititems(visit)
+    for name, t in tables.items():     # the tables with their units (None: none stored)
+        out[name] = t
     return out

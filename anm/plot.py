@@ -10,7 +10,8 @@ def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, 
                    x=None, xlabel: str | None = None, yscale: float = 1.0,
                    ylabel: str | None = None):
     """Continuation parameter against the amplitude of `var` (max |var(t)|, the magnitude of
-    `harmonic`, or with ``measure="rms"`` the RMS over a period).  The curve is drawn from the
+    `harmonic`, with ``measure="rms"`` the RMS over a period, or ``measure(U)`` of the points'
+    vectors U).  The curve is drawn from the
     step series, the step end points are marked.  `x` maps parameter values to the abscissa
     (e.g. a gear model's ``rpm``), `yscale` multiplies the ordinate (e.g. to physical units).
     Returns the matplotlib Axes; saves to `path` if given."""
@@ -23,6 +24,8 @@ def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, 
     xmap = x or (lambda v: v)
 
     def measure_of(U_):
+        if callable(measure):            # a function of the points (anm.units' norms)
+            return measure(U_) * yscale
         if measure == "rms":
             return branch.rms(var, U=U_) * yscale
         return branch.amplitude(var, harmonic, U=U_) * yscale
@@ -487,3 +490,60 @@ def spectrum_plot(spectra, order_scale: float = 1.0, order_of: str = "omega", pa
         fig.savefig(path)
         plt.close(fig)
     return fig
+
+
+def physical_diagram(branch, var: str | None = None, norm: str | None = None,
+                     harmonic: int | None = None, ax=None, path=None, overlays=()):
+    """The branch diagram in the system's units (:mod:`anm.units`): the norm `norm` of `var`
+    (``rms``: alternating RMS, the mean removed; ``p2p``; ``max``: max |x(t)|; ``mean``; or the
+    amplitude of `harmonic`) in its unit, against the speed [rpm] where the system has a speed
+    scale and the branch is continued in omega, else against the parameter.  Defaults: the
+    first quantity the system shows (a train: its first transmission error) and the system's
+    norm; a system without units is drawn in model units (default norm max |x(t)|).  With
+    the alternating RMS the static mean's range is said apart, on the figure.  `overlays`:
+    simulation files (:func:`anm.io.load_simulation`) of the same system, drawn in the same
+    units and norm.  Returns the Axes; saves to `path` if given."""
+    from .units import DIMENSIONLESS_NORM, norm as norm_of, quantity_label, simulation_values, \
+        speed_label
+
+    system = branch.system
+    u = getattr(system, "units", None)
+    if var is None and u is not None and u.show:
+        var = u.show[0]
+    var = check_arguments(branch, var, harmonic)
+    for sim in overlays:
+        check_overlay(sim, var)
+    which = norm or (u.norm if u is not None else DIMENSIONLESS_NORM)
+    scale = u.unknowns[var].scale if u is not None and var in u.unknowns else 1.0
+    i, w = branch.variables.index(var), 2 * branch.H + 1
+    in_rpm = u is not None and u.speed is not None and branch.parameter == "omega"
+
+    def measure(U):
+        X = np.asarray(U)[..., i * w:(i + 1) * w]
+        if harmonic is not None:
+            return branch.amplitude(var, harmonic, U=U)
+        return norm_of(X, which)
+
+    own = ax is None
+    ax = _axes(ax, path)
+    xlabel = speed_label(system) if in_rpm else branch.parameter
+    ylabel = quantity_label(system, var, which, harmonic)
+    branch_diagram(branch, var=var, ax=ax, measure=measure, yscale=scale,
+                   x=u.rpm if in_rpm else None, xlabel=xlabel, ylabel=ylabel)
+    for sim in overlays:
+        marker, color, label = SWEEP_MARKERS.get(sim["kind"], ("x", "k", sim["kind"]))
+        xs, ys = simulation_values(sim, system, var, which, harmonic, in_rpm)
+        if sim["kind"] == "ramp":
+            ax.plot(xs, ys, "-", color="C5", lw=1, label=f"RK4 ramp, {label}")
+        else:
+            ax.plot(xs, ys, marker, ms=5, mfc="none", color=color, label=f"RK4 {label}")
+    if which == "rms" and harmonic is None:      # the static mean, said in the legend
+        mean = norm_of(branch.coefficients(var), "mean") * scale
+        unit = f" {u.unknowns[var].unit}" if u is not None and var in u.unknowns else ""
+        ax.plot([], [], " ", label=f"static mean (not drawn): {np.min(mean):.4g} .. "
+                f"{np.max(mean):.4g}{unit}")
+    what = ylabel.split(" [")[0]
+    ax.set_title(f"{system.name}: {what} against {xlabel.split(' [')[0]} "
+                 f"(ANM, H = {branch.H})", fontsize=10)
+    return _finish(ax, path, own)
+

@@ -445,8 +445,26 @@ class PumpModel:
                         f"outlet sized for {self.pressure / BAR:g} bar at "
                         f"{self.pump.reference_rpm:g} rpm; model units bar, ms, cm^3, L/s",
             parameters={"omega": w0}, equations=eqs, harmonics=self.harmonics,
-            continuation=dict(parameter="omega", start=w0, end=w1)),
+            continuation=dict(parameter="omega", start=w0, end=w1), units=self.units()),
             source=self.pump.source)
+
+    def units(self) -> dict:
+        """The physical units of :attr:`system` (:mod:`anm.units`): the shaft speed in rpm,
+        time in s, pressures in bar, flows in L/s; the gallery pressure (the sensor) shown."""
+        n = self.pump.hose_segments
+        bar = {"p": "chamber pressure", "pg": "gallery pressure (pump outlet)",
+               **{f"e{i}": f"hose node {i} elastic pressure" for i in range(1, n)},
+               f"e{n}": "valve block pressure"}
+        flow = {"Qs": "suction flow of a chamber", "Qd": "delivery flow of a chamber",
+                "Qo": "outlet flow", **{f"q{i}": f"hose segment {i} flow"
+                                        for i in range(1, n + 1)}}
+        quantities = {k: {"unit": "bar", "scale": 1.0, "label": v} for k, v in bar.items()}
+        quantities.update({k: {"unit": "L/s", "scale": 1.0, "label": v}
+                           for k, v in flow.items()})
+        return {"speed": {"unit": "rpm", "scale": float(self.rpm(1.0)),
+                          "label": "shaft speed"},
+                "time": {"unit": "s", "scale": MS}, "unknowns": quantities, "show": ["pg"],
+                "norm": "rms"}
 
     # -- time domain: all N chambers ------------------------------------------------------------
 

@@ -332,6 +332,8 @@ class QuadraticSystem:
             d["continuation"] = system.continuation.to_dict()
         if system.initial_guess:
             d["initial_guess"] = {k: v for k, v in system.initial_guess.items()}
+        if getattr(system, "units", None) is not None:
+            d["units"] = system.units.to_dict()
         return yaml.safe_dump(d, sort_keys=False, width=100)
 
 

@@ -59,7 +59,7 @@ FREE_MAPPINGS = {"system": ("parameters", "equations", "definitions"), "train": 
 #: change of what a member computes makes the results stored before it stale
 RECIPE = "anm.sweep.run_one: continuation + stability, 1"
 #: the fields of a system's description that do not change its result
-_NOT_IDENTITY = ("name", "description", "output")
+_NOT_IDENTITY = ("name", "description", "output", "units")
 #: branch statuses whose member is computed again when the study is resumed
 RETRIED = (Status.ERROR.value, Status.INTERRUPTED.value)
 #: XLA's threads bounded to one (as the test suite's workers; jaxconfig keeps their compiled

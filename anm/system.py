@@ -171,7 +171,7 @@ class ContinuationSettings:
 CONTINUATION_KEYS = {f.name for f in dataclasses.fields(ContinuationSettings)}
 TOP_KEYS = ("name", "description", "parameters", "equations", "harmonics", "period",
             "continuation", "initial_guess", "output", "recast", "definitions", "autonomous",
-            "free", "bounds")
+            "free", "bounds", "units")
 
 
 def finite(v) -> bool:
@@ -212,6 +212,10 @@ class System:
     definitions: explicit definitions of unknowns (e.g. {"v1": "sqrt((x - 1)**2 + 4*eta**2)"}):
         their initial guesses are computed from them, and an unknown with a relation between
         rates (``z' = z*x'``) is anchored by its definition at t = 0 (``exp(x)``).
+    units: what the model units are in physical units (an :class:`anm.units.Units` or its
+        mapping, the YAML key ``units``): the speed of omega (rpm), the time, the unknowns'
+        units; None (default): a dimensionless system.  Written by the geartrain and pump
+        models; results are then reported, stored and exported in those units.
     source, text, lines: where the description came from (file name, full text, and the
         YAML line of each key) -- used in error messages and stored in result files.
     """
@@ -230,6 +234,7 @@ class System:
     autonomous: bool = False
     free: str | None = None
     bounds: Mapping[str, float] | None = None
+    units: Any = None
     source: str | None = None
     text: str | None = None
     lines: Mapping[str, int] = dataclasses.field(default_factory=dict, repr=False)
@@ -343,6 +348,15 @@ class System:
                     raise err(f"the bound of {var!r} must be a positive number (the largest "
                               f"|{var}(t)| allowed), got {v!r}", f"bounds.{var}")
             object.__setattr__(self, "bounds", {k: float(v) for k, v in self.bounds.items()})
+        if self.units is not None:
+            from .units import Units
+
+            if not isinstance(self.units, Units):
+                object.__setattr__(self, "units", Units.from_dict(self.units, self.equations,
+                                                                  self._error))
+            if self.units.speed is not None and "omega" not in params:
+                raise err("`units.speed` converts omega, the angular frequency, but the system "
+                          "has no parameter omega", "units.speed")
 
     def _error(self, message: str, key: str | None = None) -> InputError:
         return System._error_static(message, key, self.source, self.lines)
@@ -400,7 +414,8 @@ class System:
                    initial_guess=data.get("initial_guess"), description=desc, output=out,
                    recast=data.get("recast", True), definitions=data.get("definitions"),
                    autonomous=data.get("autonomous", False), free=data.get("free"),
-                   bounds=data.get("bounds"), source=source, text=text, lines=lines)
+                   bounds=data.get("bounds"), units=data.get("units"), source=source,
+                   text=text, lines=lines)
 
     @staticmethod
     def _error_static(message, key, source, lines):
@@ -454,6 +469,8 @@ class System:
             d["free"] = self.free
         if self.bounds:
             d["bounds"] = dict(self.bounds)
+        if self.units is not None:
+            d["units"] = self.units.to_dict()
         return d
 
     @property

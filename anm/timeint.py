@@ -211,7 +211,8 @@ class SteadyState:
     t, Y: one period, ``steps_per_period`` samples (state columns in ``names``);
     coefficients: name -> Fourier coefficients [c0, c1, s1, ...] (HBM layout) of every natural
     unknown, eliminated algebraic ones included; rms, peak: name -> value (peak empty where
-    :func:`steady_state` was told ``peaks=False``);
+    :func:`steady_state` was told ``peaks=False``); ac_rms, p2p: name -> the RMS with the mean
+    removed and max - min, of the period's samples;
     periods: periods integrated; mismatch: final stroboscopic mismatch (relative).
     """
 
@@ -227,6 +228,8 @@ class SteadyState:
     mismatch: float
     message: str
     y_end: np.ndarray
+    ac_rms: dict = dataclasses.field(default_factory=dict)
+    p2p: dict = dataclasses.field(default_factory=dict)
 
     def U(self, system: System, harmonics: int | None = None) -> np.ndarray:
         """A start vector for :func:`anm.continuation` (``U_start=``): these coefficients,
@@ -355,13 +358,16 @@ def steady_state(system: System | ODE, value: float | None = None, y0=None, *,
     spectra = {n: fourier_coefficients(v, full) for n, v in signals.items()}   # every harmonic sampled
     coefficients = {n: c[:2 * min(H, full) + 1].copy() for n, c in spectra.items()}
     rms = {n: float(np.sqrt(np.mean(v**2))) for n, v in signals.items()}
+    ac_rms = {n: float(np.std(v)) for n, v in signals.items()}
+    p2p = {n: float(np.max(v) - np.min(v)) for n, v in signals.items()}
     peak = {n: _peak(v, spectra[n]) for n, v in signals.items()} if peaks else {}
     msg = (f"periodic after {periods} periods (stroboscopic mismatch {mismatch:.2g})" if periodic
            else f"no periodic state within {periods} periods (mismatch {mismatch:.2g}): "
                 "quasi-periodic, chaotic or slowly converging; the last period is returned")
     return SteadyState(value=float(params[parameter]), names=o.names, t=ts, Y=Y,
                        coefficients=coefficients, rms=rms, peak=peak, periodic=periodic,
-                       periods=periods, mismatch=mismatch, message=msg, y_end=Y[-1].copy())
+                       periods=periods, mismatch=mismatch, message=msg, y_end=Y[-1].copy(),
+                       ac_rms=ac_rms, p2p=p2p)
 
 
 @dataclasses.dataclass

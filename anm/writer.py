@@ -9,6 +9,8 @@ whether a target can be written.
 
 Format 2 added the Floquet exponents, period and selection quality, and the special points'
 step, name, interval and test values, and the located events; format 1 files read unchanged.
+The physical quantities of a system with units (``points/physical``: speed in rpm, the norms
+of the unknowns in their units, :func:`anm.units.table`) are optional in both.
 """
 
 from __future__ import annotations
@@ -142,6 +144,13 @@ def write_branch(f, branch, run: dict) -> None:
     g.create_dataset("param", data=branch.param)
     g.create_dataset("omega", data=branch.omega)
     g.create_dataset("s", data=branch.s)
+    from .units import table
+
+    physical = getattr(branch, "physical", None)       # read from a file, or made with more
+    if physical is None or len(physical) != len(branch):   # columns (a train's mesh forces)
+        physical = table(branch)
+    if physical is not None:
+        write_table(g.create_group("physical"), physical)
     g = f.create_group("steps")
     if branch.steps:
         # on a harmonic lattice only the solved entries (positions: `slots`; the rest is zero)
@@ -184,6 +193,17 @@ def write_branch(f, branch, run: dict) -> None:
     if branch.steps:
         _write_points(f.create_group("events"), branch.located_events(),
                       branch.points.shape[1], False)
+
+
+def write_table(g, table) -> None:
+    """The columns of an :class:`anm.units.Table` into group `g`: ``speed`` and
+    ``<unknown>/<norm>`` (the column ``"<unknown>.<norm>"``), each with its attributes `unit`
+    and `meaning`; the attribute `columns` of `g` lists them in order (JSON)."""
+    for name, values in table.columns.items():
+        d = g.create_dataset(name.replace(".", "/"), data=values)
+        d.attrs["unit"] = table.units[name]
+        d.attrs["meaning"] = table.meanings[name]
+    g.attrs["columns"] = json.dumps(list(table.columns))
 
 
 def _write_points(g, special, size: int, complete: bool) -> None:

@@ -18,7 +18,7 @@ LAYERS = [
     ("records", ["anm.version", "anm.jaxconfig", "anm.errors", "anm.status", "anm.options",
                  "anm.interrupt"]),
     ("fourier layout", ["anm.fourier"]),
-    ("input", ["anm.system"]),
+    ("input", ["anm.system", "anm.units"]),
     ("elementary functions", ["anm.functions", "anm.functions.*"]),
     ("recast", ["anm.recast"]),
     ("quadratic system", ["anm.quadratic", "anm.natural"]),
@@ -32,7 +32,7 @@ LAYERS = [
     ("branch", ["anm.writer", "anm.branch", "anm.iterate", "anm.continuation"]),
     ("analysis", ["anm.stability", "anm.switching"]),
     ("subsystems", ["anm.gears", "anm.gears.*", "anm.pump"]),
-    ("applications", ["anm.io", "anm.plot", "anm.sweep", "anm.cli", "anm.__main__", "anm"]),
+    ("applications", ["anm.io", "anm.export", "anm.plot", "anm.sweep", "anm.cli", "anm.__main__", "anm"]),
 ]
 
 

@@ -152,3 +152,35 @@ def train_spectrum(gm, source, U=None, harmonics: int | None = None, exact: bool
         samples, units = train_signals(gm, signals, t, params, exact=False)
         value = float(U[-1])
     return spectrum_of(samples, value, H, units=units, label=label)
+
+
+def physical_table(gm, branch, n: int | None = None):
+    """The physical quantities of a branch of `gm` (:func:`anm.units.table`: speed, the
+    transmission errors and the other unknowns in their units) with the forces [N] of every
+    point (:func:`train_signals`, smoothed contact): ``F_<mesh>`` the mesh force on its drive
+    line of action (planar: ``Fback_<mesh>`` on the back line), ``Fb_<gear>`` or
+    ``Fbx_<gear>``, ``Fby_<gear>`` the bearing forces of the lateral and planar models; columns
+    ``<name>.mean`` (a mesh's static force), ``.rms`` (alternating), ``.p2p``, ``.max``
+    (max |F|), from `n` samples a period (default 32 per harmonic)."""
+    from ..units import NORMS, column, table
+
+    t = table(branch)
+    n = n or max(256, 32 * branch.H)
+    forces = []
+    for U in branch.points:
+        signals, tt, params = gm.sample(branch, U, n)
+        samples, units = train_signals(gm, signals, tt, params)
+        forces.append({k: v for k, v in samples.items() if units[k] == "N"})
+    meshes = {m.name: "-".join(m.gears) for m in gm.train.meshes}
+    for name in forces[0] if forces else ():
+        f = np.array([p[name] for p in forces])
+        kind, _, what = name.partition("_")
+        label = {"F": f"mesh force {meshes.get(what, what)}",
+                 "Fback": f"back-flank mesh force {meshes.get(what, what)}",
+                 "Fb": f"bearing force of {what}", "Fbx": f"bearing force of {what}, x",
+                 "Fby": f"bearing force of {what}, y"}.get(kind, name)
+        values = {"mean": f.mean(axis=1), "rms": f.std(axis=1), "p2p": np.ptp(f, axis=1),
+                  "max": np.max(np.abs(f), axis=1)}
+        for which in NORMS:
+            t.add(column(name, which), values[which], "N", f"{label}: {NORMS[which]}")
+    return t
