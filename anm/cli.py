@@ -969,7 +969,10 @@ def _continue(args) -> int:
                               **overrides)
     settings = {"command": "anm continue", "overrides": overrides}
     if source is None and len(branch):
-        branch.physical = _train_physical(branch, args.system)   # a train's mesh forces [N]
+        try:                            # a train's mesh forces [N], beside its units
+            branch.physical = _train_physical(branch, args.system)
+        except Exception:  # noqa: BLE001 - the branch must still be written (without them)
+            branch.physical = None
     interrupted = branch.status == "interrupted"
     target = _branch_target(out, interrupted)
     written, write_note = _save_branch(branch, target, settings)   # before the stability pass

@@ -486,3 +486,23 @@ def test_a_study_exports_its_summary_with_speeds_and_a_run_as_a_branch(tmp_path)
     np.testing.assert_array_equal(np.array(csv["speed [rpm]"], dtype=float), 600.0 * b.param)
     np.testing.assert_array_equal(np.array(csv["x rms [mm]"], dtype=float),
                                   b.physical["x.rms"])
+
+
+@pytest.mark.slow
+def test_bearing_forces_of_the_lateral_pair_carry_the_mesh_force():
+    from anm.gears.forces import physical_table
+
+    tr = gears.load_train(TABLE1)
+    gm = gears.model(tr, "lateral")
+    s = gm.system
+    U = anm.periodic_solution(s, start=s.units.omega(2000.0))
+    b = anm.Branch(system=s, variables=anm.build(s).variables, H=s.harmonics,
+                   parameter="omega", steps=[], points=U[None], status="end", message="",
+                   stats={})
+    t = physical_table(gm, b)
+    assert t.units["Fb_g1.mean"] == "N" and "bearing force of g1" in t.meanings["Fb_g1.mean"]
+    # a periodic state: each gear's translation m u'' + (mesh force along u) + F_b = 0 has zero
+    # mean, and the output torque sets the mean mesh force, T2 / R2
+    static = 200.0 / tr.gears["g2"].base_radius
+    np.testing.assert_allclose([t["Fb_g1.mean"][0], -t["Fb_g2.mean"][0]], static, rtol=1e-9)
+    np.testing.assert_allclose(t["F_g1_g2.mean"][0], static, rtol=1e-6)
