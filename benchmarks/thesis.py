@@ -386,18 +386,22 @@ def figs23_25_lateral_signals(small):
     rpms = (3000,) if small else (3000, 8000, 11000)
     res = _anm_vs_rk4("lateral", rpms, small)
     worst = {n: max(r["err"][n] for r in res) for n in res[0]["err"]}
-    back = any(r["back_flank"] for r in res)
+    back = sorted({r["rpm"] for r in res if r["back_flank"]})
     desc = "; ".join(f"{r['rpm']} rpm: " + ", ".join(f"{n} {e:.1e}" for n, e in r["err"].items())
                      for r in res)
     return Row(
         "Figs. 23-25: 4-DOF transmission error and radial displacements x_1, x_2, ANM against "
         "RK4",
         "agreement at low and high speed; only single-sided impacts",
-        f"relative difference of the alternating RMS: {desc}; back-flank contact on these "
-        f"solutions: {'yes' if back else 'no'}",
+        f"relative difference of the alternating RMS: {desc}; the teeth reach the back flank "
+        f"(d < -b/2) at: {', '.join(f'{r} rpm' for r in back) if back else 'none'}",
         f"agrees (largest {max(worst.values()):.1e})"
         + ("; single-sided impacts as in the thesis" if not back else
-           "; a back-flank contact occurs (the thesis' model cannot represent it, ours can)"),
+           "; where the thesis sees single-sided impacts only, ours also touch the back flank "
+           f"at {', '.join(map(str, back))} rpm. The 4-DOF model (the thesis' eq. 34 and our "
+           "lateral level) puts that contact on the drive line of action, which is right for "
+           "the torsional dynamics, not for the bearing forces (end of ch. 3.4); our planar "
+           "level has both lines"),
         values={"worst": worst, "points": res})
 
 
@@ -724,8 +728,11 @@ def tables67_figs37_39_ten_gears(small):
         p_own = np.median(_peaks_at(ri.ri[own], t, e_own)) if len(e_own) else 0.0
         inside = np.mean(np.abs(te[own][e_oth]) < 1.0) if len(e_oth) else 0.0
         p_oth = np.median(_peaks_at(ri.ri[own], t, e_oth)) if len(e_oth) else 0.0
+        w = max(1, int(round(0.3e-3 / (t[1] - t[0]))))
+        fn = np.median([np.abs(ri.inertial[own][max(i - w, 0):i + w]).max() for i in e_own])
+        fd = np.median([np.median(np.abs(ri.drive[own][max(i - w, 0):i + w])) for i in e_own])
         out[own] = {"own": float(p_own), "other": other, "inside": float(inside),
-                    "at_other": float(p_oth)}
+                    "at_other": float(p_oth), "F_N": float(fn), "F_D": float(fd)}
         parts.append(f"RI_{name(own)}: {p_own:.1f} at its own impacts, {p_oth:.1f} at the "
                      f"{name(other)} impacts (its teeth inside the backlash at {inside:.0%} "
                      "of them)")
@@ -737,11 +744,14 @@ def tables67_figs37_39_ten_gears(small):
         "impact; RI_23 one peak",
         "; ".join(parts) + " (medians); RMS RI " + ", ".join(f"{name(k)} {v:.2f}"
                                                              for k, v in rms.items()),
-        "differs in the response, not the index: in our train the 1-2 impacts find mesh 4-8 "
-        "inside its backlash, so they leave no second peak on RI_48, and the loads of gears 7 "
-        "and 10 (10 N m) keep RI_23 near 1 at its impacts; the speed controller's gains are "
-        "ours (not given). The index itself is checked against the contact law on this train "
-        "(tests/test_rattle.py: every mesh force to 1e-6)",
+        f"differs in the response, not the index: in our train the 1-2 impacts find mesh 4-8 "
+        f"inside its backlash, so they leave no second peak on RI_48; mesh 2-3 re-engages "
+        f"gently, its inertial part at the impacts ({out['g2_g3']['F_N']:.0f} N, median peak) "
+        f"no larger than the drive part the loads of gears 7 and 10 put through it "
+        f"({out['g2_g3']['F_D']:.0f} N), so RI_23 stays near 1 (RI_48: "
+        f"{out['g4_g8']['F_N']:.0f} against {out['g4_g8']['F_D']:.0f} N). The speed "
+        "controller's gains are ours (not given). The index itself is checked against the "
+        "contact law on this train (tests/test_rattle.py: every mesh force to 1e-6)",
         values={"cross": out, "rms": rms})
 
 
@@ -1136,9 +1146,10 @@ def figs62_64_flow(small):
         "normalised flow, the model follows the measured volumetric efficiency (no values: "
         "confidential)",
         f"volumetric efficiency (outlet / D n): {desc}",
-        "cannot be compared in value: the thesis' flows are normalised and its pump's leakage "
-        "gaps are confidential (ours are chosen, docs/pump.md); the trend (efficiency falls "
-        "with pressure, rises with speed) is what a leakage-dominated loss gives",
+        "cannot be compared in value: the thesis' flows are normalised and its pump's data "
+        "confidential (ours are chosen, docs/pump.md). Ours falls with pressure (the fluid's "
+        "compression in the chambers and the leakage both grow with it) and rises slightly "
+        "with speed (the leakage per revolution falls)",
         values={f"{p}_{r}": v for (p, r), v in eff.items()})
 
 
