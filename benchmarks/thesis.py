@@ -250,33 +250,48 @@ def fig20_face_width(small):
     # the width whose fold ratio lo/hi is the thesis' 4700/5800
     ratios = {w: j[0] / j[1] for w, (j, _) in scan.items() if j}
     w_ratio = min(ratios, key=lambda w: abs(ratios[w] - 4700 / 5800))
-    # the load does not matter: parametric excitation alone scales with the preload
-    torques = {}
-    for T in ((100.0,) if small else (50.0, 100.0)):
+    # the load: the parametric excitation acts on the static deflection, so without back-flank
+    # contact the response scales with the load; where the vibro-impact motion reaches the back
+    # flank, the backlash against the deflection matters
+    from anm.branch import synthesize
+
+    def jump_at(width, T):
         import anm
         from anm import gears
 
-        def mutate(d, T=T):
-            d["meshes"][0]["stiffness"] = _mesh_variant(("face_width", 0.009))
+        def mutate(d):
+            d["meshes"][0]["stiffness"] = _mesh_variant(("face_width", width))
             d["torques"]["g2"]["mean"] = T
         mt = gears.model(_train("table1_pair", mutate), harmonics=16, fundamental="mesh")
-        torques[T] = _jump(_folds_rpm(mt, anm.continuation(mt.system)))[0]
-    move = max(abs(j[i] - scan[0.009][0][i]) / scan[0.009][0][i] for j in torques.values()
-               for i in (0, 1))
+        bt = anm.continuation(mt.system)
+        dmin = min(synthesize(bt.coefficients("d_g1_g2", u), np.linspace(0, 2 * np.pi, 512)).min()
+                   for u in bt.dense(4)[1])
+        return _jump(_folds_rpm(mt, bt))[0], dmin
+    loads = {}
+    for width, Ts in ((0.009, (100.0,) if small else (50.0, 100.0, 200.0)),
+                      (0.020, () if small else (50.0, 100.0, 200.0))):
+        for T in Ts:
+            loads[width, T] = jump_at(width, T)
     lines = ["| face width [mm] | mean stiffness [N/m] | folds of the jump [rpm] | lower / upper |",
              "|---|---|---|---|"]
     for w, (j, k) in sorted(scan.items()):
         lines.append(f"| {w * 1e3:g} | {k:.3g} | {j[0]}-{j[1]} | {j[0] / j[1]:.3f} |" if j else
                      f"| {w * 1e3:g} | {k:.3g} | no jump | - |")
     lines.append("| thesis | - | 4700-5800 | 0.810 |")
+    lines += ["", "The load (the thesis gives none; ours is 200 N m):", "",
+              "| face width [mm] | load [N m] | folds of the jump [rpm] | smallest TE on the "
+              "branch [b/2] |", "|---|---|---|---|"]
+    for (w, T), (j, dmin) in sorted(loads.items()):
+        lines.append(f"| {w * 1e3:g} | {T:.0f} | {j[0]}-{j[1]} | {dmin:.2f} |")
+    move9 = [abs(j[i] - scan[0.009][0][i]) / scan[0.009][0][i]
+             for (w, _), (j, _) in loads.items() if w == 0.009 for i in (0, 1)]
     details = ("Face-width scan of the Table 1 pair (torsional, H = 16 mesh harmonics, 200 N m; "
-               "`fig20_face_width`):\n\n" + "\n".join(lines) + "\n\nAt 9 mm face width the jump "
-               "is " + ", ".join(f"{j[0]}-{j[1]} rpm at {T:.0f} N m" for T, j in torques.items())
-               + f" against {scan[0.009][0][0]}-{scan[0.009][0][1]} rpm at 200 N m: the load "
-               f"moves it by {move:.1%} at most, because the only excitation is the stiffness "
-               "fluctuation acting on the static deflection: the response scales with the load, "
-               "so contact loss does not depend on it (the load and the backlash enter only "
-               "through the smoothing width, eta b/2, and the back flank).")
+               "`fig20_face_width`):\n\n" + "\n".join(lines) + "\n\nThe only excitation is "
+               "the stiffness fluctuation acting on the static deflection, so while the teeth "
+               "stay off the back flank (TE above -1 b/2) the response scales with the load and "
+               f"the folds do not move (9 mm: by {max(move9):.1%} at most); where the "
+               "vibro-impact motion reaches the back flank, the backlash against the static "
+               "deflection matters, and the load moves the lower fold (20 mm).")
     j9 = scan[0.009][0]
     ours = f"9 mm: {j9[0]}-{j9[1]} rpm"
     if best_hi:
@@ -289,17 +304,20 @@ def fig20_face_width(small):
         "Fig. 20 with the thesis' stiffness: face width (our free choice) against the jump",
         "4700-5800 rpm (mesh stiffness of Melot et al., values not given)",
         ours,
-        "no face width matches both folds: the face width moves the jump in speed (stiffness) "
-        "and changes its relative width (c_m = 950 is fixed, so the damping ratio grows as the "
-        "stiffness falls)"
+        "no face width matches both folds: a softer mesh lowers the jump and narrows it "
+        "(Details)"
         + (f"; matching the upper fold leaves the lower {best_hi[1][0] - 4700} rpm high"
            if best_hi and best_hi[1] else "")
-        + f"; matching the width leaves both x{jr[0] / 4700:.2f}/x{jr[1] / 5800:.2f} high. The "
-        "remaining freedom is the stiffness' shape (fluctuation, contact ratio), which Melot "
-        "et al. computed and the thesis does not give; the load (not given) does not matter",
+        + f"; matching the width leaves both x{jr[0] / 4700:.2f}/x{jr[1] / 5800:.2f} high. "
+        "The load and backlash (not given) move the lower fold only where the teeth reach the "
+        "back flank"
+        + (f" (20 mm: {loads[0.020, 50.0][0][0]} rpm at 50 N m against "
+           f"{loads[0.020, 200.0][0][0]} at 200 N m)" if (0.020, 50.0) in loads else "")
+        + "; the remaining freedom is the stiffness' shape (fluctuation, contact ratio), "
+        "which Melot et al. computed and the thesis does not give",
         details=details,
         values={"scan": {w: j for w, (j, _) in scan.items()}, "best_hi": best_hi,
-                "w_ratio": w_ratio, "torques": torques, "load_moves": move})
+                "w_ratio": w_ratio, "loads": loads})
 
 
 def _rk4_state(m, b, U, o):
