@@ -10,8 +10,9 @@ pump's working points) share it through a cache.
     python benchmarks/thesis.py --small      # the test's size (tests/test_thesis.py): prints only
     python benchmarks/thesis.py --only table4_rms_rattle_index --no-write
 
-Full size takes about 20 min on 2 cores (the rattle records at the thesis' 1e-6 s step and the
-pump's 16 working points by RK4 dominate); --small about a minute.  The numbers of
+Full size took 23 min on 2 shared cores (the rattle records at the thesis' 1e-6 s step and the
+pump's 16 working points by RK4 dominate); --small about 2 min (50 s of CPU), most of it the
+pump's RK4 and branch compilations.  The numbers of
 docs/thesis.md are those of the last full run.
 """
 
