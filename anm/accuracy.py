@@ -89,12 +89,14 @@ def estimate(branch, points=None) -> Estimate:
     """The error estimates at the branch's points (all, or the indices `points`)."""
     idx = range(len(branch)) if points is None else list(points)
     return estimate_points(branch.system, branch.variables, branch.H, branch.parameter,
-                           branch.points[list(idx)])
+                           branch.points[list(idx)], getattr(branch, "harmonics", None))
 
 
-def estimate_points(system, variables, H: int, parameter: str, points) -> Estimate:
+def estimate_points(system, variables, H: int, parameter: str, points,
+                    harmonics: int | None = None) -> Estimate:
     """The error estimates at `points` (rows of the full layout of `variables` at H harmonics,
-    the continuation parameter last)."""
+    the continuation parameter last); `harmonics`: those of the primary unknowns where the
+    auxiliaries carry more (H), the primaries' coefficients above them being zero."""
     from .timeint import ode
 
     try:
@@ -108,6 +110,8 @@ def estimate_points(system, variables, H: int, parameter: str, points) -> Estima
     if missing:
         raise InputError(f"no error estimate: the branch has no unknown {missing[0]!r} of the "
                          "natural equations", source=system.source)
+    layout = 2 * H + 1
+    H = H if harmonics is None else int(harmonics)
     w, n = 2 * H + 1, len(names)
     M = _fine_grid(H)
     tau = 2 * np.pi * np.arange(M) / M
@@ -120,11 +124,11 @@ def estimate_points(system, variables, H: int, parameter: str, points) -> Estima
     points = np.atleast_2d(np.asarray(points, dtype=float))
     with blas_threads(n * w):          # one BLAS thread for the small dense solves
         return _estimates(system, points, o, names, rows, parameter, free_row, free, E, Ed, An,
-                          tau, H, M, n)
+                          tau, H, M, n, layout)
 
 
 def _estimates(system, points, o, names, rows, parameter, free_row, free, E, Ed, An, tau, H,
-               M, n) -> Estimate:
+               M, n, layout) -> Estimate:
     import jax.numpy as jnp
 
     f, dfdy, dfdp = _kernels(o)
@@ -132,10 +136,10 @@ def _estimates(system, points, o, names, rows, parameter, free_row, free, E, Ed,
     w = 2 * H + 1
     err, worst, res, tail, each = [], [], [], [], []
     for U in points:
-        X = np.stack([U[r * w:(r + 1) * w] for r in rows])                    # (n, w)
+        X = np.stack([U[r * layout:r * layout + w] for r in rows])           # (n, w)
         values = {parameter: U[-1]}
         if free:
-            values[free] = U[free_row * w]
+            values[free] = U[free_row * layout]
         omega = float(values.get("omega", system.parameters.get("omega", np.nan)))
         if not (np.isfinite(omega) and omega > 0):
             err.append(np.nan), worst.append(""), res.append(np.nan), tail.append(np.nan)
@@ -184,12 +188,13 @@ class Guard:
         from .status import Status
 
         pb = self.problem
-        est = estimate_points(pb.system, pb.variables, pb.H, pb.parameter, step.U_end[None])
+        est = estimate_points(pb.system, pb.variables, pb.H, pb.parameter, step.U_end[None],
+                              pb.harmonics)
         e = est.error[0]
         if e > self.max_error:
             return Status.UNDER_RESOLVED, {"value": step.U_end[-1], "error": e,
                                            "unknown": est.unknown[0],
-                                           "max_error": self.max_error, "H": pb.H}
+                                           "max_error": self.max_error, "H": pb.harmonics}
         return None
 
 

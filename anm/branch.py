@@ -55,10 +55,14 @@ class Branch:
                  steps: list[Step], points: np.ndarray, status: str, message: str,
                  stats: dict[str, Any], stride: int = 1, problem=None, algorithm=None,
                  options=None, events: list | None = None, special: list | None = None,
-                 floquet: list | None = None):
+                 floquet: list | None = None, harmonics: int | None = None):
         self.system = system
         self.variables = tuple(variables)
+        #: harmonics of the layout of the points (those of the auxiliaries where they carry
+        #: more than the primaries: then the primaries' coefficients above `harmonics` are 0)
         self.H = int(H)
+        #: harmonics of the primary unknowns (the system's `harmonics`)
+        self.harmonics = self.H if harmonics is None else int(harmonics)
         #: the harmonic lattice solved: only harmonics that are multiples of `stride` are
         #: nonzero (1: all); stability is then computed on that lattice (anm.stability)
         self.stride = int(stride)
@@ -89,7 +93,9 @@ class Branch:
         once, where the branch was loaded from a file)."""
         if self._problem is None:
             self._problem = PeriodicProblem.from_system(self.system, self.parameter,
-                                                        harmonics=self.H, stride=self.stride)
+                                                        harmonics=self.harmonics,
+                                                        stride=self.stride,
+                                                        auxiliary_harmonics=self.H)
         return self._problem
 
     @classmethod

@@ -865,7 +865,7 @@ def _accuracy_note(branch) -> str:
     if e > TARGET:
         over = int(np.sum(est.error > TARGET))
         line += (f"; above {TARGET:g} at {over} of {len(branch)} points: raise `harmonics` "
-                 f"(now {branch.H})")
+                 f"(now {branch.harmonics})")
     return line
 
 
@@ -884,7 +884,7 @@ def _resolution_flag(branch, point) -> str:
     if not e > UNDER_RESOLVED:
         return ""
     return (f" -- under-resolved: estimated error {e:.1e} there, raise `harmonics` (now "
-            f"{branch.H})")
+            f"{branch.harmonics})")
 
 
 def _check(args) -> int:
@@ -1026,7 +1026,8 @@ def _continue(args) -> int:
     lines = [
         f"{system.name}: {branch.message}",
         f"  steps {s['steps']}, points {len(branch)}, Newton corrections {s['newton_corrections']}"
-        f" ({s['newton_iterations']} iterations), harmonics {branch.H}, order "
+        f" ({s['newton_iterations']} iterations), harmonics {branch.harmonics}"
+        f"{f' (auxiliaries {branch.H})' if branch.H != branch.harmonics else ''}, order "
         f"{system.continuation.order if not args.order else args.order}",
         *([f"  solver: {s['solver']}"] if s.get("solver") else []),
         f"  {branch.parameter} reached [{branch.param.min():.8g}, {branch.param.max():.8g}]"

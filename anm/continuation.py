@@ -37,7 +37,8 @@ def problem_of(system: System, U_start=None, stride: int | None = None) -> Perio
     """The problem of `system`'s continuation settings (parameter, harmonics, lattice)."""
     settings = system.continuation
     return PeriodicProblem.from_system(system, settings.parameter, lattice=settings.lattice,
-                                       U_start=U_start, stride=stride)
+                                       U_start=U_start, stride=stride,
+                                       auxiliary_harmonics=settings.auxiliary_harmonics)
 
 
 def continuation(system: System, *, progress: bool = False,
@@ -85,7 +86,7 @@ def continuation(system: System, *, progress: bool = False,
     settings = system.continuation
     if problem is None:
         problem = problem_of(system, U_start, stride)
-    elif (problem.parameter != settings.parameter or problem.H != system.harmonics
+    elif (problem.parameter != settings.parameter or problem.harmonics != system.harmonics
           or problem.system.period != system.period):
         raise InputError(f"the problem given ({problem!r}) is not the one of the settings "
                          f"(parameter {settings.parameter!r}, H = {system.harmonics}, period "

@@ -153,7 +153,7 @@ def floquet(branch, U, tol: float = 1e-7, method: str = "auto") -> Floquet:
 
 
 def _omega(problem, U) -> float:
-    """The solution's angular frequency at U (the problem's own layout)."""
+    """The solution's angular frequency at U (the problem's uniform layout)."""
     hb, qs = problem.hb, problem.hb.qs
     omega = U[-1] if problem.parameter == "omega" else problem.system.parameters.get("omega")
     if qs.phase is not None and qs.variables[qs.phase[0]] == "omega":
@@ -180,7 +180,7 @@ def floquets(branch, Us, tol: float = 1e-7, method: str = "auto") -> list[Floque
         raise InputError(f"the Floquet method must be one of {', '.join(METHODS)}, got "
                          f"{method!r}")
     problem = _problem(branch)
-    hb = problem.hb
+    hb = problem.hb.unmasked      # Hill and the monodromy matrix work on the uniform layout
     if hb.qs.cyclic:
         raise InputError("stability is not computed for a system with cyclic_sum: the shifted "
                          "copies make Hill's eigenproblem depend on the exponent itself; "
@@ -221,8 +221,8 @@ def floquets(branch, Us, tol: float = 1e-7, method: str = "auto") -> list[Floque
 
 
 def _hill(problem, U, tol: float) -> Floquet:
-    """Hill's method at U (the problem's own layout)."""
-    hb = problem.hb
+    """Hill's method at U (the problem's uniform layout)."""
+    hb = problem.hb.unmasked
     qs = hb.qs
     omega = _omega(problem, U)
     n, size = hb.n, 2 * hb.H + 1

@@ -93,6 +93,11 @@ class Operators(NamedTuple):
     # the terms with two unknown factors (the only ones in the ANM orders' right-hand sides:
     # a factor "1" is zero in every order above 0)
     quad: jax.Array         # (Tq,) indices into the terms
+    # a balance whose unknowns carry different numbers of harmonics (auxiliaries with more
+    # than the primary unknowns, see HarmonicBalance.build): the flat coefficients of the
+    # uniform layout that are solved, in order; empty when all are.  The kernels take and
+    # return vectors of the solved coefficients (and lambda) and work on the uniform layout
+    keep: jax.Array     # (Nk,)
 
 
 def fourier_matrices(H: int, M: int):
@@ -149,6 +154,13 @@ class HarmonicBalance:
         :func:`lattice`): the class-0 block of a lattice system.  Then ``hb.H = H // g`` is the
         number of harmonics solved (the layout of ``hb``'s vectors) and ``hb.H_full = H`` the
         layout of the full vectors (:meth:`expand`, :meth:`compress`).
+    auxiliary_harmonics: harmonics of the recast's auxiliaries (the unknowns that are not the
+        natural system's), when more than H: the primary unknowns keep H, the auxiliaries get
+        these, so that their harmonics above H, whose products with the known time functions
+        and with each other fall back below H, are not lost (docs/method.md, "Auxiliaries with
+        more harmonics").  Then the uniform layout (every unknown with ``H_full =
+        auxiliary_harmonics``) is that of the full vectors and of the kernels' work, and
+        ``hb``'s own vectors hold only the solved coefficients (:attr:`keep`).
 
     The strided balance is the balance of the same equations written for the base frequency
     g omega/period with H // g harmonics: its samples cover one g-th of the period
@@ -161,6 +173,12 @@ class HarmonicBalance:
     M: int
     stride: int = 1
     H_full: int | None = None
+    #: harmonics of the primary unknowns (those of the natural system) where the recast's
+    #: auxiliaries carry more (``auxiliary_harmonics``): then H_full is the auxiliaries' and
+    #: the primaries' coefficients above `harmonics` are not solved (exactly zero); else H_full
+    harmonics: int | None = None
+    #: the solved coefficients of the uniform layout (None: all), see Operators.keep
+    keep: np.ndarray | None = dataclasses.field(default=None, compare=False, repr=False)
     #: what the layers above derive from the balance once and keep with it (the sparse
     #: Jacobian's structure: :func:`anm.sparse.pattern`), by name
     derived: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
@@ -168,7 +186,23 @@ class HarmonicBalance:
     @classmethod
     def build(cls, qs: QuadraticSystem, H: int,
               parameters: Mapping[str, float] | None = None,
-              stride: int = 1) -> "HarmonicBalance":
+              stride: int = 1, auxiliary_harmonics: int | None = None) -> "HarmonicBalance":
+        Ha = int(auxiliary_harmonics or H)
+        primaries = set(qs.natural) if qs.natural else set(qs.variables)
+        if Ha <= H or all(v in primaries for v in qs.variables):
+            return cls._build(qs, H, parameters, stride)
+        hb = cls._build(qs, Ha, parameters, stride)
+        harm = hb.harmonic
+        keep = np.concatenate([i * harm.size + np.flatnonzero(harm <= (H if v in primaries
+                                                                          else Ha))
+                               for i, v in enumerate(qs.variables)]).astype(np.int32)
+        return dataclasses.replace(hb, harmonics=int(H), keep=keep,
+                                   ops=hb.ops._replace(keep=jnp.asarray(keep)))
+
+    @classmethod
+    def _build(cls, qs: QuadraticSystem, H: int,
+               parameters: Mapping[str, float] | None = None,
+               stride: int = 1) -> "HarmonicBalance":
         import warnings
 
         if qs.max_forcing_harmonic > H:
@@ -210,7 +244,8 @@ class HarmonicBalance:
                         ia=jnp.asarray([k[1] for k in keys], dtype=jnp.int32),
                         ib=jnp.asarray([k[2] for k in keys], dtype=jnp.int32),
                         P=jnp.asarray(P), W=jnp.asarray(W),
-                        quad=jnp.asarray(quad, dtype=jnp.int32), **jac)
+                        quad=jnp.asarray(quad, dtype=jnp.int32),
+                        keep=jnp.zeros(0, dtype=jnp.int32), **jac)
         return cls(qs=qs, H=H, ops=ops, M=M, stride=g, H_full=H_full)
 
     # -- the lattice ---------------------------------------------------------------------
@@ -225,22 +260,56 @@ class HarmonicBalance:
         """Positions of this balance's unknowns in the full vector of H_full harmonics."""
         w = 2 * self.H_full + 1
         pos = np.r_[0, (2 * self.harmonic[1:] - 1) + (np.arange(2 * self.H) % 2)]
-        return np.r_[(np.arange(self.n)[:, None] * w + pos[None, :]).reshape(-1),
-                     self.n * w]
+        slots = np.r_[(np.arange(self.n)[:, None] * w + pos[None, :]).reshape(-1),
+                      self.n * w]
+        return slots if self.keep is None else slots[np.r_[self.keep, slots.size - 1]]
 
     @property
     def full_size(self) -> int:
         return self.n * (2 * self.H_full + 1) + 1
 
+    @property
+    def primary_harmonics(self) -> int:
+        """Harmonics of the primary unknowns (H_full unless the auxiliaries carry more)."""
+        return self.H_full if self.harmonics is None else self.harmonics
+
+    @property
+    def auxiliary_harmonics(self) -> int | None:
+        """Harmonics of the auxiliaries where they carry more than the primaries, else None."""
+        return None if self.harmonics is None else self.H_full
+
     def expand(self, U) -> np.ndarray:
         """A vector (or array of vectors, last axis) of this balance as a full vector of
-        H_full harmonics (zeros off the lattice)."""
-        return np.asarray(U) if self.stride == 1 else scatter(U, self.slots, self.full_size)
+        H_full harmonics (zeros off the lattice and where a coefficient is not solved)."""
+        if self.stride == 1 and self.keep is None:
+            return np.asarray(U)
+        return scatter(U, self.slots, self.full_size)
 
     def compress(self, U) -> np.ndarray:
-        """The lattice entries of a full vector (the inverse of :meth:`expand` on the lattice)."""
+        """The solved entries of a full vector (the inverse of :meth:`expand` on them)."""
         U = np.asarray(U)
-        return U if self.stride == 1 else U[..., self.slots]
+        return U if self.stride == 1 and self.keep is None else U[..., self.slots]
+
+    @functools.cached_property
+    def unmasked(self) -> "HarmonicBalance":
+        """This balance with every coefficient of its uniform layout solved (itself when all
+        are): what works on that layout (Hill's method, the monodromy matrix, the sparse
+        Jacobian's pattern) takes it, with vectors of :meth:`to_uniform`."""
+        if self.keep is None:
+            return self
+        return dataclasses.replace(self, harmonics=None, keep=None, derived={},
+                                   ops=self.ops._replace(keep=jnp.zeros(0, dtype=jnp.int32)))
+
+    def to_uniform(self, U) -> np.ndarray:
+        """Vector(s) of this balance in its uniform layout (:attr:`unmasked`'s)."""
+        if self.keep is None:
+            return np.asarray(U)
+        return scatter(U, np.r_[self.keep, self.unmasked.size - 1], self.unmasked.size)
+
+    def from_uniform(self, U) -> np.ndarray:
+        """The solved entries of uniform-layout vector(s)."""
+        U = np.asarray(U)
+        return U if self.keep is None else U[..., np.r_[self.keep, U.shape[-1] - 1]]
 
     def fourier(self):
         """(E, Ed, A, tau) of this balance: synthesis, tau-derivative synthesis, analysis and
@@ -256,8 +325,8 @@ class HarmonicBalance:
 
     @property
     def size(self) -> int:
-        """Length of U (Fourier coefficients of all unknowns, then lambda)."""
-        return self.n * (2 * self.H + 1) + 1
+        """Length of U (the solved Fourier coefficients of all unknowns, then lambda)."""
+        return (self.n * (2 * self.H + 1) if self.keep is None else self.keep.size) + 1
 
     def index(self, var: str, coeff: str = "c0") -> int:
         """Position in U of coefficient `coeff` ("c0", "c1", "s1", ...) of unknown `var`."""
@@ -265,14 +334,23 @@ class HarmonicBalance:
         k, r = divmod(int(coeff[1:]), self.stride)
         if r:
             raise ValueError(f"harmonic {coeff[1:]} is not on the lattice of {self.stride}")
-        pos = 0 if k == 0 else 2 * k - 1 + (coeff[0] == "s")
-        return i * (2 * self.H + 1) + pos
+        pos = i * (2 * self.H + 1) + (0 if k == 0 else 2 * k - 1 + (coeff[0] == "s"))
+        if self.keep is None:
+            return pos
+        j = int(np.searchsorted(self.keep, pos))
+        if j == self.keep.size or self.keep[j] != pos:
+            raise ValueError(f"harmonic {coeff[1:]} of {var} is above the "
+                             f"{self.primary_harmonics} harmonics of the primary unknowns")
+        return j
 
     def pack(self, X, lam) -> np.ndarray:
-        return np.concatenate([np.asarray(X, dtype=float).reshape(-1), [float(lam)]])
+        """U from the uniform-layout coefficients X (n, 2H+1) and lambda."""
+        return self.from_uniform(
+            np.concatenate([np.asarray(X, dtype=float).reshape(-1), [float(lam)]]))
 
     def unpack(self, U):
-        U = np.asarray(U)
+        """(X (n, 2H+1) in the uniform layout, lambda) of U."""
+        U = self.to_uniform(U)
         return U[:-1].reshape(self.n, 2 * self.H + 1), U[-1]
 
     # -- numerics (thin wrappers over the jitted kernels) --------------------------------
@@ -394,7 +472,7 @@ def anchor_function(ops: Operators, B):
 
 def anchor_values(ops: Operators, U):
     """(z(0), B(0)) of every anchor."""
-    X = U[:-1].reshape(ops.P.shape[0], -1)
+    X = uniform(ops, U)[:-1].reshape(ops.P.shape[0], -1)
     return X[ops.anc_z] @ ops.at_zero, X[ops.anc_B] @ ops.at_zero
 
 
@@ -510,10 +588,26 @@ def to_coefficients(ops: Operators, r):
     return jnp.concatenate([R[:, :1].real / 2, cs], axis=1)
 
 
+def uniform(ops: Operators, U):
+    """A vector of the solved coefficients (and lambda) in the uniform layout (zeros where a
+    coefficient is not solved); the identity when all are, or when U is uniform already
+    (static: shapes)."""
+    full = ops.P.shape[0] * ops.E.shape[1]
+    if ops.keep.shape[0] == 0 or U.shape[0] == full + 1:
+        return U
+    return jnp.zeros(full + 1, dtype=U.dtype).at[ops.keep].set(U[:-1]).at[-1].set(U[-1])
+
+
+def solved(ops: Operators, R):
+    """The solved rows (or entries) of a uniform-layout residual (the first axis)."""
+    return R if ops.keep.shape[0] == 0 else R[ops.keep]
+
+
 def signals(ops: Operators, U, h):
     """Signal samples (nsig, M): [h, unknowns, derivatives of differential unknowns, lambda]."""
     n = ops.P.shape[0]
     M = ops.E.shape[0]
+    U = uniform(ops, U)
     X = U[:-1].reshape(n, -1)
     x = to_samples(ops, X)
     xd = to_samples(ops, X[ops.diff], derivative=True)
@@ -529,9 +623,10 @@ def bilinear(ops: Operators, Sa, Sb):
 
 @jax.jit
 def residual(ops: Operators, U):
+    U = uniform(ops, U)
     S = signals(ops, U, 1.0)
     R = bilinear(ops, S, S).at[ops.cy_row].add(ops.cy_val * U[ops.cy_col])
-    return _with_anchor_rows(ops, R, U)
+    return solved(ops, _with_anchor_rows(ops, R, U))
 
 
 def term_scale(ops: Operators, U):
@@ -553,7 +648,7 @@ def relative_residual(ops: Operators, U):
 
 @jax.jit
 def quadratic(ops: Operators, Ua, Ub):
-    return bilinear(ops, signals(ops, Ua, 0.0), signals(ops, Ub, 0.0))
+    return solved(ops, bilinear(ops, signals(ops, Ua, 0.0), signals(ops, Ub, 0.0)))
 
 
 def jacobian_matrix(ops: Operators, U):
@@ -565,10 +660,15 @@ def jacobian_matrix(ops: Operators, U):
     `_jacobian_operators`): O(H^2) per block instead of the O(M H^2) of differentiating
     through the samples.
     """
+    U = uniform(ops, U)
     J = _assemble(ops, U, _JACOBIAN_GROUPS)
     J = J.at[ops.cy_row, ops.cy_col].add(ops.cy_val)
     rows, values = _replaced_rows(ops, U, J.shape[1])
-    return J.at[rows].set(values) if rows.shape[0] else J
+    J = J.at[rows].set(values) if rows.shape[0] else J
+    if ops.keep.shape[0] == 0:
+        return J
+    cols = jnp.concatenate([ops.keep, jnp.full(1, J.shape[1] - 1, ops.keep.dtype)])
+    return J[ops.keep[:, None], cols[None, :]]
 
 
 # (pairs, destinations, gather) of the Jacobian: the value pairs' operators, the derivative

@@ -377,6 +377,10 @@ def _read_branch(r: _Reader) -> Branch:
     stride = r.attr("stride", "int", default=1)
     if stride < 1:
         raise r.damaged(f"attribute `stride` is {stride} where a positive integer is expected")
+    primary = r.attr("primary_harmonics", "int", default=H)
+    if not 1 <= primary <= H:
+        raise r.damaged(f"attribute `primary_harmonics` is {primary} where an integer from 1 "
+                        f"to `harmonics` ({H}) is expected")
 
     W = len(variables) * (2 * H + 1) + 1
     size_why = (f"size n (2H + 1) + 1 = {W} for the n = {len(variables)} variables and "
@@ -452,7 +456,8 @@ def _read_branch(r: _Reader) -> Branch:
         raise r.damaged(f"dataset system_yaml{at} (the system's YAML) is not a valid system: "
                         f"{where}{_one_line(exc.message)}") from None
     b = Branch(system=system, variables=variables, H=H, parameter=parameter, steps=steps,
-               points=U, status=status, message=message, stats=stats, stride=stride)
+               points=U, status=status, message=message, stats=stats, stride=stride,
+               harmonics=primary)
     b.floquet = floquet(b) if floquet else None
     b.accuracy = accuracy
     b.physical = physical

@@ -191,7 +191,8 @@ class Continuation:
                                                    f"{len(self.steps)} steps; the branch so far "
                                                    "is kept")
         return Branch.from_steps(system=self.problem.system, variables=self.problem.variables,
-                                 H=self.problem.H, parameter=self.problem.parameter,
+                                 H=self.problem.H, harmonics=self.problem.harmonics,
+                                 parameter=self.problem.parameter,
                                  steps=self.steps, start=self.start, status=status,
                                  message=message, stats=stats, stride=self.problem.stride,
                                  problem=self.problem, algorithm=self.algorithm,
@@ -297,7 +298,7 @@ class Continuation:
         self.stats["newton_iterations"] += iters
         self.stats["newton_corrections"] += step.corrected
         step.det_sign = float(sign)
-        if problem.stride > 1:
+        if problem.size != problem.full_size:       # a lattice, or auxiliaries with more harmonics
             step = dataclasses.replace(step, U_end=problem.expand(step.U_end),
                                        slots=problem.hb.slots, full_size=problem.full_size)
         steps = self.steps
@@ -420,6 +421,13 @@ def solver_summary(problem: PeriodicProblem, solver) -> str:
     full = hb.full_size
     dense = solver.name == "dense"
     lu = solver.describe(hb)
+    if hb.keep is not None:
+        aux = (f"{hb.size} of its {hb.unmasked.size} unknowns: auxiliaries with {hb.H_full} "
+               f"harmonics, primaries with {hb.harmonics}")
+        if hb.stride > 1:
+            return (f"harmonic lattice of {hb.stride} (harmonics 0, {hb.stride}, ... solved, "
+                    f"the others exactly zero); {lu}, {aux}")
+        return f"dense LU of the full Jacobian ({aux})" if dense else f"{lu} ({aux})"
     if hb.stride == 1:
         return (f"dense LU of the full Jacobian ({full} unknowns)" if dense
                 else f"{lu}: every harmonic")

@@ -211,6 +211,8 @@ def _solve(A, B):
 
 
 def linearisation(hb) -> Linearisation:
+    """The pointwise linearisation of `hb` (its uniform layout: :attr:`HarmonicBalance.unmasked`)."""
+    hb = hb.unmasked
     lin = hb.derived.get("linearisation")
     if lin is None:
         lin = hb.derived["linearisation"] = Linearisation(hb)
@@ -255,7 +257,7 @@ def monodromy(hb, U):
     lin = linearisation(hb)
     if not lin.applies:
         return None
-    U = np.asarray(U, dtype=float)
+    U = hb.to_uniform(np.asarray(U, dtype=float))
     one = U.ndim == 1
     U = np.atleast_2d(U)
     P, m = U.shape[0], lin.C.size

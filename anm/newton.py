@@ -127,7 +127,7 @@ def _refuse_equilibrium(problem, U, start) -> None:
     """An autonomous start must be a limit cycle: ConvergenceError where Newton reached an
     equilibrium (every harmonic of the unknowns negligible), saying what to give."""
     qs, hb = problem.qs, problem.hb
-    X = np.asarray(U)[:-1].reshape(hb.n, 2 * hb.H + 1)
+    X = hb.unpack(U)[0]
     rows = qs.oscillating
     wave = np.max(np.abs(X[rows, 1:]), initial=0.0)
     size = max(np.max(np.abs(X[rows]), initial=0.0), 1.0)

@@ -43,13 +43,15 @@ class PeriodicProblem:
 
     @classmethod
     def from_system(cls, system, parameter: str | None = None, *, harmonics: int | None = None,
-                    lattice: str = "auto", U_start=None,
-                    stride: int | None = None) -> "PeriodicProblem":
+                    lattice: str = "auto", U_start=None, stride: int | None = None,
+                    auxiliary_harmonics="auto") -> "PeriodicProblem":
         """The problem of `system` (its ``harmonics`` and continuation parameter unless given).
 
         `lattice`: "auto" solves only the harmonics 0, g, 2g, ... where every time function is
         a harmonic of g omega/period and the start (the initial guess, or `U_start` in the full
         layout) lies on that lattice; "full" every harmonic.  `stride`: a given lattice instead.
+        `auxiliary_harmonics`: those of the recast's auxiliaries ("auto" or an integer >= H,
+        see :func:`auxiliary_harmonics`).
         """
         if parameter is None:
             if system.continuation is None:
@@ -58,9 +60,10 @@ class PeriodicProblem:
             parameter = system.continuation.parameter
         H = int(system.harmonics if harmonics is None else harmonics)
         qs = build(system, parameter)
+        Ha = _auxiliary_harmonics(qs, H, auxiliary_harmonics, system)
         if U_start is not None:
-            U_start = full_vector(qs, H, U_start, "the start vector")
-        hb = harmonic_balance(qs, H, lattice, system.initial_guess, U_start, stride)
+            U_start = full_vector(qs, Ha, U_start, "the start vector", H)
+        hb = harmonic_balance(qs, H, lattice, system.initial_guess, U_start, stride, Ha)
         return cls(system, hb, parameter)
 
     # -- layout ----------------------------------------------------------------------------
@@ -71,8 +74,19 @@ class PeriodicProblem:
 
     @property
     def H(self) -> int:
-        """Harmonics of the full layout (those of the system)."""
+        """Harmonics of the full layout (those of the system; the auxiliaries' where they carry
+        more, see :attr:`harmonics`)."""
         return self.hb.H_full
+
+    @property
+    def harmonics(self) -> int:
+        """Harmonics of the primary unknowns (the system's ``harmonics``)."""
+        return self.hb.primary_harmonics
+
+    @property
+    def auxiliary_harmonics(self) -> int | None:
+        """Harmonics of the auxiliaries where they carry more than the primaries, else None."""
+        return self.hb.auxiliary_harmonics
 
     @property
     def stride(self) -> int:
@@ -102,7 +116,7 @@ class PeriodicProblem:
     def full_vector(self, U, what: str = "the vector") -> np.ndarray:
         """`U` checked as a float vector of the full layout (InputError saying what is
         expected otherwise)."""
-        return full_vector(self.qs, self.H, U, what)
+        return full_vector(self.qs, self.H, U, what, self.harmonics)
 
     def initial_vector(self, lam: float, guess: Mapping | None = None,
                        parameters: Mapping[str, float] | None = None) -> np.ndarray:
@@ -111,7 +125,7 @@ class PeriodicProblem:
         if guess is None:
             guess = self.system.initial_guess
         with np.errstate(all="ignore"):
-            U = initial_vector(self.hb, guess, lam, parameters)
+            U = self.hb.from_uniform(initial_vector(self.hb.unmasked, guess, lam, parameters))
         if not np.all(np.isfinite(U)):
             raise InputError("the initial guess is too large: the unknowns that follow from it "
                              "(products, definitions) overflow; give guesses of the size of "
@@ -121,7 +135,9 @@ class PeriodicProblem:
 
     def __repr__(self) -> str:
         lat = f", lattice of {self.stride}" if self.stride > 1 else ""
-        return (f"PeriodicProblem({self.system.name!r}, H = {self.H}{lat}, {self.qs.n} "
+        if self.auxiliary_harmonics:
+            lat += f", auxiliaries {self.auxiliary_harmonics}"
+        return (f"PeriodicProblem({self.system.name!r}, H = {self.harmonics}{lat}, {self.qs.n} "
                 f"unknowns, parameter {self.parameter!r})")
 
 
@@ -289,20 +305,56 @@ def choose_stride(qs, H: int, lattice_choice: str = "auto", guess: Mapping | Non
     return g if g > 1 and H >= g else 1
 
 
+#: ``auxiliary_harmonics: auto`` gives the recast's auxiliaries this many times H harmonics
+#: (docs/method.md, "Auxiliaries with more harmonics": on the gear pair of eq. 26 the folds at
+#: H = 30 move from 2e-5 to 2.5e-9 of the shooting reference)
+AUXILIARY_FACTOR = 3
+
+
+def auxiliary_names(qs) -> list[str]:
+    """The recast's auxiliaries: the unknowns that are not the natural system's (none for a
+    hand-made quadratic form)."""
+    natural = set(qs.natural)
+    return [v for v in qs.variables if natural and v not in natural]
+
+
+def _auxiliary_harmonics(qs, H: int, choice, system=None) -> int:
+    """The auxiliaries' harmonics for the setting `choice` ("auto" or an integer >= H)."""
+    if not auxiliary_names(qs):
+        return H
+    if choice == "auto":
+        return AUXILIARY_FACTOR * H
+    if not isinstance(choice, (int, np.integer)) or isinstance(choice, bool) or choice < H:
+        raise InputError(f"`auxiliary_harmonics` must be auto or an integer >= harmonics "
+                         f"({H}), got {choice!r}", where="continuation",
+                         source=getattr(system, "source", None))
+    return int(choice)
+
+
 def harmonic_balance(qs, H: int, lattice_choice: str = "auto", guess=None, U_start=None,
-                     stride: int | None = None) -> HarmonicBalance:
+                     stride: int | None = None,
+                     auxiliary_harmonics: int | None = None) -> HarmonicBalance:
     """The harmonic balance a continuation solves: strided on the system's harmonic lattice
-    where it applies (:func:`choose_stride`), or a given `stride`."""
+    where it applies (:func:`choose_stride`), or a given `stride`; the auxiliaries with
+    `auxiliary_harmonics` (U_start in that layout)."""
+    Ha = max(int(auxiliary_harmonics or H), H)
     if stride is None:
-        stride = choose_stride(qs, H, lattice_choice, guess, U_start)
-    return HarmonicBalance.build(qs, H, stride=stride)
+        stride = choose_stride(qs, Ha, lattice_choice, guess, U_start)
+        stride = stride if H >= stride else 1
+    return HarmonicBalance.build(qs, H, stride=stride, auxiliary_harmonics=Ha)
 
 
-def full_vector(qs, H: int, U, what: str) -> np.ndarray:
+def full_vector(qs, H: int, U, what: str, harmonics: int | None = None) -> np.ndarray:
     """`U` as a float vector of the full layout (n unknowns x 2H+1 coefficients + the
-    parameter), or an InputError saying what was expected."""
+    parameter), or an InputError saying what was expected.  Where the auxiliaries carry more
+    harmonics than the primaries' `harmonics`, a vector of that smaller layout is taken too
+    (zero-padded: a start point of a balance without them)."""
     U = np.array(U, dtype=float).reshape(-1)
     full = qs.n * (2 * H + 1) + 1
+    if harmonics is not None and harmonics < H and U.shape == (qs.n * (2 * harmonics + 1) + 1,):
+        X = np.zeros((qs.n, 2 * H + 1))
+        X[:, :2 * harmonics + 1] = U[:-1].reshape(qs.n, -1)
+        U = np.r_[X.reshape(-1), U[-1]]
     if U.shape != (full,):
         raise InputError(f"{what} has {U.size} entries, expected {full} ({qs.n} unknowns x "
                          f"{2 * H + 1} coefficients + the parameter)")

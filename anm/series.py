@@ -28,7 +28,7 @@ import numpy as np
 
 from .functions import REGISTRY
 from .functions.base import RemainderContext
-from .hbm import (HarmonicBalance, Operators, anchor_function, anchor_values,
+from .hbm import (HarmonicBalance, Operators, anchor_function, anchor_values, solved,
                   relative_residual, signals, to_coefficients)
 from .linsolve import LinearSolver, dense_factor, dense_solve, lu_sign
 
@@ -147,7 +147,7 @@ def _order_rhs(ops: Operators, state, p, order: int):
         rhs = rhs.at[ops.anc_row].set(rem)
     if ops.ph_row.shape[0]:
         rhs = rhs.at[ops.ph_row].set(0.0)
-    return jnp.concatenate([rhs, jnp.zeros(1)]), rem
+    return jnp.concatenate([solved(ops, rhs), jnp.zeros(1)]), rem
 
 
 def _order_push(ops: Operators, state, Up, rem, p, order: int):

@@ -103,19 +103,34 @@ class Pattern:
     structure does, once, at two random points)."""
 
     def __init__(self, hb):
+        # a balance whose auxiliaries carry more harmonics than its primaries (hb.keep): the
+        # structure is found on its uniform layout and the solved rows and columns kept
+        self.hb = hb
+        uni = hb.unmasked
         # every term's weight scaled to 1: at random points of size 1 each term then adds O(1)
         # where it has harmonics, whatever its coefficient (a term of 1e-14 x^3 beside x is
         # small there, not at a solution where x is 1e5)
-        W = np.asarray(hb.ops.W)
+        W = np.asarray(uni.ops.W)
         peak = np.abs(W).max(axis=1, keepdims=True)
-        ops = hb.ops._replace(W=jnp.asarray(W / np.where(peak > 0, peak, 1.0)))
+        ops = uni.ops._replace(W=jnp.asarray(W / np.where(peak > 0, peak, 1.0)))
         rng = np.random.default_rng(0)
         nonzero = False
         for _ in range(2):       # two random points: no entry vanishes at both by accident
-            nonzero = nonzero | np.asarray(_nonzero(ops, jnp.asarray(rng.normal(size=hb.size))))
+            nonzero = nonzero | np.asarray(_nonzero(ops, jnp.asarray(rng.normal(size=uni.size))))
         src = np.flatnonzero(nonzero)
-        rows, cols = jacobian_destinations(hb.ops, src)
+        rows, cols = jacobian_destinations(uni.ops, src)
         src, rows, cols = src[rows >= 0], rows[rows >= 0], cols[rows >= 0]
+        w = 2 * hb.H + 1
+        #: the variable of each row and column of J (hb.n: the parameter's column)
+        self.var = np.minimum(np.arange(uni.size) // w, hb.n)
+        if hb.keep is not None:
+            solved = np.r_[hb.keep, uni.size - 1]
+            where = np.full(uni.size, -1)
+            where[solved] = np.arange(solved.size)
+            rows, cols = where[rows], where[cols]
+            ok = (rows >= 0) & (cols >= 0)
+            src, rows, cols = src[ok], rows[ok], cols[ok]
+            self.var = self.var[solved]
         self.shape = (hb.size - 1, hb.size)
         key = cols * self.shape[0] + rows               # column-major: CSC order
         order = np.argsort(key, kind="stable")
@@ -128,7 +143,7 @@ class Pattern:
         sources = np.full((max(count.max(initial=0), 1), keys.size), nonzero.size)
         sources[np.arange(key.size) - np.repeat(first, count),
                 np.repeat(np.arange(keys.size), count)] = src
-        i1, s1, i2, s2 = jacobian_gathers(hb.ops, sources)
+        i1, s1, i2, s2 = jacobian_gathers(uni.ops, sources)
         sign = np.float32 if np.array_equal(np.float32(np.r_[s1, s2]), np.r_[s1, s2]) else float
         self.gathers = (jnp.asarray(i1, dtype=jnp.int32), jnp.asarray(s1, dtype=sign),
                         jnp.asarray(i2, dtype=jnp.int32), jnp.asarray(s2, dtype=sign))
@@ -158,15 +173,14 @@ class Pattern:
         perm = scipy.sparse.csgraph.reverse_cuthill_mckee((B + B.T).tocsr(),
                                                           symmetric_mode=True)
         own = np.arange(self.shape[1])
-        rcm = np.concatenate([own[v * w:(v + 1) * w] if v < n else own[-1:] for v in perm])
+        rcm = np.concatenate([own[self.var == v] for v in perm])
         return [("the variables' own", own, "NATURAL"), ("reverse Cuthill-McKee", rcm, "NATURAL"),
                 ("COLAMD", own, "COLAMD")]
 
     def _variables(self):
         """(row variable, column variable) of each nonzero (n: the parameter's column)."""
-        w, n = self.width, self.n
         cols = np.repeat(np.arange(self.shape[1]), np.diff(self.indptr))
-        return self.indices // w, np.minimum(cols // w, n)
+        return self.var[self.indices], self.var[cols]
 
     def partition(self):
         """The partition of [J; t^T] that :class:`CondensedLU` condenses by, or None where
@@ -183,11 +197,12 @@ class Pattern:
         return self._partition or None
 
     def _find_partition(self):
-        w, n = self.width, self.n
+        n = self.n
         vr, vc = self._variables()
         count = np.zeros((n, n + 1))
         np.add.at(count, (vr, vc), 1)
-        dense = count > DENSE_BLOCK * w * w
+        width = np.bincount(self.var, minlength=n + 1)[:n]       # coefficients per variable
+        dense = count > DENSE_BLOCK * width[:, None] * np.r_[width, width.max(initial=1)]
         if count[dense].sum() <= CONDENSE_SHARE * self.indices.size:
             return None
         dvars = np.zeros(n + 1, dtype=bool)
@@ -195,7 +210,7 @@ class Pattern:
         dvars[np.flatnonzero(dense.any(axis=0))] = True
         dvars[n] = True
         N = self.shape[1]
-        var = np.minimum(np.arange(N) // w, n)        # of K's rows and columns alike
+        var = self.var                                # of K's rows and columns alike
         S = np.flatnonzero(~dvars[var])
         if S.size == 0:
             return None
@@ -303,6 +318,8 @@ class Pattern:
 
     def matrix(self, ops: Operators, U) -> scipy.sparse.csc_matrix:
         """J(U) as a sparse matrix (its nonzeros gathered on the device, only they transferred)."""
+        if self.hb.keep is not None:                   # gathered from the uniform layout's table
+            ops, U = self.hb.unmasked.ops, self.hb.to_uniform(np.asarray(U))
         data = np.asarray(_values(ops, jnp.asarray(U), self.gathers))
         return scipy.sparse.csc_matrix((data, self.indices, self.indptr), shape=self.shape)
 

@@ -49,19 +49,19 @@ def switch(branch, point: dict, delta: float | None = None, end: float | None = 
                          "branch.special_points()")
     system = branch.system
     U = np.asarray(point["U"], dtype=float)
-    H = branch.H
+    H, Ha = getattr(branch, "harmonics", branch.H), branch.H
     k = branch.steps[min(point["step"], len(branch.steps) - 1)]
     t_old = k.derivative(point["s"] - k.s0)
     if kind == "period_doubling":
         system = system.replace(period=2 * system.period)
         t_old = embed_period(branch, t_old)
         U = embed_period(branch, U)
-        H = 2 * H
+        H, Ha = 2 * H, 2 * Ha
     # on the branch's harmonic lattice (a doubled period maps lattice g of period n onto the
     # odd and even multiples of g of period 2n: the stride stays g)
     stride = getattr(branch, "stride", 1)
     hb = branch.problem.hb if kind == "branch_point" else HarmonicBalance.build(
-        build(system), H, stride=stride)
+        build(system), H, stride=stride, auxiliary_harmonics=Ha)
     U, t_old = hb.compress(U), hb.compress(t_old)
     J = np.asarray(jacobian(hb.ops, jnp.asarray(U)))
     _, sv, Vt = np.linalg.svd(J)

@@ -68,6 +68,14 @@ class ContinuationSettings:
     max_error: stop (status under_resolved) at the first step end whose error estimate
         (:mod:`anm.accuracy`) exceeds it; 0 (default): no such stop, the summary reports the
         estimates.
+    auxiliary_harmonics: harmonics of the recast's auxiliaries (the unknowns it adds: square
+        roots of the backlash, quotients, ...): "auto" (default) gives them
+        AUXILIARY_FACTOR (3) times H where the balance at H is small enough for the dense LU
+        (below 500 unknowns), H otherwise; an integer >= H gives them that many.  Their
+        harmonics above H fall back below H through their products (with the mesh stiffness,
+        with each other): carried, they make the primaries at H as accurate as a balance that
+        evaluates the natural nonlinearity exactly (docs/method.md, "Auxiliaries with more
+        harmonics").  The primary unknowns keep H either way.
     solver: the older single setting for both: "auto" (lattice auto, linear_solver auto),
         "full" (lattice full, linear_solver dense), "sparse" (lattice full, linear_solver
         sparse).
@@ -89,6 +97,7 @@ class ContinuationSettings:
     solver: str | None = None
     lattice: str | None = None
     linear_solver: str | None = None
+    auxiliary_harmonics: Any = "auto"
 
     def __post_init__(self):
         if not (isinstance(self.parameter, str) and self.parameter.isidentifier()):
@@ -114,6 +123,13 @@ class ContinuationSettings:
             raise InputError(f"`max_error` must be a number >= 0 (0: no such stop), got "
                              f"{self.max_error!r}", where="continuation")
         object.__setattr__(self, "max_error", float(self.max_error))
+        aux = self.auxiliary_harmonics
+        if _is_int(aux) and 1 <= aux <= 5000:
+            object.__setattr__(self, "auxiliary_harmonics", int(aux))
+        elif aux != "auto":
+            raise InputError(f"`auxiliary_harmonics` must be auto or an integer between 1 "
+                             f"and 5000 (at least `harmonics`), got {aux!r}",
+                             where="continuation")
         if self.lattice not in LATTICES:
             raise InputError(f"`lattice` must be one of {', '.join(LATTICES)}, got "
                              f"{self.lattice!r}", where="continuation")

@@ -112,7 +112,9 @@ def save(branch, path, settings: dict | None = None) -> None:
     """Write `branch` to `path` (overwritten).  `settings`: extra run options to record."""
 
     system = branch.system
-    run = {"harmonics": branch.H, "period": system.period}
+    run = {"harmonics": branch.harmonics, "period": system.period}
+    if branch.harmonics != branch.H:
+        run["auxiliary_harmonics"] = branch.H
     if system.continuation is not None:
         run["continuation"] = system.continuation.to_dict()
     run.update(settings or {})
@@ -128,6 +130,8 @@ def write_branch(f, branch, run: dict) -> None:
     a["description"] = system.description or ""
     a["parameter"] = branch.parameter
     a["harmonics"] = branch.H
+    if branch.harmonics != branch.H:      # the auxiliaries carry more than the primaries
+        a["primary_harmonics"] = branch.harmonics
     a["stride"] = branch.stride
     a["period"] = system.period
     a["variables"] = json.dumps(list(branch.variables))

@@ -105,4 +105,6 @@ def test_the_table1_gear_pair_estimates_follow_the_true_error():
     """The Table 1 pair (torsional, smoothed backlash, 16 harmonics) against 48: the velocities'
     errors of 1e-3..1e-2 near contact loss and the angles' of 1e-7 both estimated."""
     s = load_system(SYSTEMS / "trains" / "table1_pair.yaml")
-    check(anm.continuation(s), anm.continuation(s, harmonics=48), 1e-8)
+    # above the continuation's own residual (1e-7 relative), which bounds what the estimate
+    # can see where the harmonics are converged
+    check(anm.continuation(s), anm.continuation(s, harmonics=48), 1e-7)

@@ -203,4 +203,10 @@ def test_a_branch_that_closes_on_itself_stops_after_one_turn():
     b = anm.continuation(s)
     assert b.status == "closed" and len(b.steps) < 200 and "closed loop" in b.message
     folds = sorted({round(f["param"], 4) for f in b.folds()})
-    assert folds == [0.9594, 0.9658]
+    assert len(folds) == 2
+    # the same two folds as a converged balance (15 harmonics: 0.959412, 0.965855), to the
+    # accuracy of 7 harmonics
+    converged = anm.continuation(s, harmonics=15)
+    assert converged.status == "closed"
+    np.testing.assert_allclose(folds, sorted({round(f["param"], 4) for f in converged.folds()}),
+                               atol=1e-3)

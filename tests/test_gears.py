@@ -339,9 +339,10 @@ def test_shaft_and_mesh_fundamentals_give_the_same_solution():
     assert w_m == pytest.approx(50 * w_s, rel=1e-14)
     def d_coefficients(model, w, solver="auto"):
         U = anm.periodic_solution(model.system, start=w, solver=solver)
-        i = anm.build(model.system).variables.index("d_g1_g2")
-        w_ = 2 * model.system.harmonics + 1
-        return U[i * w_:(i + 1) * w_]
+        qs = anm.build(model.system)
+        i = qs.variables.index("d_g1_g2")
+        w_ = (U.size - 1) // qs.n       # the layout's coefficients (the auxiliaries' harmonics)
+        return U[i * w_:i * w_ + 2 * model.system.harmonics + 1]
 
     # all 100 shaft harmonics solved (solver: full), against the mesh harmonics
     cs, cm = d_coefficients(ms, w_s, "full"), d_coefficients(mm, w_m)

@@ -46,8 +46,9 @@ def test_lattice_branch_is_the_full_branch(branches, tmp_path):
     assert lat.points.shape[1] == full.points.shape[1]          # the full layout either way
     # the full solve keeps the odd harmonics at round-off (carried along its steps): the
     # lattice is invariant
-    X = full.points[:, :-1].reshape(len(full.points), -1, 21)
-    odd = np.r_[1:21:4, 2:21:4]
+    w = 2 * full.H + 1                  # the layout (the auxiliaries' harmonics)
+    X = full.points[:, :-1].reshape(len(full.points), -1, w)
+    odd = np.r_[1:w:4, 2:w:4]
     assert np.max(np.abs(X[:, :, odd])) < 1e-8 * np.max(np.abs(X))
     # the same solutions and folds, to the series' accuracy (tolerance 1e-8; the two take
     # different steps)
@@ -65,10 +66,11 @@ def test_lattice_branch_is_the_full_branch(branches, tmp_path):
         v = anm.periodic_solution(SUPER, start=w, solver="full")
         np.testing.assert_allclose(u, v, atol=1e-11 * np.max(np.abs(v)))
     # every lattice point solves the full harmonic balance
-    hb = anm.HarmonicBalance.build(anm.build(SUPER), SUPER.harmonics)
+    hb = anm.HarmonicBalance.build(anm.build(SUPER), SUPER.harmonics,
+                                   auxiliary_harmonics=lat.H)
     from anm.hbm import relative_residual
     for U in lat.points:
-        assert float(relative_residual(hb.ops, U)) < SUPER.continuation.residual_tol
+        assert float(relative_residual(hb.ops, hb.compress(U))) < SUPER.continuation.residual_tol
     # the file keeps the lattice and gives back the same continuous branch
     lat.save(tmp_path / "lat.h5")
     back = anm.load(tmp_path / "lat.h5")

@@ -52,7 +52,7 @@ def test_duffing_multipliers_equal_hill_and_rk4(duffing25):
 def test_the_step_check_holds_its_estimate(duffing25):
     # the accepted matrix (N steps) against one of 4N steps: within its error estimate
     b = duffing25
-    hb = b.problem.hb
+    hb = b.problem.hb.unmasked              # the uniform layout (all coefficients)
     lin = mono.linearisation(hb)
     U = hb.compress(b.points)
     Phi, N, err = mono.monodromy(hb, U)

@@ -101,8 +101,10 @@ def test_natural_duffing_equals_hand_recast():
     p = hand.parameters
     for eqs in ({"x": "x' = v", "v": "v' = -2*zeta*v - x - gamma*x**3 + F*cos(omega*t)"},
                 {"x": "x'' = -2*zeta*x' - x - gamma*x**3 + F*cos(omega*t)"}):
+        # the recast's auxiliary x*x at the hand form's 7 harmonics (by default it carries 21)
         nat = anm.System(name="natural", parameters=p, equations=eqs, harmonics=7,
-                         continuation={"parameter": "omega", "start": 0.5, "end": 1.6})
+                         continuation={"parameter": "omega", "start": 0.5, "end": 1.6,
+                                       "auxiliary_harmonics": 7})
         b_nat, b_hand = anm.continuation(nat), anm.continuation(hand)
         assert len(b_nat) == len(b_hand)
         np.testing.assert_allclose(b_nat.coefficients("x"), b_hand.coefficients("x"), atol=1e-10)
@@ -122,7 +124,9 @@ def test_natural_gear_pair_with_deadzone_equals_eq29():
     hand = anm.load_system(SYSTEMS / "gear_pair.yaml")           # eq. 29, recast by hand
     nat = hand.replace(equations={"x": GEAR_NATURAL}, initial_guess={"x": 1.47},
                        definitions=None)                                          # eq. 26
-    b_nat, b_hand = anm.continuation(nat), anm.continuation(hand)
+    # the recast's square roots at the hand form's harmonics (by default they carry 3 H)
+    b_nat = anm.continuation(nat, auxiliary_harmonics=nat.harmonics)
+    b_hand = anm.continuation(hand)
     assert b_nat.status == b_hand.status == "end"
     np.testing.assert_allclose([f["param"] for f in b_nat.folds()],
                                [f["param"] for f in b_hand.folds()], rtol=1e-9)
@@ -263,7 +267,8 @@ def test_hand_written_rate_relation_with_definition():
     nat = s.replace(equations={"x": "x'' = -2*zeta*x' - (exp(x) - 1) + F*cos(omega*t)"},
                     definitions=None, recast=True)
     np.testing.assert_allclose(anm.continuation(s).coefficients("x"),
-                               anm.continuation(nat).coefficients("x"), atol=1e-12)
+                               anm.continuation(nat, auxiliary_harmonics=20).coefficients("x"),
+                               atol=1e-12)
 
 
 @pytest.mark.parametrize("eqs, defs, words", [

@@ -138,12 +138,15 @@ def test_sparse_branch_is_the_dense_branch():
 
 
 def test_auto_takes_the_sparse_lu_for_large_block_sparse_systems():
-    def choice(system):
-        qs = anm.build(system, system.continuation.parameter)
-        return linear_solver(PeriodicProblem.from_system(system).hb, "auto").name
+    def choice(system, aux=None):
+        # every unknown with H harmonics (the sizes below) unless `aux` is given
+        hb = PeriodicProblem.from_system(system, auxiliary_harmonics=aux or system.harmonics).hb
+        return linear_solver(hb, "auto").name
 
     assert choice(chain(9, harmonics=8)) == "sparse"       # 715 unknowns, 3 % nonzero
     assert choice(chain(9, harmonics=4)) == "dense"        # 379 unknowns: below 500
+    # the auxiliaries with 12 harmonics (the default): 635 solved unknowns, block sparse
+    assert choice(chain(9, harmonics=4), "auto") == "sparse"
     tr = gears.load_train("systems/trains/table1_pair.yaml")
     pair = gears.model(tr, level="torsional", harmonics=25).system
     assert choice(pair) == "dense"                         # 358 unknowns: below 500
@@ -192,8 +195,10 @@ def test_condensed_lu_solves_the_step_matrix(level, harmonics):
     pattern = jacobian_pattern(hb)
     p = pattern.partition()
     assert p is not None and p.largest <= 16
-    w = 2 * hb.H + 1
-    assert p.Dc.size > 3 * w + 1        # 3 dense variables, lambda, and the rigid-body mean
+    widths = np.bincount(pattern.var, minlength=hb.n + 1)[:hb.n]    # coefficients solved
+    # 3 dense variables (two auxiliaries, carrying 3 H harmonics, and the transmission error),
+    # lambda, and the rigid-body mean
+    assert p.Dc.size > np.sort(widths)[-3:].sum() + 1
     J = pattern.matrix(hb.ops, U0)
     rng = np.random.default_rng(7)
     e = np.zeros(hb.size)

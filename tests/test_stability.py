@@ -137,7 +137,7 @@ def test_switch_onto_the_period_two_branch_of_mathieu_duffing():
     b = anm.continuation(s)
     pd = [r for r in b.special_points() if r["kind"] == "period_doubling"]
     b2 = switch(b, pd[0])
-    assert b2.period == 2 and b2.H == 16 and b2.status == "end"
+    assert b2.period == 2 and b2.harmonics == 16 and b2.H == 48 and b2.status == "end"
     for w in (1.9, 2.1, 2.3):
         U = b2.at(w)[0]
         X, V = b2.coefficients("x", U), b2.coefficients("x_dot", U)
