@@ -41,6 +41,9 @@ def _parser() -> argparse.ArgumentParser:
                    "train's first transmission error, else the first unknown)")
     c.add_argument("--norm", choices=list(_NORMS), help=_NORM_HELP)
     c.add_argument("--harmonics", type=int, help="override `harmonics`")
+    c.add_argument("--auxiliary-harmonics", metavar="auto|N",
+                   help="override `auxiliary_harmonics` (the recast's auxiliaries' harmonics; "
+                        "auto: 3 x harmonics; N >= harmonics)")
     c.add_argument("--order", type=int, help="override the series order")
     c.add_argument("--max-steps", type=int, help="override `max_steps`")
     c.add_argument("--solver", choices=list(SOLVERS),
@@ -931,6 +934,12 @@ def _continue(args) -> int:
     overrides = {}
     if args.harmonics is not None:
         overrides["harmonics"] = args.harmonics
+    if args.auxiliary_harmonics is not None:
+        aux = args.auxiliary_harmonics.strip()
+        if aux != "auto" and not aux.isdigit():
+            raise InputError(f"--auxiliary-harmonics must be auto or a whole number, got "
+                             f"{args.auxiliary_harmonics!r}")
+        overrides["auxiliary_harmonics"] = aux if aux == "auto" else int(aux)
     if args.order is not None:
         overrides["order"] = args.order
     if args.max_steps is not None:
