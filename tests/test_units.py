@@ -496,9 +496,10 @@ def test_bearing_forces_of_the_lateral_pair_carry_the_mesh_force():
     gm = gears.model(tr, "lateral")
     s = gm.system
     U = anm.periodic_solution(s, start=s.units.omega(2000.0))
-    b = anm.Branch(system=s, variables=anm.build(s).variables, H=s.harmonics,
-                   parameter="omega", steps=[], points=U[None], status="end", message="",
-                   stats={})
+    variables = anm.build(s).variables
+    b = anm.Branch(system=s, variables=variables, H=(U.size - 1) // len(variables) // 2,
+                   harmonics=s.harmonics, parameter="omega", steps=[], points=U[None],
+                   status="end", message="", stats={})
     t = physical_table(gm, b)
     assert t.units["Fb_g1.mean"] == "N" and "bearing force of g1" in t.meanings["Fb_g1.mean"]
     # a periodic state: each gear's translation m u'' + (mesh force along u) + F_b = 0 has zero
