@@ -9,8 +9,9 @@ description: >
 model: torsional
 fundamental: mesh         # omega = the mesh frequency (every excitation is one of its harmonics)
 harmonics: 16             # of the mesh frequency. The thesis' setting, 400 of the shaft speed,
-                          # is fundamental: shaft + harmonics: 400 (= 8 mesh harmonics: too few
-                          # for the contact-loss regime at this smoothing, see docs/gears.md)
+                          # is fundamental: shaft + harmonics: 400 (= 8 mesh harmonics: with the
+                          # backlash's auxiliaries at 8 too, a spurious loop near 3400 rpm; at
+                          # their default 3 x 8 the folds of 16; docs/method.md)
 smoothing: 0.02           # eta of eq. 25, relative to half the backlash
 speed: {gear: g1, rpm: [1000, 12000]}
 gears:
