@@ -35,6 +35,7 @@ _PUBLIC = {
     "QuadraticSystem": "quadratic", "build": "quadratic",
     "Status": "status",
     "ContinuationSettings": "system", "System": "system", "load_system": "system",
+    "systems_path": "system",
 }
 
 __all__ = sorted(_PUBLIC) + ["__version__"]

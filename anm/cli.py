@@ -40,6 +40,8 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--var", help="unknown whose amplitude the diagram shows (default: a "
                    "train's first transmission error, else the first unknown)")
     c.add_argument("--norm", choices=list(_NORMS), help=_NORM_HELP)
+    c.add_argument("--markers", action="store_true",
+                   help="mark the step end points on the branch diagram")
     c.add_argument("--harmonics", type=int, help="override `harmonics`")
     c.add_argument("--auxiliary-harmonics", metavar="auto|N",
                    help="override `auxiliary_harmonics` (the recast's auxiliaries' harmonics; "
@@ -117,6 +119,7 @@ def _parser() -> argparse.ArgumentParser:
                     "else the first unknown)")
     pl.add_argument("--norm", choices=list(_NORMS), help=_NORM_HELP)
     pl.add_argument("--harmonic", type=int, help="plot this harmonic's magnitude instead")
+    pl.add_argument("--markers", action="store_true", help="mark the step end points")
     pl.add_argument("--dynamic-factor", action="store_true",
                     help="a geartrain's branch: the dynamic factor (largest mesh force / static "
                     "mesh force) of every mesh against rpm instead (default PNG "
@@ -714,7 +717,7 @@ def _plot(args) -> int:
     _check_image_path(png, "-o")
     try:
         png.parent.mkdir(parents=True, exist_ok=True)   # as the HDF5 outputs' folders are
-        _diagram(branch, var, args.norm, args.harmonic, png, sims)
+        _diagram(branch, var, args.norm, args.harmonic, png, sims, markers=args.markers)
     except OSError as exc:                              # a full disk, a read-only place...
         from .errors import InputError
 
@@ -724,7 +727,7 @@ def _plot(args) -> int:
     return 0
 
 
-def _diagram(branch, var, norm, harmonic, png, overlays=()) -> None:
+def _diagram(branch, var, norm, harmonic, png, overlays=(), markers: bool = False) -> None:
     """The branch diagram of `anm continue` and `anm plot`: as before for a system without
     units and no --norm (max |var(t)| against the parameter), else in the system's units
     (anm.plot.physical_diagram: a train's transmission error, alternating RMS in um, against
@@ -732,10 +735,11 @@ def _diagram(branch, var, norm, harmonic, png, overlays=()) -> None:
     from .plot import branch_diagram, physical_diagram
 
     if getattr(branch.system, "units", None) is None and norm is None:
-        branch_diagram(branch, var=var, harmonic=harmonic, path=png, overlays=overlays)
+        branch_diagram(branch, var=var, harmonic=harmonic, path=png, overlays=overlays,
+                       markers=markers)
     else:
         physical_diagram(branch, var=var, norm=norm, harmonic=harmonic, path=png,
-                         overlays=overlays)
+                         overlays=overlays, markers=markers)
 
 
 def _check_image_path(png: Path, option: str) -> None:
@@ -1056,7 +1060,7 @@ def _continue(args) -> int:
     if png is not None:
         from .plot import multipliers_plot
 
-        _diagram(branch, args.var, args.norm, None, png)
+        _diagram(branch, args.var, args.norm, None, png, markers=args.markers)
         lines.append(f"  wrote {png}")
         if branch.has_stability():
             mpng = png.with_name(png.stem + "_multipliers" + png.suffix)

@@ -1,19 +1,36 @@
-"""Branch diagrams (matplotlib, imported only when plotting)."""
+"""Branch diagrams and the other figures of anm (matplotlib, imported only when plotting).
+
+Every figure follows the same rules (checked by tests/test_figures.py): axis labels with their
+unit in brackets (``[-]`` for the dimensionless quantities of a system file), a title that says
+what is shown, legends of at least :data:`LEGEND_FONTSIZE` points without repeated entries
+(:func:`legend`), and no step markers unless asked for (``markers=True``, ``--markers``).
+"""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
+
+#: the smallest legend font size [pt] of the figures
+LEGEND_FONTSIZE = 8
 
 
 def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, ax=None,
                    path=None, per_step: int = 12, overlays=(), measure: str = "peak",
                    x=None, xlabel: str | None = None, yscale: float = 1.0,
-                   ylabel: str | None = None):
+                   ylabel: str | None = None, markers: bool = False, label: str | None = None,
+                   color: str = "C0", title: str | None = None):
     """Continuation parameter against the amplitude of `var` (max |var(t)|, the magnitude of
     `harmonic`, with ``measure="rms"`` the RMS over a period, or ``measure(U)`` of the points'
     vectors U).  The curve is drawn from the
-    step series, the step end points are marked.  `x` maps parameter values to the abscissa
-    (e.g. a gear model's ``rpm``), `yscale` multiplies the ordinate (e.g. to physical units).
+    step series (stable solid, unstable dashed, special points marked); ``markers=True`` marks
+    the step end points too.  `x` maps parameter values to the abscissa (e.g. a gear model's
+    ``rpm``), `yscale` multiplies the ordinate (e.g. to physical units): give `xlabel` and
+    `ylabel` with their units then (the defaults are the system's dimensionless quantities,
+    ``[-]``).  `label` names the branch in the legend (default "ANM branch"; give one per
+    branch when several share the axes) and `color` its colour; `title` replaces the default
+    (the system, what is drawn against what, the harmonics); a title already on `ax` is kept.
     Returns the matplotlib Axes; saves to `path` if given."""
     var = check_arguments(branch, var, harmonic)
     for sim in overlays:
@@ -31,6 +48,7 @@ def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, 
         return branch.amplitude(var, harmonic, U=U_) * yscale
 
     amp = measure_of(U)
+    name = label or "ANM branch"
     if branch.has_stability() and len(branch) > 1:
         # each dense sample takes the stability of its step; a step whose ends differ is split
         # at the fold it contains
@@ -50,11 +68,12 @@ def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, 
             edge = np.flatnonzero(np.diff(st.astype(int)) != 0)
             y[edge + (0 if flag else 1)] = amp[edge + (0 if flag else 1)]
             y[edge + (1 if flag else 0)] = amp[edge + (1 if flag else 0)]
-            ax.plot(xmap(U[:, -1]), y, style, lw=1.4, color="C0", label=f"ANM branch, {label}")
+            ax.plot(xmap(U[:, -1]), y, style, lw=1.4, color=color, label=f"{name}, {label}")
     else:
-        ax.plot(xmap(U[:, -1]), amp, "-", lw=1.4, color="C0", label="ANM branch (series)")
-    ax.plot(xmap(branch.param), measure_of(branch.points), "o", ms=3, color="C0", alpha=0.6,
-            label="step end points")
+        ax.plot(xmap(U[:, -1]), amp, "-", lw=1.4, color=color, label=name)
+    if markers:
+        ax.plot(xmap(branch.param), measure_of(branch.points), "o", ms=3, color=color,
+                alpha=0.6, label=f"{name}: step ends")
     acc = getattr(branch, "accuracy", None)
     if acc is not None and len(acc.error) == len(branch):
         from .accuracy import UNDER_RESOLVED
@@ -77,12 +96,35 @@ def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, 
                     color=color, label=label)
     for sim in overlays:
         overlay_simulation(ax, sim, var)
-    ax.set_xlabel(xlabel or branch.parameter)
-    default = (f"RMS {var}" if measure == "rms" else
-               f"max |{var}(t)|" if harmonic is None else f"|{var}| harmonic {harmonic}")
-    ax.set_ylabel(ylabel or default)
-    ax.set_title(f"{branch.system.name}: H = {branch.H}, {len(branch.steps)} ANM steps")
+    xlabel = xlabel or f"{branch.parameter} [-]"
+    ylabel = ylabel or ((f"RMS {var}" if measure == "rms" else
+                         f"max |{var}(t)|" if harmonic is None else f"|{var}| harmonic {harmonic}")
+                        + " [-]")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title or not ax.get_title():
+        ax.set_title(title or f"{branch.system.name}: {quantity(ylabel)} against "
+                     f"{quantity(xlabel)} (harmonic balance, H = {branch.H})")
     return _finish(ax, path, own)
+
+
+def quantity(label: str) -> str:
+    """An axis label without its unit: ``"shaft speed [rpm]"`` -> ``"shaft speed"``."""
+    return re.sub(r"\s*\[[^\]]*\]\s*$", "", label)
+
+
+def legend(ax, fontsize: float = LEGEND_FONTSIZE, **kwargs):
+    """The legend of `ax` with one entry per label (the first artist drawn with it), in at
+    least :data:`LEGEND_FONTSIZE` points; None when nothing is labelled.  For figures with
+    several branches or repeated overlays on one axes."""
+    handles, labels = ax.get_legend_handles_labels()
+    seen = {}
+    for h, lab in zip(handles, labels):
+        seen.setdefault(lab, h)
+    if not seen:
+        return None
+    return ax.legend(list(seen.values()), list(seen), fontsize=max(fontsize, LEGEND_FONTSIZE),
+                     **kwargs)
 
 
 def check_arguments(branch, var: str | None = None, harmonic: int | None = None,
@@ -137,7 +179,7 @@ def _finish(ax, path, own):
     import matplotlib.pyplot as plt
 
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    legend(ax)
     if path is not None:
         ax.figure.tight_layout()
         ax.figure.savefig(path)
@@ -176,11 +218,11 @@ def simulation_plot(sim: dict, var: str | None = None, path=None, ax=None):
         for key in sorted(k for k in sim if k.startswith("orders/order_") and k.endswith("/" + var)):
             k = key.split("/")[1].split("_")[1]
             ax.plot(sim["order_param"], sim[key], "-", lw=1.2, label=f"order {k}")
-        ax.set_ylabel(f"|{var}| of order k")
+        ax.set_ylabel(f"|{var}| of order k [-]")
     else:
         overlay_simulation(ax, sim, var)
-        ax.set_ylabel(f"max |{var}(t)|")
-    ax.set_xlabel(str(sim["parameter"]))
+        ax.set_ylabel(f"max |{var}(t)| [-]")
+    ax.set_xlabel(f"{sim['parameter']} [-]")
     what = "tracked orders of the ramp" if sim["kind"] == "ramp" else \
         SWEEP_TITLES.get(sim["kind"], sim["kind"])
     ax.set_title(f"{sim.get('system_name', '')}: {what} (RK4)")
@@ -198,19 +240,25 @@ def multipliers_plot(branch, ax=None, path=None):
     pc = np.repeat(branch.param, m.shape[1])
     sc = ax.scatter(m.real.ravel(), m.imag.ravel(), c=pc, s=10, cmap="viridis",
                     label="multipliers")
-    ax.figure.colorbar(sc, ax=ax, label=branch.parameter)
+    ax.figure.colorbar(sc, ax=ax, label=f"{branch.parameter} [-]")
     for p in branch.special or []:
         mm = np.asarray(p["multipliers"])
-        ax.plot(mm.real, mm.imag, "x", color="C3", ms=7)
+        ax.plot(mm.real, mm.imag, "x", color="C3", ms=7, label="at the special points")
     ax.set_aspect("equal")
-    ax.set_xlabel("Re")
-    ax.set_ylabel("Im")
-    ax.set_title(f"{branch.system.name}: Floquet multipliers")
+    ax.set_xlabel("Re(multiplier) [-]")
+    ax.set_ylabel("Im(multiplier) [-]")
+    ax.set_title(f"{branch.system.name}: Floquet multipliers along the branch")
     return _finish(ax, path, own)
 
 
-def rattle_plot(ri, te: dict, backlash: dict, path=None, t_from: float = 0.0):
-    """Transmission error of every mesh with its rattle index below (thesis figs. 28-30)."""
+def rattle_plot(ri, te: dict, backlash: dict, path=None, t_from: float = 0.0,
+                title: str | None = None):
+    """Transmission error of every mesh with its rattle index below (thesis figs. 28-30).
+
+    `ri`: an :class:`anm.gears.rattle.RattleIndex`; `te`: mesh -> transmission error [m] at
+    ``ri.t``; `backlash`: mesh -> backlash [m] (the lines at +-x_b/2).  The rattle index is
+    drawn on a logarithmic axis (:func:`rattle_axis`): contact below RI = 1, impacts decades
+    above.  Returns the figure; saves to `path` if given."""
     import matplotlib
 
     if path is not None:
@@ -218,22 +266,95 @@ def rattle_plot(ri, te: dict, backlash: dict, path=None, t_from: float = 0.0):
     import matplotlib.pyplot as plt
 
     names = list(ri.ri)
-    fig, axes = plt.subplots(2 * len(names), 1, figsize=(8, 2.2 * 2 * len(names)), sharex=True,
-                             dpi=110, squeeze=False)
+    fig, axes = plt.subplots(2 * len(names), 1, figsize=(8, 2.2 * 2 * len(names) + 0.4),
+                             sharex=True, dpi=110, squeeze=False)
     sel = ri.t >= t_from
     for k, name in enumerate(names):
         a, b = axes[2 * k, 0], axes[2 * k + 1, 0]
-        a.plot(ri.t[sel], te[name][sel] * 1e6, lw=0.8)
+        a.plot(ri.t[sel], te[name][sel] * 1e6, lw=0.8, color="C0", label="transmission error")
         for s in (1, -1):
-            a.axhline(s * backlash[name] / 2 * 1e6, color="C3", ls=":", lw=0.8)
+            a.axhline(s * backlash[name] / 2 * 1e6, color="C3", ls=":", lw=0.8,
+                      label="±x_b/2 (half the backlash)")
         a.set_ylabel(f"x_r {name} [um]")
-        b.plot(ri.t[sel], ri.ri[name][sel], lw=0.8, color="C1")
-        b.axhline(1.0, color="k", ls="--", lw=0.8)
-        b.set_ylabel(f"RI {name}")
-        b.set_yscale("symlog", linthresh=1.0)
-        b.set_title(f"RMS {ri.rms[name]:.3g} ({ri.db[name]:.1f} dB)", fontsize=8, loc="right")
+        b.plot(ri.t[sel], ri.ri[name][sel], lw=0.8, color="C1", label="rattle index")
+        rattle_axis(b, ri.ri[name][sel])
+        b.set_ylabel(f"RI {name} [-]")
+        b.set_title(f"mesh {name}: RMS RI {ri.rms[name]:.3g} ({ri.db[name]:.1f} dB)",
+                    fontsize=9, loc="right")
     axes[-1, 0].set_xlabel("t [s]")
-    fig.tight_layout()
+    fig.suptitle(title or "Transmission error and rattle index of every mesh (RK4, exact model)",
+                 fontsize=11)
+    _figure_legend(fig)
+    if path is not None:
+        fig.savefig(path)
+        plt.close(fig)
+    return fig
+
+
+def _figure_legend(fig, columns: int = 4):
+    """One legend for the whole figure below its panels (each label once), where it hides no
+    data, then the layout."""
+    seen = {}
+    for ax in fig.axes:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            seen.setdefault(lab, h)
+    rows = -(-len(seen) // columns)
+    fig.tight_layout(rect=(0, (0.22 * rows + 0.1) / fig.get_figheight(), 1, 1))
+    if seen:
+        fig.legend(list(seen.values()), list(seen), loc="lower center", ncol=columns,
+                   fontsize=LEGEND_FONTSIZE, frameon=False)
+
+
+def rattle_axis(ax, values=()):
+    """A rattle-index axis that reads well: logarithmic (contact below RI = 1, impacts decades
+    above; zeros, the samples the authenticity threshold removes, left out), decade ticks
+    written as plain numbers (0.01, 0.1, 1, 10, ...), limits from the decades of `values`, and
+    the line RI = 1 (contact loss possible above it)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator
+
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v) & (v > 0)]
+    lo = np.floor(np.log10(np.percentile(v, 1))) if v.size else -2.0
+    hi = np.ceil(np.log10(v.max())) if v.size else 1.0
+    ax.set_yscale("log", nonpositive="mask")
+    ax.set_ylim(10.0 ** min(max(lo, -4.0), -1.0), 10.0 ** max(hi, 1.0))
+    ax.yaxis.set_major_locator(LogLocator(base=10, numticks=8))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda y, _: f"{y:g}"))
+    ax.axhline(1.0, color="k", ls="--", lw=0.8, label="RI = 1 (rattle threshold)")
+    return ax
+
+
+def rattle_threshold_plot(raw, kept, path=None, title: str | None = None):
+    """The authenticity threshold of eq. 62 at work (thesis figs. 34-35): for every mesh, the
+    rattle index without it (`raw`, eq. 50, grey) behind the index with it (`kept`, colour),
+    and a red dot on each sample above RI = 1 that the threshold removes (|F_D| below it): the
+    spurious peaks stay visible instead of hidden under the other curve.  `raw` and `kept` are
+    :class:`anm.gears.rattle.RattleIndex` of the same record.  Returns the figure; saves to
+    `path` if given."""
+    import matplotlib
+
+    if path is not None:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    names = list(raw.ri)
+    fig, axes = plt.subplots(len(names), 1, figsize=(8, 2.3 * len(names) + 0.5), sharex=True,
+                             dpi=110, squeeze=False)
+    for ax, k in zip(axes[:, 0], names):
+        r, q = np.asarray(raw.ri[k]), np.asarray(kept.ri[k])
+        ax.plot(raw.t, r, lw=0.8, color="0.6", label="eq. 50, no threshold")
+        ax.plot(kept.t, q, lw=0.8, color="C0", label="eq. 62, with the threshold")
+        removed = (q == 0) & (r > 1)
+        ax.plot(raw.t[removed], r[removed], ".", ms=3, color="C3",
+                label="removed by the threshold (RI > 1, |F_D| small)")
+        rattle_axis(ax, r)
+        ax.set_ylabel(f"RI {k} [-]")
+        ax.set_title(f"mesh {k}: {int(removed.sum())} samples above 1 removed", fontsize=9,
+                     loc="right")
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.suptitle(title or "Rattle index with and without the authenticity threshold (eq. 62)",
+                 fontsize=11)
+    _figure_legend(fig, columns=2)
     if path is not None:
         fig.savefig(path)
         plt.close(fig)
@@ -493,7 +614,8 @@ def spectrum_plot(spectra, order_scale: float = 1.0, order_of: str = "omega", pa
 
 
 def physical_diagram(branch, var: str | None = None, norm: str | None = None,
-                     harmonic: int | None = None, ax=None, path=None, overlays=()):
+                     harmonic: int | None = None, ax=None, path=None, overlays=(),
+                     markers: bool = False):
     """The branch diagram in the system's units (:mod:`anm.units`): the norm `norm` of `var`
     (``rms``: alternating RMS, the mean removed; ``p2p``; ``max``: max |x(t)|; ``mean``; or the
     amplitude of `harmonic`) in its unit, against the speed [rpm] where the system has a speed
@@ -502,7 +624,8 @@ def physical_diagram(branch, var: str | None = None, norm: str | None = None,
     norm; a system without units is drawn in model units (default norm max |x(t)|).  With
     the alternating RMS the static mean's range is said apart, on the figure.  `overlays`:
     simulation files (:func:`anm.io.load_simulation`) of the same system, drawn in the same
-    units and norm.  Returns the Axes; saves to `path` if given."""
+    units and norm; `markers`: the step end points too.  Returns the Axes; saves to `path`
+    if given."""
     from .units import DIMENSIONLESS_NORM, norm as norm_of, quantity_label, simulation_values, \
         speed_label
 
@@ -529,7 +652,7 @@ def physical_diagram(branch, var: str | None = None, norm: str | None = None,
     xlabel = speed_label(system) if in_rpm else branch.parameter
     ylabel = quantity_label(system, var, which, harmonic)
     branch_diagram(branch, var=var, ax=ax, measure=measure, yscale=scale,
-                   x=u.rpm if in_rpm else None, xlabel=xlabel, ylabel=ylabel)
+                   x=u.rpm if in_rpm else None, xlabel=xlabel, ylabel=ylabel, markers=markers)
     for sim in overlays:
         marker, color, label = SWEEP_MARKERS.get(sim["kind"], ("x", "k", sim["kind"]))
         xs, ys = simulation_values(sim, system, var, which, harmonic, in_rpm)

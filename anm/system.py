@@ -623,6 +623,37 @@ def load_system(path: str | Path) -> System:
     return System.from_yaml(path)
 
 
+def systems_path(name: str | Path = "") -> Path:
+    """The bundled example folder ``systems/`` (with no `name`) or a file in it, found from the
+    package itself, not from the working directory: ``anm.systems_path("trains/table1_pair.yaml")``
+    works from any folder (a notebook's kernel runs in the notebook's).
+
+    Looked for, in this order: the copy installed inside the package (a wheel carries
+    ``systems/`` as ``anm/systems/``), then the ``systems/`` folder of the source checkout the
+    package is imported from (a clone, an editable install: its edits are seen).  An
+    :class:`InputError` when neither exists, or when `name` is not in it (the closest bundled
+    file suggested)."""
+    package = Path(__file__).resolve().parent
+    checkout = package.parent
+    folders = [package / "systems"]
+    if (checkout / "pyproject.toml").is_file():
+        folders.append(checkout / "systems")
+    folder = next((f for f in folders if f.is_dir()), None)
+    if folder is None:
+        raise InputError("the bundled systems/ folder is neither in the installed package nor "
+                         f"in a source checkout (looked in {', '.join(map(str, folders))}): "
+                         "install anm from its wheel or work in a clone of the repository")
+    if not str(name):
+        return folder
+    path = folder / name
+    if not path.resolve().is_relative_to(folder.resolve()) or not path.is_file():
+        files = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*.yaml"))
+        raise InputError(f"{Path(name).as_posix()!r} is not a bundled system file"
+                         f"{suggest(Path(name).as_posix(), files)}; the files in {folder}: "
+                         f"{', '.join(files)}")
+    return path
+
+
 def _settings_from_mapping(m: Mapping[str, Any], err) -> ContinuationSettings:
     for key in m:
         if key not in CONTINUATION_KEYS:

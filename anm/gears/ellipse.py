@@ -116,7 +116,10 @@ def parametric_study(path=None, A: float = 10.0, B: float = 7.0, alpha_deg: floa
         ax.set_xlabel("f_x [N]")
         ax.set_ylabel("f_y [N]")
         ax.legend(fontsize=8)
-        ax.set_title(f"varying {name}")
+        ax.set_title(f"{name} varied, the others at the base case")
+    fig.suptitle("Idler bearing-force ellipse (eqs. 66-85): base case alpha = "
+                 f"{alpha_deg:g} deg, Gamma = {Gamma_deg:g} deg, A = {A:g} N, B = {B:g} N",
+                 fontsize=11)
     fig.tight_layout()
     if path is not None:
         fig.savefig(path)
