@@ -284,16 +284,17 @@ def rattle_plot(ri, te: dict, backlash: dict, path=None, t_from: float = 0.0,
     axes[-1, 0].set_xlabel("t [s]")
     fig.suptitle(title or "Transmission error and rattle index of every mesh (RK4, exact model)",
                  fontsize=11)
-    _figure_legend(fig)
+    figure_legend(fig)
     if path is not None:
         fig.savefig(path)
         plt.close(fig)
     return fig
 
 
-def _figure_legend(fig, columns: int = 4):
-    """One legend for the whole figure below its panels (each label once), where it hides no
-    data, then the layout."""
+def figure_legend(fig, columns: int = 4):
+    """One legend for the whole figure below its panels, where it hides no data: each label of
+    its axes once, in `columns` columns of at least :data:`LEGEND_FONTSIZE` points; then the
+    layout (``tight_layout`` above it)."""
     seen = {}
     for ax in fig.axes:
         for h, lab in zip(*ax.get_legend_handles_labels()):
@@ -354,7 +355,7 @@ def rattle_threshold_plot(raw, kept, path=None, title: str | None = None):
     axes[-1, 0].set_xlabel("t [s]")
     fig.suptitle(title or "Rattle index with and without the authenticity threshold (eq. 62)",
                  fontsize=11)
-    _figure_legend(fig, columns=2)
+    figure_legend(fig, columns=2)
     if path is not None:
         fig.savefig(path)
         plt.close(fig)

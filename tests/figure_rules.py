@@ -65,23 +65,17 @@ def problems(fig) -> list[str]:
                 out.append(f"{name}: an axes has no {which} label")
             elif not UNIT.search(lab):
                 out.append(f"{name}: {which} label {lab!r} has no unit in brackets")
-        legends = [ax.get_legend()]
-        for leg in legends:
-            if leg is None:
-                continue
-            texts = [t.get_text() for t in leg.get_texts()]
-            dup = sorted({t for t in texts if texts.count(t) > 1})
-            if dup:
-                out.append(f"{name}: legend entries repeated: {dup}")
-            small = [t.get_fontsize() for t in leg.get_texts() if t.get_fontsize() < MIN_LEGEND_PT]
-            if small:
-                out.append(f"{name}: legend text of {min(small):g} pt (at least {MIN_LEGEND_PT})")
-    for leg in fig.legends:
+    legends = [ax.get_legend() for ax in panels] + list(fig.legends)
+    for leg in legends:
+        if leg is None:
+            continue
         texts = [t.get_text() for t in leg.get_texts()]
-        if len(set(texts)) < len(texts):
-            out.append(f"{name}: figure legend entries repeated")
-        if any(t.get_fontsize() < MIN_LEGEND_PT for t in leg.get_texts()):
-            out.append(f"{name}: figure legend text below {MIN_LEGEND_PT} pt")
+        dup = sorted({t for t in texts if texts.count(t) > 1})
+        if dup:
+            out.append(f"{name}: legend entries repeated: {dup}")
+        small = [t.get_fontsize() for t in leg.get_texts() if t.get_fontsize() < MIN_LEGEND_PT]
+        if small:
+            out.append(f"{name}: legend text of {min(small):g} pt (at least {MIN_LEGEND_PT})")
     sup = fig._suptitle.get_text() if getattr(fig, "_suptitle", None) is not None else ""
     if panels and not sup and not all(_titles(ax) for ax in panels):
         out.append(f"{name}: neither a suptitle nor a title on every panel")

@@ -26,7 +26,7 @@ DATA = ROOT / "tests" / "data"
 #: the drawing functions of anm.plot (each rendered below) and its helpers that draw no figure
 DRAWING = {"branch_diagram", "multipliers_plot", "simulation_plot", "rattle_plot",
            "rattle_threshold_plot", "overlay_simulation", "rattle_axis"}
-HELPERS = {"check_arguments", "check_overlay", "legend", "quantity"}
+HELPERS = {"check_arguments", "check_overlay", "legend", "figure_legend", "quantity"}
 #: plot functions outside anm.plot
 ELSEWHERE = {"anm/gears/ellipse.py": {"parametric_study"}}
 
