@@ -70,9 +70,10 @@ def test_the_readme_command_runs_a_notebook_without_systems_beside_it(tmp_path):
         pytest.skip("jupyter nbconvert is not installed (the test extras have it)")
     (tmp_path / "notebooks").mkdir()
     shutil.copy(ROOT / "notebooks" / "branch_diagrams.ipynb", tmp_path / "notebooks")
-    env = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=os.pathsep.join(
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
     env.pop("ANM_FULL", None)
+    env.pop("MPLBACKEND", None)          # the kernel's own (inline) backend, as for a user
     r = subprocess.run("jupyter nbconvert --execute --inplace notebooks/*.ipynb", shell=True,
                        cwd=tmp_path, env=dict(env, PATH=str(Path(jupyter).parent) + os.pathsep
                                               + env.get("PATH", "")),
