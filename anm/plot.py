@@ -514,7 +514,7 @@ def order_map(spectra, x=None, xlabel: str | None = None, yscale: float = 1.0, u
                          shading="nearest", rasterized=True)
     ax.figure.colorbar(mesh, ax=ax, label=_with_unit(f"|{spectra.name}| of the order", unit))
     ax.set_xlabel(xlabel or "parameter")
-    ax.set_ylabel(f"order (multiples of {order_of})")
+    ax.set_ylabel(f"order [-] (multiples of {order_of})")
     ax.set_title(title or f"{spectra.name}: order map of the ramp (RK4, Hann windows of "
                  f"{spectra.window_periods} periods)")
     if path is not None:
@@ -553,7 +553,7 @@ def waterfall(spectra, x=None, xlabel: str | None = None, yscale: float = 1.0,
     for i in idx[::-1]:
         c = cmap(0.0 if hi == lo else (speeds[i] - lo) / (hi - lo))
         ax.plot(orders, np.full_like(orders, speeds[i]), A[i], color=c, lw=1.0)
-    ax.set_xlabel(f"order (multiples of {order_of})", fontsize=9)
+    ax.set_xlabel(f"order [-] (multiples of {order_of})", fontsize=9)
     ax.set_ylabel(xlabel or "parameter", fontsize=9)
     ax.set_zlabel(_with_unit(f"|{spectra.name}|", unit), fontsize=9)
     ax.view_init(elev=28, azim=-60)
@@ -600,7 +600,7 @@ def spectrum_plot(spectra, order_scale: float = 1.0, order_of: str = "omega", pa
             ax.set_yscale("log")
             ax.set_ylim(top * 1e-4, top * 2)
         ax.set_ylabel(_with_unit(f"|{name}|", spectra[0].units.get(name, "")))
-        ax.set_xlabel(f"order (multiples of {order_of})")
+        ax.set_xlabel(f"order [-] (multiples of {order_of})")
         ax.grid(alpha=0.3)
         if len(spectra) > 1 or spectra[0].label:
             ax.legend(fontsize=8)
@@ -652,6 +652,8 @@ def physical_diagram(branch, var: str | None = None, norm: str | None = None,
     ax = _axes(ax, path)
     xlabel = speed_label(system) if in_rpm else branch.parameter
     ylabel = quantity_label(system, var, which, harmonic)
+    # a quantity without a unit is dimensionless: said as [-] (the figure rules)
+    xlabel, ylabel = (lab if "[" in lab else f"{lab} [-]" for lab in (xlabel, ylabel))
     branch_diagram(branch, var=var, ax=ax, measure=measure, yscale=scale,
                    x=u.rpm if in_rpm else None, xlabel=xlabel, ylabel=ylabel, markers=markers)
     for sim in overlays:

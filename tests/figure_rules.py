@@ -5,13 +5,16 @@ in the kernel.
 
 - every axis that shows data has a label (its own, a shared axis' or the figure's
   supxlabel/supylabel) with a unit in brackets, ``[-]`` or "dimensionless" where there is none;
-  a colour bar's label too;
+  a colour bar's label too; an axis whose tick labels name categories (a mode shape's
+  coordinates) needs none;
 - the figure says what it shows: a suptitle, or a title on every panel; no title of the
   "<name>: H = 16, 193 ANM steps" kind (which says how, not what);
 - legends: at least 8 pt, no label twice.
 """
 
 import re
+
+from matplotlib.ticker import FixedLocator
 
 UNIT = re.compile(r"\[[^\]]+\]|\bdimensionless\b")
 HOW_NOT_WHAT = re.compile(r"\d+\s+ANM steps")
@@ -25,6 +28,17 @@ def _is_colorbar(ax) -> bool:
 def _shows_data(ax) -> bool:
     return ax.get_visible() and ax.axison and bool(ax.lines or ax.collections or ax.patches
                                                    or ax.images)
+
+
+def _categorical(ax, which: str) -> bool:
+    """Whether the axis names categories by its tick labels (``set_xticks(x, names)``: the
+    coordinates of a mode shape): it needs no label and has no unit."""
+    axis = ax.xaxis if which == "x" else ax.yaxis
+    if not isinstance(axis.get_major_locator(), FixedLocator):
+        return False
+    texts = [t.get_text() for t in axis.get_ticklabels() if t.get_text()]
+    number = re.compile(r"[-+\u2212]?[\d.]+(e[-+]?\d+)?")
+    return bool(texts) and not all(number.fullmatch(s) for s in texts)
 
 
 def _label(ax, which: str) -> str:
@@ -60,6 +74,8 @@ def problems(fig) -> list[str]:
         if ax not in panels:
             continue
         for which in "xy":
+            if _categorical(ax, which):
+                continue
             lab = _label(ax, which)
             if not lab:
                 out.append(f"{name}: an axes has no {which} label")

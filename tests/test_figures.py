@@ -25,10 +25,15 @@ DATA = ROOT / "tests" / "data"
 
 #: the drawing functions of anm.plot (each rendered below) and its helpers that draw no figure
 DRAWING = {"branch_diagram", "multipliers_plot", "simulation_plot", "rattle_plot",
-           "rattle_threshold_plot", "overlay_simulation", "rattle_axis"}
-HELPERS = {"check_arguments", "check_overlay", "legend", "figure_legend", "quantity"}
-#: plot functions outside anm.plot
-ELSEWHERE = {"anm/gears/ellipse.py": {"parametric_study"}}
+           "rattle_threshold_plot", "overlay_simulation", "rattle_axis", "sweep_plot",
+           "ramp_plot", "order_map", "waterfall", "spectrum_plot", "physical_diagram"}
+HELPERS = {"check_arguments", "check_overlay", "legend", "figure_legend", "quantity",
+           "speed_axis", "train_units"}
+#: plot functions outside anm.plot (a public function that imports matplotlib or is named
+#: *_plot), each rendered below
+ELSEWHERE = {"anm/gears/ellipse.py": {"parametric_study"},
+             "anm/gears/campbell.py": {"campbell_plot", "mode_shapes_plot"},
+             "anm/gears/dynamic.py": {"dynamic_factor_plot"}}
 
 
 @pytest.fixture(scope="module")
@@ -78,10 +83,11 @@ def test_every_plot_function_is_covered():
         tree = ast.parse(path.read_text())
         drawing = {f.name for f in tree.body if isinstance(f, ast.FunctionDef)
                    and not f.name.startswith("_")
-                   and any(isinstance(n, (ast.Import, ast.ImportFrom))
-                           and any("matplotlib" in (a.name or "") for a in n.names)
-                           | ("matplotlib" in (getattr(n, "module", "") or ""))
-                           for n in ast.walk(f))}
+                   and (f.name.endswith("_plot")
+                        or any(isinstance(n, (ast.Import, ast.ImportFrom))
+                               and any("matplotlib" in (a.name or "") for a in n.names)
+                               | ("matplotlib" in (getattr(n, "module", "") or ""))
+                               for n in ast.walk(f)))}
         assert drawing == ELSEWHERE.get(rel, set()), rel
 
 
@@ -220,3 +226,61 @@ def test_cli_markers_on_request(tmp_path, monkeypatch):
     assert cli.main(["plot", str(src), "-o", str(tmp_path / "b.png"), "--markers"]) == 0
     assert [k["markers"] for k in seen] == [False, True]
     assert Path(tmp_path / "b.png").stat().st_size > 0
+
+
+# --- the figures of anm simulate, the units and the NVH views (small data) -------------------
+
+def test_sweep_plot_over_the_branch_with_jumps(branch):
+    from anm.timeint import Jump
+
+    up = sweep("sweep-up", [0.6, 0.9, 1.05, 1.2], [0.3, 1.0, 1.5, 0.4])
+    down = sweep("sweep-down", [1.2, 1.05, 0.9, 0.6], [0.4, 0.5, 0.9, 0.3])
+    jump = Jump("up", 1.05, 1.2, 1.5, 0.4, 5.0, 5.0)
+    ax = plot.sweep_plot([up, down], branch=branch, jumps=[jump], xlabel="omega [-]", unit="-")
+    ok(ax.figure)
+
+
+def test_ramp_plot_order_map_waterfall():
+    from anm.timeint import OrderSpectra, Ramp
+
+    p = np.linspace(0.5, 1.5, 30)
+    r = Ramp("omega", ("x",), p, p[:, None], p, p, p,
+             {1: {"x": 1 / (1 + (p - 1) ** 2)}, 2: {"x": 0.1 * p}})
+    ok(plot.ramp_plot(r, "x", xlabel="omega [-]", unit="-").figure)
+    orders = np.arange(0, 4.01, 0.25)
+    amp = np.abs(np.sin(np.outer(p, orders))) + 1e-3
+    spectra = OrderSpectra("x", p, orders, amp, 4)
+    ok(plot.order_map(spectra, xlabel="omega [-]", unit="-").figure)
+    ok(plot.waterfall(spectra, xlabel="omega [-]", unit="-").figure)
+
+
+def test_spectrum_plot():
+    from anm.timeint import Spectrum
+
+    k = np.arange(1, 6)
+    s = [Spectrum(v, k, {"x": 1.0 / k ** v, "v": 0.5 / k}, {"x": 0.1, "v": 0.0},
+                  {"x": "um", "v": "m/s"}, label=f"{v} rpm") for v in (1, 2)]
+    ok(plot.spectrum_plot(s, order_of="mesh"))
+
+
+def test_physical_diagram_of_a_dimensionless_branch(branch):
+    ok(plot.physical_diagram(branch).figure)
+
+
+def test_campbell_and_mode_shapes():
+    from anm import gears
+
+    c = gears.campbell(gears.load_train(anm.systems_path("trains/table1_pair.yaml")))
+    ok(gears.campbell_plot(c).figure)
+    fig = gears.mode_shapes_plot(c)
+    ok(getattr(fig, "figure", fig))
+
+
+def test_dynamic_factor_plot():
+    from anm.gears.dynamic import DynamicFactor, dynamic_factor_plot
+
+    rpm = np.linspace(1000, 9000, 40)
+    kv = 1 + 0.5 / (1 + ((rpm - 6000) / 500) ** 2)
+    df = DynamicFactor("table1_pair", "g1", np.arange(40.0), rpm, {"g1_g2": kv},
+                       {"g1_g2": 1000 * kv}, {"g1_g2": np.full(40, 1000.0)}, None, [])
+    ok(dynamic_factor_plot(df).figure)
