@@ -384,12 +384,13 @@ def speed_axis(gm, parameter: str = "omega"):
     """(map, label) of the abscissa: the reference gear's speed in rpm for a geartrain model
     `gm` (GearModel.rpm), else the parameter itself."""
     if gm is None:
-        return (lambda v: np.asarray(v)), parameter
+        return (lambda v: np.asarray(v)), f"{parameter} [-]"
     return gm.rpm, f"speed of {gm.train.speed_gear} [rpm]"
 
 
 def _with_unit(text: str, unit: str) -> str:
-    return f"{text} [{unit}]" if unit else text
+    """The label with its unit; ``[-]`` for a dimensionless one (no unit)."""
+    return f"{text} [{unit or '-'}]"
 
 
 #: what each kind of simulation file shows, for titles
@@ -442,7 +443,7 @@ def sweep_plot(sims, var: str | None = None, branch=None, jumps=(), x=None,
                     xytext=(float(xmap(j.before)), j.amplitude_before * yscale),
                     arrowprops=dict(arrowstyle="-|>", color=color, lw=1.2, shrinkA=3,
                                     shrinkB=3), zorder=4)
-    ax.set_xlabel(xlabel or parameter)
+    ax.set_xlabel(xlabel or f"{parameter} [-]")
     ax.set_ylabel(_with_unit(f"max |{var}(t)|", unit))
     kinds = [SWEEP_TITLES.get(s["kind"], s["kind"]) for s in sims]
     what = " and ".join(dict.fromkeys(kinds))
@@ -481,7 +482,7 @@ def ramp_plot(r, var: str, x=None, xlabel: str | None = None, yscale: float = 1.
     for k in sorted(r.orders):
         ax.plot(xmap(r.order_param), r.orders[k][var] * yscale, "-", lw=1.2,
                 label=f"order {_order_text(k * order_scale)}")
-    ax.set_xlabel(xlabel or r.parameter)
+    ax.set_xlabel(xlabel or f"{r.parameter} [-]")
     ax.set_ylabel(_with_unit(f"|{var}| of the order", unit))
     ax.set_title(title or f"{var}: tracked orders of the ramp (RK4), multiples of {order_of}")
     return _finish(ax, path, own)
@@ -513,7 +514,7 @@ def order_map(spectra, x=None, xlabel: str | None = None, yscale: float = 1.0, u
                          np.maximum(A, top * floor).T, norm=norm, cmap="viridis",
                          shading="nearest", rasterized=True)
     ax.figure.colorbar(mesh, ax=ax, label=_with_unit(f"|{spectra.name}| of the order", unit))
-    ax.set_xlabel(xlabel or "parameter")
+    ax.set_xlabel(xlabel or "parameter [-]")
     ax.set_ylabel(f"order [-] (multiples of {order_of})")
     ax.set_title(title or f"{spectra.name}: order map of the ramp (RK4, Hann windows of "
                  f"{spectra.window_periods} periods)")
@@ -554,13 +555,13 @@ def waterfall(spectra, x=None, xlabel: str | None = None, yscale: float = 1.0,
         c = cmap(0.0 if hi == lo else (speeds[i] - lo) / (hi - lo))
         ax.plot(orders, np.full_like(orders, speeds[i]), A[i], color=c, lw=1.0)
     ax.set_xlabel(f"order [-] (multiples of {order_of})", fontsize=9)
-    ax.set_ylabel(xlabel or "parameter", fontsize=9)
+    ax.set_ylabel(xlabel or "parameter [-]", fontsize=9)
     ax.set_zlabel(_with_unit(f"|{spectra.name}|", unit), fontsize=9)
     ax.view_init(elev=28, azim=-60)
     ax.set_title(title or f"{spectra.name}: waterfall of the ramp's order spectra (RK4)",
                  fontsize=10)
     sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(lo, hi))
-    fig.colorbar(sm, ax=ax, shrink=0.6, pad=0.1, label=xlabel or "parameter")
+    fig.colorbar(sm, ax=ax, shrink=0.6, pad=0.1, label=xlabel or "parameter [-]")
     if path is not None:
         fig.tight_layout()
         fig.savefig(path)

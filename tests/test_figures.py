@@ -236,7 +236,7 @@ def test_sweep_plot_over_the_branch_with_jumps(branch):
     up = sweep("sweep-up", [0.6, 0.9, 1.05, 1.2], [0.3, 1.0, 1.5, 0.4])
     down = sweep("sweep-down", [1.2, 1.05, 0.9, 0.6], [0.4, 0.5, 0.9, 0.3])
     jump = Jump("up", 1.05, 1.2, 1.5, 0.4, 5.0, 5.0)
-    ax = plot.sweep_plot([up, down], branch=branch, jumps=[jump], xlabel="omega [-]", unit="-")
+    ax = plot.sweep_plot([up, down], branch=branch, jumps=[jump])           # default labels
     ok(ax.figure)
 
 
@@ -246,12 +246,12 @@ def test_ramp_plot_order_map_waterfall():
     p = np.linspace(0.5, 1.5, 30)
     r = Ramp("omega", ("x",), p, p[:, None], p, p, p,
              {1: {"x": 1 / (1 + (p - 1) ** 2)}, 2: {"x": 0.1 * p}})
-    ok(plot.ramp_plot(r, "x", xlabel="omega [-]", unit="-").figure)
+    ok(plot.ramp_plot(r, "x").figure)
     orders = np.arange(0, 4.01, 0.25)
     amp = np.abs(np.sin(np.outer(p, orders))) + 1e-3
     spectra = OrderSpectra("x", p, orders, amp, 4)
-    ok(plot.order_map(spectra, xlabel="omega [-]", unit="-").figure)
-    ok(plot.waterfall(spectra, xlabel="omega [-]", unit="-").figure)
+    ok(plot.order_map(spectra).figure)
+    ok(plot.waterfall(spectra, xlabel="shaft speed [rpm]", unit="um").figure)
 
 
 def test_spectrum_plot():

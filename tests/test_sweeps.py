@@ -130,7 +130,7 @@ def test_sweep_plot_says_what_it_shows(duffing_wide, tmp_path):
     found = ti.sweep_jumps(up, "x", down) + ti.sweep_jumps(down, "x", up)
     ax = sweep_plot(sims, "x", branch=b, jumps=found)
     assert ax.get_title() == "duffing: run-up and run-down (RK4) over the ANM branch"
-    assert ax.get_xlabel() == "omega" and ax.get_ylabel() == "max |x(t)|"
+    assert ax.get_xlabel() == "omega [-]" and ax.get_ylabel() == "max |x(t)| [-]"
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert labels[:2] == ["ANM branch, stable", "ANM branch, unstable"]
     assert {"RK4 run-up", "RK4 run-down", "fold", "jumps found (2)"} <= set(labels)
@@ -218,14 +218,14 @@ def test_ramp_plots_label_their_axes(duffing, tmp_path):
     r = ti.ramp(s, 0.8, 1.2, 300.0, orders=(1, 2, 3))
     sp = ti.order_spectra(r, "x", max_order=3)
     ax = ramp_plot(r, "x", path=tmp_path / "r.png")
-    assert ax.get_xlabel() == "omega" and ax.get_ylabel() == "|x| of the order"
+    assert ax.get_xlabel() == "omega [-]" and ax.get_ylabel() == "|x| of the order [-]"
     assert "tracked orders" in ax.get_title()
-    ax = order_map(sp, xlabel="omega", path=tmp_path / "m.png")
-    assert ax.get_ylabel() == "order (multiples of omega)" and "order map" in ax.get_title()
+    ax = order_map(sp, xlabel="omega [-]", path=tmp_path / "m.png")
+    assert ax.get_ylabel() == "order [-] (multiples of omega)" and "order map" in ax.get_title()
     cbar = [a for a in ax.figure.axes if a is not ax][0]
-    assert cbar.get_ylabel() == "|x| of the order"
-    ax = waterfall(sp, xlabel="omega", path=tmp_path / "w.png")
-    assert ax.get_zlabel() == "|x|" and ax.get_ylabel() == "omega" and "waterfall" in \
+    assert cbar.get_ylabel() == "|x| of the order [-]"
+    ax = waterfall(sp, xlabel="omega [-]", path=tmp_path / "w.png")
+    assert ax.get_zlabel() == "|x| [-]" and ax.get_ylabel() == "omega [-]" and "waterfall" in \
         ax.get_title()
     for f in ("r.png", "m.png", "w.png"):
         assert (tmp_path / f).read_bytes()[:4] == b"\x89PNG"
@@ -318,7 +318,7 @@ def test_spectrum_plot_labels(tmp_path):
                         title="t: spectrum")
     a, f = fig.axes[:2]
     assert (a.get_ylabel(), f.get_ylabel()) == ("|d| [um]", "|F| [N]")
-    assert a.get_xlabel() == "order (multiples of g1 speed)" and a.get_yscale() == "log"
+    assert a.get_xlabel() == "order [-] (multiples of g1 speed)" and a.get_yscale() == "log"
     assert [t.get_text() for t in a.get_legend().get_texts()] == ["3000 rpm"]
     assert fig._suptitle.get_text() == "t: spectrum"
 
@@ -333,4 +333,4 @@ def test_train_axes_are_in_rpm_and_physical_units(table1):
     assert train_units(m, "d_g1_g2") == (pytest.approx(m.L * 1e6), "um")
     assert train_units(m, "th_g1")[1] == "rad" and train_units(m, "v_th_g1")[1] == "rad/s"
     x, label = speed_axis(None, "omega")
-    assert label == "omega" and x(2.0) == 2.0
+    assert label == "omega [-]" and x(2.0) == 2.0

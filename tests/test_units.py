@@ -363,12 +363,12 @@ def test_a_dimensionless_branch_and_a_simulation_export_in_model_units(tmp_path)
                                                     for x in st]
     with pytest.raises(anm.InputError, match="not a study"):
         anm.export.export_csv(sim, run="run_0000")
-    # the diagram of a dimensionless system in another norm says it, without a unit
+    # the diagram of a dimensionless system in another norm says it, with the unit [-]
     from anm.plot import physical_diagram
 
     ax = physical_diagram(b, norm="rms")
-    assert ax.get_ylabel() == "alternating RMS of x" and ax.get_xlabel() == "omega"
-    assert physical_diagram(b).get_ylabel() == "max |x(t)|"
+    assert ax.get_ylabel() == "alternating RMS of x [-]" and ax.get_xlabel() == "omega [-]"
+    assert physical_diagram(b).get_ylabel() == "max |x(t)| [-]"
 
 
 def test_a_ramp_in_rpm_and_seconds_and_its_order_table(tmp_path, write_yaml, capsys):
