@@ -104,7 +104,7 @@ def branch_diagram(branch, var: str | None = None, harmonic: int | None = None, 
     ax.set_ylabel(ylabel)
     if title or not ax.get_title():
         ax.set_title(title or f"{branch.system.name}: {quantity(ylabel)} against "
-                     f"{quantity(xlabel)} (harmonic balance, H = {branch.H})")
+                     f"{quantity(xlabel)} (harmonic balance, H = {branch.harmonics})")
     return _finish(ax, path, own)
 
 
@@ -671,6 +671,6 @@ def physical_diagram(branch, var: str | None = None, norm: str | None = None,
                 f"{np.max(mean):.4g}{unit}")
     what = ylabel.split(" [")[0]
     ax.set_title(f"{system.name}: {what} against {xlabel.split(' [')[0]} "
-                 f"(ANM, H = {branch.H})", fontsize=10)
+                 f"(ANM, H = {branch.harmonics})", fontsize=10)
     return _finish(ax, path, own)
 

@@ -284,3 +284,14 @@ def test_dynamic_factor_plot():
     df = DynamicFactor("table1_pair", "g1", np.arange(40.0), rpm, {"g1_g2": kv},
                        {"g1_g2": 1000 * kv}, {"g1_g2": np.full(40, 1000.0)}, None, [])
     ok(dynamic_factor_plot(df).figure)
+
+
+def test_titles_give_the_primaries_harmonics(branch):
+    # with auxiliaries of more harmonics than the primaries, the layout's H is theirs: the
+    # title gives the system's harmonics
+    import copy
+
+    b = copy.copy(branch)
+    b.harmonics = 3
+    assert plot.branch_diagram(b, "x").get_title().endswith("(harmonic balance, H = 3)")
+    assert plot.physical_diagram(b).get_title().endswith("(ANM, H = 3)")
