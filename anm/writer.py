@@ -91,6 +91,15 @@ def replacing(path, what: str = "output"):
     try:
         yield tmp
         check_target(path, what)           # still a regular file or absent
+        # the mode a file written in place would have (mkstemp makes it owner-only): that of
+        # the file it replaces, else the default under the umask
+        try:
+            mode = path.stat().st_mode & 0o7777
+        except FileNotFoundError:
+            umask = os.umask(0)
+            os.umask(umask)
+            mode = 0o666 & ~umask
+        os.chmod(tmp, mode)
         os.replace(tmp, path)
     finally:
         if tmp.exists():

@@ -79,3 +79,20 @@ def test_stability_is_stored(branch, tmp_path):
     np.testing.assert_array_equal(back.stable, stable)
     np.testing.assert_array_equal(back.multipliers, mult)
     assert (~stable).sum() >= 1                    # the middle branch
+
+
+def test_written_files_have_the_usual_mode(branch, tmp_path):
+    """The temporary file a result is written to (owner-only, from mkstemp) becomes a file with
+    the mode the user's umask gives a new file, or the mode of the file it replaces."""
+    import os
+    import stat
+
+    umask = os.umask(0o022)
+    try:
+        branch.save(tmp_path / "b.h5")
+        assert stat.S_IMODE((tmp_path / "b.h5").stat().st_mode) == 0o644
+        os.chmod(tmp_path / "b.h5", 0o640)
+        branch.save(tmp_path / "b.h5")
+        assert stat.S_IMODE((tmp_path / "b.h5").stat().st_mode) == 0o640
+    finally:
+        os.umask(umask)
