@@ -176,16 +176,10 @@ def _axes(ax, path):
 
 
 def _finish(ax, path, own):
-    import matplotlib.pyplot as plt
-
+    """Grid and legend, then :func:`_finish_saved`."""
     ax.grid(alpha=0.3)
     legend(ax)
-    if path is not None:
-        ax.figure.tight_layout()
-        ax.figure.savefig(path)
-        if own:
-            plt.close(ax.figure)
-    return ax
+    return _finish_saved(ax, path, own)
 
 
 SWEEP_MARKERS = {"sweep-up": ("^", "C2", "run-up"), "sweep-down": ("v", "C1", "run-down"),
@@ -460,6 +454,7 @@ def sweep_plot(sims, var: str | None = None, branch=None, jumps=(), x=None,
 
 
 def _finish_saved(ax, path, own):
+    """Save the figure of `ax` to `path` (if given), closing it where this call made it."""
     import matplotlib.pyplot as plt
 
     if path is not None:
@@ -518,14 +513,7 @@ def order_map(spectra, x=None, xlabel: str | None = None, yscale: float = 1.0, u
     ax.set_ylabel(f"order [-] (multiples of {order_of})")
     ax.set_title(title or f"{spectra.name}: order map of the ramp (RK4, Hann windows of "
                  f"{spectra.window_periods} periods)")
-    if path is not None:
-        ax.figure.tight_layout()
-        ax.figure.savefig(path)
-        if own:
-            import matplotlib.pyplot as plt
-
-            plt.close(ax.figure)
-    return ax
+    return _finish_saved(ax, path, own)
 
 
 def waterfall(spectra, x=None, xlabel: str | None = None, yscale: float = 1.0,

@@ -150,7 +150,7 @@ class Pattern:
         cols_nz = keys // self.shape[0]
         self.indices = (keys % self.shape[0]).astype(np.int32)
         self.indptr = np.searchsorted(cols_nz, np.arange(self.shape[1] + 1)).astype(np.int32)
-        self.n, self.width = hb.n, 2 * hb.H + 1
+        self.n = hb.n
         self.ordering = None        # (name, column order, SuperLU's permc_spec), see factor
         self.factorisations = {"condensed": 0, "bordered": 0}     # done so far, by kind
         self.condense = None        # whether the steps condense (measured by factor)
@@ -166,7 +166,7 @@ class Pattern:
         the variables' own order, their reverse Cuthill-McKee order on the graph of coupled
         (equation, unknown) blocks (for systems listed out of order) and COLAMD; the first
         factorisation keeps the one whose factors fill least."""
-        w, n = self.width, self.n
+        n = self.n
         var_row, var_col = self._variables()
         B = scipy.sparse.csr_matrix((np.ones(self.indices.size), (var_row, var_col)),
                                     shape=(n + 1, n + 1))
