@@ -188,13 +188,13 @@ class HarmonicBalance:
               parameters: Mapping[str, float] | None = None,
               stride: int = 1, auxiliary_harmonics: int | None = None) -> "HarmonicBalance":
         Ha = int(auxiliary_harmonics or H)
-        primaries = set(qs.natural) if qs.natural else set(qs.variables)
-        if Ha <= H or all(v in primaries for v in qs.variables):
+        auxiliaries = set(qs.auxiliary_unknowns)
+        if Ha <= H or not auxiliaries:
             return cls._build(qs, H, parameters, stride)
         hb = cls._build(qs, Ha, parameters, stride)
         harm = hb.harmonic
-        keep = np.concatenate([i * harm.size + np.flatnonzero(harm <= (H if v in primaries
-                                                                          else Ha))
+        keep = np.concatenate([i * harm.size + np.flatnonzero(harm <= (Ha if v in auxiliaries
+                                                                          else H))
                                for i, v in enumerate(qs.variables)]).astype(np.int32)
         return dataclasses.replace(hb, harmonics=int(H), keep=keep,
                                    ops=hb.ops._replace(keep=jnp.asarray(keep)))

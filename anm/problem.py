@@ -311,16 +311,9 @@ def choose_stride(qs, H: int, lattice_choice: str = "auto", guess: Mapping | Non
 AUXILIARY_FACTOR = 3
 
 
-def auxiliary_names(qs) -> list[str]:
-    """The recast's auxiliaries: the unknowns that are not the natural system's (none for a
-    hand-made quadratic form)."""
-    natural = set(qs.natural)
-    return [v for v in qs.variables if natural and v not in natural]
-
-
 def _auxiliary_harmonics(qs, H: int, choice, system=None) -> int:
     """The auxiliaries' harmonics for the setting `choice` ("auto" or an integer >= H)."""
-    if not auxiliary_names(qs):
+    if not qs.auxiliary_unknowns:
         return H
     if choice == "auto":
         return AUXILIARY_FACTOR * H

@@ -172,6 +172,13 @@ class QuadraticSystem:
         return len(self.natural)
 
     @property
+    def auxiliary_unknowns(self) -> list[str]:
+        """The recast's auxiliaries: the unknowns that are not the natural system's (none for a
+        hand-made quadratic form, whose natural unknowns are not known)."""
+        natural = set(self.natural)
+        return [v for v in self.variables if natural and v not in natural]
+
+    @property
     def oscillating(self) -> list[int]:
         """Indices of the natural unknowns that vary in time: all but the constant unknown of a
         phase condition (omega of an autonomous system, a `free` parameter)."""
