@@ -91,8 +91,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="sweep range (default: the continuation start and end); in rpm with "
                    "the unit: --range 1000rpm 5000rpm")
     m.add_argument("--points", type=int, default=41, help="sweep points (default 41)")
-    m.add_argument("--orders", type=int, nargs="+", default=[1, 2, 3],
-                   help="orders tracked in a ramp (default 1 2 3)")
+    m.add_argument("--orders", type=int, nargs="+",
+                   help="orders tracked in a ramp, in harmonics of the fundamental (default: a "
+                   "geartrain's first three harmonics of each mesh frequency, else 1 2 3)")
     m.add_argument("--max-order", type=float, metavar="K",
                    help="with --ramp: the highest order of the order map and waterfall "
                    "(default: the highest of --orders, plus 1)")
@@ -247,10 +248,22 @@ def _simulate(args) -> int:
     from .io import load, save_simulation
     from .system import load_system
 
-    system = load_system(args.system)
+    gm = _gear_model(args.system)
+    if gm is not None and gm.hbm_issues:     # e.g. torques in Hz: time integration only
+        if not args.ramp:
+            raise InputError("; ".join(gm.hbm_issues) + ". Steady states and sweeps need "
+                             "excitations periodic in the speed: run a --ramp of the exact "
+                             "model (--exact), or `anm rattle`", source=args.system)
+        if not args.exact:
+            raise InputError("; ".join(gm.hbm_issues) + ". Integrate this train's exact "
+                             "model instead: add --exact", source=args.system)
+    # a train integrates GearModel.ode: its step bounded by the fastest mode, and with --exact
+    # its exact model (thesis ch. 2: the squeeze film, load-dependent stiffness tables and
+    # excitations in Hz included), over its smoothed system's unknowns, units and settings
+    system = gm.equations if gm is not None else load_system(args.system)
+    model = gm.ode(exact=args.exact) if gm is not None else system
     _simulate_values(args, system)                  # rpm and s converted to model units
     _check_simulate_arguments(args, system)
-    gm = _gear_model(args.system)
     units = system.units
     var = args.var or (units.show[0] if units is not None and units.show else
                        next(iter(system.equations)))
@@ -264,8 +277,15 @@ def _simulate(args) -> int:
     lines = []
     if args.ramp:
         start, end, duration = args.ramp
-        r = timeint.ramp(system, start, end, duration, orders=args.orders, exact=args.exact,
-                         samples_per_period=32, steps_per_sample=max(1, args.steps_per_period // 32),
+        if args.orders is None:      # a train's mesh orders (harmonics of its fundamental)
+            meshes = set(gm.orders.values()) if gm is not None else {1}
+            args.orders = sorted({k * h for h in meshes for k in (1, 2, 3)})
+        # at least 8 samples per period of the highest order tracked or mapped
+        top = max(max(args.orders), args.max_order or 0)
+        samples = max(32, 8 * int(np.ceil(top)))
+        r = timeint.ramp(model, start, end, duration, orders=args.orders, exact=args.exact,
+                         samples_per_period=samples,
+                         steps_per_sample=max(1, -(-args.steps_per_period // samples)),
                          progress=not args.no_progress)
         save_simulation(out, system, "ramp", r, settings | {"ramp": args.ramp})
         results = {"ramp": out}
@@ -291,7 +311,7 @@ def _simulate(args) -> int:
 
         def run(item):
             k, v = item
-            return k, timeint.sweep(system, v, progress=not args.no_progress and len(values) == 1,
+            return k, timeint.sweep(model, v, progress=not args.no_progress and len(values) == 1,
                                     **kw)
 
         if "steady" in values:       # independent points: spread over the cores
@@ -299,7 +319,7 @@ def _simulate(args) -> int:
 
             vals = values["steady"]
             with ThreadPoolExecutor(max_workers=min(len(vals), os.cpu_count() or 1)) as pool:
-                done = {"steady": list(pool.map(lambda x: timeint.steady_state(system, x, **kw),
+                done = {"steady": list(pool.map(lambda x: timeint.steady_state(model, x, **kw),
                                                 vals))}
         else:
             with ThreadPoolExecutor(max_workers=len(values)) as pool:   # up and down side by side
@@ -552,7 +572,7 @@ def _gear_model(path):
         data = yaml.safe_load(Path(path).read_text())
     except (OSError, yaml.YAMLError):
         return None
-    if not isinstance(data, dict) or "gears" not in data:
+    if not isinstance(data, dict) or "gears" not in data or "equations" in data:
         return None
     from .gears import load_train, model
 

@@ -51,6 +51,9 @@ class ODE:
                                      # (phi = omega t for constant omega; its integral in a ramp)
     eliminated_phase: Mapping[str, object] = None   # the same as `eliminated`, g(t, y, p, phi)
                                                     # (a ramp gives them: :func:`ramp`)
+    max_step: float | None = None    # the longest RK4 step (model time) the fastest modes
+                                     # allow (max_rk4_step); None: steps per period alone set
+                                     # the step (GearModel.ode gives it)
 
     def p(self, **values) -> jnp.ndarray:
         v = {**self.system.parameters, **values}
@@ -293,6 +296,39 @@ def fourier_coefficients(samples: np.ndarray, H: int) -> np.ndarray:
     return out
 
 
+#: RK4 on a linear mode of eigenvalue lambda: stable where dt |lambda| <= RK4_STABLE (the
+#: left half-disc of radius 2.5 lies in RK4's region, amplification at most 0.87; 2 leaves a
+#: margin), and an oscillation accurate where dt |Im lambda| <= RK4_ACCURATE (12.6 steps a
+#: period, amplitude error (0.5)^6/144 = 1e-4 a step: a mode that fast is barely excited, those
+#: excited are slower).  A strongly damped mode (Rayleigh beta on a stiff mesh) needs only the
+#: first: its transient decays whatever its phase error.
+RK4_STABLE = 2.0
+RK4_ACCURATE = 0.5
+
+
+def max_rk4_step(eigenvalues) -> float:
+    """The longest RK4 step for a linearisation with these `eigenvalues` (rates, 1/time):
+    stable for every mode, accurate for the oscillating ones (RK4_STABLE, RK4_ACCURATE);
+    inf where all are zero."""
+    lam = np.asarray(eigenvalues, dtype=complex)
+    lam = lam[np.abs(lam) > 0]
+    if lam.size == 0:
+        return float("inf")
+    with np.errstate(divide="ignore"):
+        bound = np.minimum(RK4_STABLE / np.abs(lam), RK4_ACCURATE / np.abs(lam.imag))
+    return float(np.min(bound))
+
+
+def _steps(steps: int, period: float, max_step: float | None) -> int:
+    """`steps` per `period`, doubled until a step is at most `max_step` (powers of two: a
+    sweep over a speed range compiles a few step counts, not one per speed)."""
+    if max_step is None:
+        return steps
+    while period / steps > max_step:
+        steps *= 2
+    return steps
+
+
 def steady_state(system: System | ODE, value: float | None = None, y0=None, *,
                  steps_per_period: int = 512, tol: float = 1e-10, max_periods: int = 5000,
                  chunk: int = 25, harmonics: int | None = None, exact: bool = False,
@@ -316,6 +352,7 @@ def steady_state(system: System | ODE, value: float | None = None, y0=None, *,
     if not omega:
         raise InputError("steady_state needs omega (the forcing frequency) among the parameters")
     T = system.period * 2 * np.pi / omega
+    steps_per_period = _steps(steps_per_period, T, o.max_step)
     dt = T / steps_per_period
     if y0 is None:
         y0 = np.zeros(len(o.names))
@@ -521,6 +558,9 @@ def ramp(system: System | ODE, start: float, end: float, duration: float, *, par
     p = o.p()
     omegas = [start, end] if parameter == "omega" else [float(p[o.params.index("omega")])]
     w_max = max(abs(w) for w in omegas)
+    if o.max_step is not None:     # the fastest mode bounds the step
+        period = 2 * np.pi / w_max / samples_per_period
+        steps_per_sample = max(steps_per_sample, int(np.ceil(period / o.max_step)))
     dt = 2 * np.pi / w_max / (samples_per_period * steps_per_sample)
     n_out = int(np.ceil(duration / (dt * steps_per_sample)))
     y = jnp.asarray(np.zeros(len(o.names)) if y0 is None else np.asarray(y0, dtype=float))
@@ -540,6 +580,14 @@ def ramp(system: System | ODE, start: float, end: float, duration: float, *, par
         Ys.append(np.asarray(ys))
         phases.append(np.asarray(phis))
         y = ys[-1]
+        if not np.all(np.isfinite(Ys[-1])):
+            if bar is not None:
+                bar.close()
+            at = start + (end - start) * min(1.0, t0 / duration)
+            raise ConvergenceError(f"the ramp's integration diverged near {parameter} = {at:g}: "
+                                   "take more steps (steps_per_sample; `anm simulate "
+                                   "--steps-per-period`) or check the system",
+                                   source=system.source)
         if bar is not None:
             bar.update(1)
             bar.set_postfix_str(f"{parameter}={start + (end - start) * min(1.0, t0 / duration):.5g}")

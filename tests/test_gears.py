@@ -261,6 +261,59 @@ def test_exact_only_features():
     np.testing.assert_allclose(diff[[1, 3]], [expect, expect], rtol=1e-9)
 
 
+def test_max_rk4_step_closed_form():
+    """An oscillator of frequency w needs dt <= 0.5/w (accuracy), a decaying rate r only
+    dt <= 2/r (stability); and at that step RK4's amplification of every mode is at most 1."""
+    w, r = 3.0, 40.0
+    assert ti.max_rk4_step([1j * w, -1j * w]) == pytest.approx(0.5 / w, rel=1e-15)
+    assert ti.max_rk4_step([-r, -0.1]) == pytest.approx(2.0 / r, rel=1e-15)
+    assert ti.max_rk4_step([0.0, 0.0]) == math.inf
+    rng = np.random.default_rng(3)
+    lam = -rng.uniform(0, 50, 40) + 1j * rng.uniform(-100, 100, 40)
+    z = ti.max_rk4_step(lam) * lam
+    assert np.all(np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) <= 1.0)
+
+
+@pytest.mark.parametrize("which", ["table1", "load_table", "squeeze", "table67_ten_gears",
+                                   "table8_idler", "bearing_table"])
+def test_stiffest_eigenvalues_bound_the_models_rates(which):
+    """The step bound of a train's time integration comes from GearModel.stiffest_eigenvalues:
+    no state or mesh phase of the exact model has a faster rate (the spectral radius of its
+    Jacobian, by JAX), and in contact at the mesh's stiffest phase it comes close."""
+    import jax
+
+    d = _table1_in_python()
+    if which == "load_table":
+        mesh = gears.train_from_dict(d).meshes[0]
+        ang = np.linspace(0, 7.2, 721)[:-1]
+        row = mesh.stiffness(2 * np.pi * ang / 7.2)
+        d["meshes"][0]["load_table"] = {"transmission_error": [0.0, 1e-4],
+                                        "angle": ang.tolist(),
+                                        "stiffness": [row.tolist(), (1.5 * row).tolist()]}
+    elif which == "squeeze":
+        d["meshes"][0]["squeeze"] = {"viscosity": 0.05, "thickness": 4e-3, "radius": 0.01}
+    if which == "bearing_table":            # planar idler, a hardening bearing on g2
+        d = yaml.safe_load((TRAINS / "table8_idler.yaml").read_text())
+        d["gears"]["g2"]["bearing"]["table"] = {"displacement": [0.0, 1e-6, 1e-5],
+                                                "stiffness": [1e7, 1e7, 4e7]}
+    m = (gears.model(gears.train_from_dict(d)) if which in ("table1", "load_table", "squeeze",
+                                                             "bearing_table")
+         else gears.model(gears.load_train(TRAINS / f"{which}.yaml")))
+    o = m.ode(exact=True)
+    bound = np.max(np.abs(m.stiffest_eigenvalues())) / m.omega_r     # model time
+    assert o.max_step == pytest.approx(ti.max_rk4_step(m.stiffest_eigenvalues()) * m.omega_r)
+    p = o.p(omega=float(m.omega(3000)))
+    jac = jax.jit(jax.jacfwd(o.f, argnums=1))
+    rng = np.random.default_rng(0)
+    top = 0.0
+    for _ in range(12):
+        y = rng.normal(size=len(o.names)) * (3.0 if which != "bearing_table" else 30.0)
+        t = rng.uniform(0, 50)
+        top = max(top, float(np.max(np.abs(np.linalg.eigvals(np.asarray(jac(t, y, p)))))))
+    assert top <= bound * (1 + 1e-9)
+    assert top >= 0.2 * bound
+
+
 def test_time_only_excitations_are_refused_by_harmonic_balance():
     m = gears.model(gears.load_train(TRAINS / "table5_four_gears.yaml"))
     with pytest.raises(anm.InputError, match="torque on g4: a `frequency` in Hz"):

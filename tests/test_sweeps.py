@@ -334,3 +334,33 @@ def test_train_axes_are_in_rpm_and_physical_units(table1):
     assert train_units(m, "th_g1")[1] == "rad" and train_units(m, "v_th_g1")[1] == "rad/s"
     x, label = speed_axis(None, "omega")
     assert label == "omega [-]" and x(2.0) == 2.0
+
+
+def test_cli_ramp_of_the_ten_gear_train_with_torques_in_hz(tmp_path, capsys):
+    """Table 6-7's ten-gear train has load torques fluctuating at 30 Hz, not an order of the
+    speed: harmonic balance refuses it, the exact model integrates it (--exact).  Its order map
+    shows the 30 Hz line where it must be, at order 30 Hz / shaft speed, in every window; the
+    tracked orders are the mesh's (25, 50, 75: 25 teeth on the reference gear)."""
+    from anm.io import load_simulation
+
+    ten = SYSTEMS / "trains" / "table67_ten_gears.yaml"
+    out = tmp_path / "ten.h5"
+    assert main(["simulate", str(ten), "--ramp", "1000rpm", "3000rpm", "1s", "--exact",
+                 "--no-progress", "--no-plot", "-o", str(out)]) == 0
+    assert "orders [25, 50, 75] tracked" in capsys.readouterr().out
+    d = load_simulation(out)
+    assert np.all(np.isfinite(d["Y"]))
+    r = ti.Ramp(parameter=d["parameter"], names=tuple(d["variables"]), t=d["t"], Y=d["Y"],
+                param=d["param"], phase=d["phase"], order_param=d["order_param"], orders={})
+    m = gears.model(gears.load_train(ten))
+    for var in ("d_g1_g2", "d_g6_g7", "d_g9_g10"):
+        sp = ti.order_spectra(r, var, max_order=3)
+        rpm = m.rpm(sp.param)
+        top = sp.orders[np.argmax(sp.amplitude, axis=1)]
+        assert len(rpm) >= 6
+        assert np.all(np.abs(top - 30 * 60 / rpm) <= 1 / r.window_periods), (var, top, rpm)
+    # harmonic balance's refusals name the way on
+    assert main(["simulate", str(ten), "--ramp", "1000rpm", "3000rpm", "1s"]) == 2
+    assert "add --exact" in capsys.readouterr().err
+    assert main(["simulate", str(ten), "--at", "2000rpm", "--exact"]) == 2
+    assert "run a --ramp of the exact model" in capsys.readouterr().err

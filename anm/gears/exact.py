@@ -218,5 +218,7 @@ def exact_ode(gm):
                 continue
             row = jnp.asarray(g @ SB / gm.L)
             elim[pre + mesh.name] = (lambda r: lambda t, y, p: jnp.atleast_1d(r @ y[pos]))(row)
+    # the transmission errors are linear in the positions: the same in a ramp (any phase)
+    elim_phase = {k: (lambda g: lambda t, y, p, phi: g(t, y, p))(g) for k, g in elim.items()}
     return ODE(system=system, names=names, params=params, f=f, eliminated=elim, exact=True,
-               f_phase=f_phase)
+               f_phase=f_phase, eliminated_phase=elim_phase)

@@ -154,18 +154,61 @@ class GearModel:
         shapes = shapes / shapes[np.argmax(np.abs(shapes), axis=0), np.arange(shapes.shape[1])]
         return {"frequency": f, "shapes": shapes, "coords": list(self.coords)}
 
+    def stiffest_eigenvalues(self) -> np.ndarray:
+        """The eigenvalues [1/s] of the train linearised at its stiffest: every mesh in contact
+        (planar: on both flanks' lines of action) at its peak stiffness over the mesh cycle (a load table's largest
+        entry) with the Rayleigh beta damping of that stiffness, the squeeze film at its floor
+        gap (eq. 7), bearings at their table's largest tangent stiffness.  They bound the rates of the
+        exact and the smoothed model: an explicit integrator's step follows from them
+        (:meth:`ode`'s ``max_step``, :func:`anm.timeint.max_rk4_step`)."""
+        from .exact import mesh_stiffness
+
+        tr = self.train
+        K, C = self.K.copy(), self.C.copy()
+        phase = np.linspace(0.0, 2 * np.pi, 721)
+        for mesh in tr.meshes:
+            if mesh.load_table is not None:    # k(compression, mesh position)
+                k = _tangent(mesh.load_table["te"], mesh.load_table["stiffness"])
+            else:
+                k = float(np.max(np.abs(mesh_stiffness(self, mesh, phase))))
+            c = tr.beta * k
+            if mesh.squeeze is not None:
+                sq = mesh.squeeze
+                c += (12 * math.pi * sq["viscosity"] * sq["thickness"]
+                      * (sq["radius"] / 2e-6) ** 1.5)
+            # one flank in contact at a time; planar: each on its own line of action
+            for g in self.G[mesh.name][:2 if self.level == "planar" else 1]:
+                K += k * np.outer(g, g)
+                C += c * np.outer(g, g)
+        ix = {c: i for i, c in enumerate(self.coords)}
+        for name, gear in tr.gears.items():
+            if gear.bearing_table is None or self.level == "torsional":
+                continue
+            extra = _tangent(*gear.bearing_table) - gear.bearing_stiffness
+            for c in ([f"u_{name}"] if self.level == "lateral" else [f"x_{name}", f"y_{name}"]):
+                K[ix[c], ix[c]] += max(extra, 0.0)
+        n = len(self.coords)
+        Minv = np.linalg.inv(self.M)
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
+        return np.linalg.eigvals(A)
+
     # ---- the exact model -------------------------------------------------------------------
     def ode(self, exact: bool = True):
         """The model for :mod:`anm.timeint` (``steady_state``, ``sweep``, ``ramp`` take it in
         place of a system).  ``exact=False`` is the smoothed natural form of :attr:`system`
         (identical to ``anm.timeint.ode(model.system)``)."""
+        from ..timeint import max_rk4_step
         from ..timeint import ode as natural_ode
 
         if not exact:
-            return natural_ode(self.system)
-        from .exact import exact_ode
+            o = natural_ode(self.system)
+        else:
+            from .exact import exact_ode
 
-        return exact_ode(self)
+            o = exact_ode(self)
+        # the fastest modes bound the RK4 step, in the model's time (tau = omega_r t)
+        step = max_rk4_step(self.stiffest_eigenvalues()) * self.omega_r
+        return dataclasses.replace(o, max_step=step)
 
     def sample(self, branch, U, n: int = 1024) -> tuple[dict, np.ndarray, dict]:
         """(signals, t, parameters) of branch point U: every unknown over one period, n samples
@@ -208,6 +251,16 @@ class GearModel:
 
 
 # --------------------------------------------------------------------------------------------
+
+
+def _tangent(x, k) -> float:
+    """The largest |d(k(x) x)/dx| of a stiffness table k(x) interpolated linearly in x (rows
+    of `k` over `x`, columns: other arguments, e.g. the mesh position)."""
+    x = np.asarray(x, dtype=float)
+    k = np.asarray(k, dtype=float).reshape(len(x), -1)
+    slope = np.diff(k, axis=0) / np.diff(x)[:, None]     # linear pieces: extremes at their ends
+    ends = (k[:-1] + slope * x[:-1, None], k[1:] + slope * x[1:, None])
+    return float(max(np.max(np.abs(k)), *(np.max(np.abs(e), initial=0.0) for e in ends)))
 
 
 def model(train: Train, level: str | None = None, *, dimensionless: bool | None = None,
