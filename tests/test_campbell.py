@@ -350,6 +350,34 @@ def test_cli_dynamic_factor(pair_branch, capsys, tmp_path):
     assert "--var" in capsys.readouterr().err
 
 
+def test_cli_dynamic_factor_of_the_ten_gear_train(capsys, tmp_path):
+    """The ten-gear train under steady loads (table67_ten_gears_loaded.yaml) from the command
+    line: `anm continue`, then `anm plot --dynamic-factor`.  Without the drag (alpha = 0) the
+    static mesh forces follow from the torque balance alone: each mesh of the branch to g7
+    carries 20 N m / R_b(g7), each of the branch to g10 20 N m / R_b(g10), the meshes up to
+    the hub both; a dynamic factor is at least 1."""
+    text = (TRAINS / "table67_ten_gears_loaded.yaml").read_text()
+    assert "damping: {alpha: 5, beta: 8.0e-5}" in text
+    train = tmp_path / "ten.yaml"
+    train.write_text(text.replace("alpha: 5,", "alpha: 0,"))
+    b = tmp_path / "ten.h5"
+    assert cli.main(["continue", str(train), "--harmonics", "4", "-o", str(b), "--no-progress",
+                     "--no-plot", "--no-stability"]) == 0
+    capsys.readouterr()
+    assert cli.main(["plot", str(b), "--dynamic-factor", "--train", str(train)]) == 0
+    rows = {r.split()[0]: [float(v) for v in r.split()[1:]]
+            for r in capsys.readouterr().out.splitlines()[2:] if r.startswith("  g")}
+    rb = {g: 3.0e-3 * z * math.cos(math.radians(20)) / 2 for g, z in (("g7", 20), ("g10", 21))}
+    f7, f10 = 20 / rb["g7"], 20 / rb["g10"]
+    expect = {"g1_g2": f7 + f10, "g2_g3": f7 + f10, "g3_g4": f7 + f10, "g4_g5": f7,
+              "g5_g6": f7, "g6_g7": f7, "g4_g8": f10, "g8_g9": f10, "g9_g10": f10}
+    assert set(rows) == set(expect)
+    for mesh, (static, kv, at, top) in rows.items():
+        assert static == pytest.approx(expect[mesh], rel=1e-4), mesh
+        assert kv >= 1 and 1000 <= at <= 3000 and top == pytest.approx(kv * static, rel=1e-3)
+    assert (tmp_path / "ten_dynamic_factor.png").stat().st_size > 0
+
+
 def _check_axes(ax):
     import re
 
