@@ -126,7 +126,7 @@ def _parser() -> argparse.ArgumentParser:
                     "mesh force) of every mesh against rpm instead (default PNG "
                     "<branch>_dynamic_factor.png)")
     pl.add_argument("--train", help="with --dynamic-factor: the train file the branch was "
-                    "computed from (the branch file holds its generated equations only)")
+                    "computed from (default: the one stored in the branch file)")
     pl.add_argument("--debug", action="store_true", default=argparse.SUPPRESS)
     cb = sub.add_parser("campbell", help="Campbell diagram of a geartrain: its modes against the "
                         "mesh orders, critical speeds in rpm, mode shapes")
@@ -459,24 +459,6 @@ def _steady_line(system, state, var: str) -> str:
         lines.append(f"    {u.label(name)} ({name}): mean {mean:.5g} {s.unit}, alternating RMS "
                      f"{ac:.5g} {s.unit}, peak-to-peak {p2p:.5g} {s.unit}")
     return "\n".join(lines)
-
-
-def _train_physical(branch, path):
-    """The physical quantities of a geartrain's branch with its mesh forces [N]
-    (anm.gears.forces.physical_table), or None for any other system file (its table is made
-    where the branch is written)."""
-    from .system import read_yaml
-
-    if getattr(branch.system, "units", None) is None:
-        return None
-    data, lines, text = read_yaml(path)
-    if not (isinstance(data, dict) and "gears" in data and "equations" not in data):
-        return None
-    from .gears import model, train_from_dict
-    from .gears.forces import physical_table
-
-    gm = model(train_from_dict(data, source=str(path), text=text, lines=lines))
-    return physical_table(gm, branch)
 
 
 def _quantity_lines(branch) -> list[str]:
@@ -1001,9 +983,11 @@ def _continue(args) -> int:
         branch = continuation(system, progress=not args.no_progress, stability=live,
                               **overrides)
     settings = {"command": "anm continue", "overrides": overrides}
-    if source is None and len(branch):
+    if len(branch):
         try:                            # a train's mesh forces [N], beside its units
-            branch.physical = _train_physical(branch, args.system)
+            from .gears.forces import physical_of_branch
+
+            branch.physical = physical_of_branch(branch)
         except Exception:  # noqa: BLE001 - the branch must still be written (without them)
             branch.physical = None
     interrupted = branch.status == "interrupted"
@@ -1207,8 +1191,8 @@ def _dynamic_factor(args) -> int:
             gm = model_of_branch(branch)
         except InputError:
             raise InputError("--dynamic-factor needs the train the branch was computed from: "
-                             "add --train TRAIN.yaml (the branch file holds its generated "
-                             "equations only)", source=args.branch) from None
+                             "add --train TRAIN.yaml (this branch file holds its generated "
+                             "equations only, not the train file)", source=args.branch) from None
     else:
         gm = model_of_branch(branch, args.train)
     df = dynamic_factor(gm, branch)

@@ -446,6 +446,7 @@ def _read_branch(r: _Reader) -> Branch:
         if g is not None and len(g):
             found[name] = _read_points(r, name, W, s0)
     yaml = r.scalar_text("system_yaml")
+    subsystem = r.scalar_text("subsystem_yaml", required=False) or None
     r.scalar_text("settings_json", required=False)     # for readers of the file, not read back
     # the system last: the rest is checked without parsing its YAML
     try:
@@ -455,6 +456,7 @@ def _read_branch(r: _Reader) -> Branch:
         where = f"{exc.where}: " if exc.where else ""
         raise r.damaged(f"dataset system_yaml{at} (the system's YAML) is not a valid system: "
                         f"{where}{_one_line(exc.message)}") from None
+    object.__setattr__(system, "subsystem_text", subsystem)
     b = Branch(system=system, variables=variables, H=H, parameter=parameter, steps=steps,
                points=U, status=status, message=message, stats=stats, stride=stride,
                harmonics=primary)
@@ -641,6 +643,8 @@ def save_simulation(path, system, kind: str, result, settings: dict | None = Non
         a["parameter"] = (system.continuation.parameter if system.continuation else "omega") \
             if kind != "ramp" else result.parameter
         f.create_dataset("system_yaml", data=system.text or "")
+        if system.subsystem_text:
+            f.create_dataset("subsystem_yaml", data=system.subsystem_text)
         f.create_dataset("settings_json", data=json.dumps(settings or {}, indent=1))
         if kind == "ramp":
             a["variables"] = json.dumps(list(result.names))

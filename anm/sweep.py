@@ -267,8 +267,12 @@ def build_system(study: Study, assignments: Mapping[str, Any], run: str | None =
             from .gears import model, train_from_dict
 
             level = options.pop("level", None)
-            system = model(train_from_dict(doc, source=str(study.system_path)), level,
-                           **options).system
+            import yaml
+
+            # the member's train as text: stored with its branch (System.subsystem_text)
+            text = yaml.safe_dump(doc, sort_keys=False)
+            system = model(train_from_dict(doc, source=str(study.system_path), text=text),
+                           level, **options).system
         else:
             system = System.from_dict(doc, source=str(study.system_path))
     except (InputError, TypeError, ValueError) as exc:   # a value the system rejects
@@ -311,6 +315,12 @@ def run_one(system, name: str, label: str, source: str, variable: str) -> dict:
     try:
         branch = continuation(system, progress=False)
         branch.stability()
+        try:                            # a train's mesh forces [N], beside its units
+            from .gears.forces import physical_of_branch
+
+            branch.physical = physical_of_branch(branch)
+        except Exception:  # noqa: BLE001 - the member's branch stands without them
+            branch.physical = None
         return {"name": name, "ok": True, "branch": branch, "row": _branch_row(branch, variable),
                 "wall": time.perf_counter() - t0}
     except Exception as exc:  # noqa: BLE001 - recorded, the study goes on

@@ -234,6 +234,10 @@ class System:
         models; results are then reported, stored and exported in those units.
     source, text, lines: where the description came from (file name, full text, and the
         YAML line of each key) -- used in error messages and stored in result files.
+    subsystem_text: the subsystem description the equations were generated from (a
+        geartrain's or a pump's file text; None for a system file): stored in result files
+        beside the equations (``subsystem_yaml``), so that a branch finds its model again
+        (e.g. ``anm.gears.model_of_branch``, the mesh forces of `anm continue --from`).
     """
 
     name: str
@@ -254,6 +258,7 @@ class System:
     source: str | None = None
     text: str | None = None
     lines: Mapping[str, int] = dataclasses.field(default_factory=dict, repr=False)
+    subsystem_text: str | None = dataclasses.field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         err = self._error
@@ -392,7 +397,10 @@ class System:
             load_subsystems()
             for key, loader in LOADERS.items():
                 if key in data:      # a subsystem's description, e.g. a geartrain (`gears:`)
-                    return loader(data, source=source, text=text, lines=lines)
+                    system = loader(data, source=source, text=text, lines=lines)
+                    if system.subsystem_text is None:
+                        object.__setattr__(system, "subsystem_text", text)
+                    return system
         return cls.from_dict(data, source=source, text=text, lines=lines)
 
     @classmethod

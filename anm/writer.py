@@ -148,6 +148,8 @@ def write_branch(f, branch, run: dict) -> None:
     a["status"] = str(branch.status)
     a["message"] = branch.message
     f.create_dataset("system_yaml", data=system.text or "")
+    if system.subsystem_text:       # the train or pump file the equations were generated from
+        f.create_dataset("subsystem_yaml", data=system.subsystem_text)
     f.create_dataset("settings_json", data=json.dumps(run, indent=1))
     st = f.create_group("stats")
     for k, v in branch.stats.items():

@@ -292,10 +292,24 @@ def test_model_of_branch(pair_branch, tmp_path):
     path = tmp_path / "b.h5"
     b.save(path)
     loaded = anm.load(path)
+    for gm in (gears.model_of_branch(loaded), gears.model_of_branch(loaded, TABLE1)):
+        # the train stored in the file (subsystem_yaml), or the one named
+        assert gm.level == "torsional" and gm.equations.equations == m.equations.equations
+    # so a branch read from its file (anm continue --from) has its mesh forces: the mean of
+    # the branch's mesh force is 200 N m / R where the teeth stay in contact (2000-3000 rpm)
+    from anm.gears.forces import physical_of_branch
+
+    t = physical_of_branch(loaded)
+    rpm = t["speed"]
+    inside = (rpm > 2000) & (rpm < 3000)
+    assert inside.sum() >= 3
+    np.testing.assert_allclose(t["F_g1_g2.mean"][inside], 200 / R, rtol=1e-8)
+    import h5py
+
+    with h5py.File(path, "a") as f:           # a file without it (older, or written so)
+        del f["subsystem_yaml"]
     with pytest.raises(anm.InputError, match="train"):
-        gears.model_of_branch(loaded)
-    gm = gears.model_of_branch(loaded, TABLE1)
-    assert gm.level == "torsional" and gm.equations.equations == m.equations.equations
+        gears.model_of_branch(anm.load(path))
     with pytest.raises(anm.InputError, match="does not generate the equations"):
         gears.model_of_branch(loaded, TRAINS / "table2_pair.yaml")
     with pytest.raises(anm.InputError, match="omega"):
@@ -333,15 +347,24 @@ def test_cli_campbell(capsys, tmp_path):
 
 
 def test_cli_dynamic_factor(pair_branch, capsys, tmp_path):
+    """The branch file holds the train file it was computed from (subsystem_yaml): --train is
+    needed only where it does not, e.g. for a train changed in Python after reading it."""
     m, b = pair_branch
     path = tmp_path / "b.h5"
     b.save(path)
-    assert cli.main(["plot", str(path), "--dynamic-factor"]) == 2
+    assert anm.load(path).system.subsystem_text == TABLE1.read_text()
+    changed = gears.model(dataclasses.replace(m.train, alpha=1e-3))
+    assert changed.system.subsystem_text is None        # its text would describe another train
+    bare = tmp_path / "bare.h5"
+    anm.continuation(changed.system.replace(continuation={"max_steps": 2}),
+                     progress=False).save(bare)
+    assert cli.main(["plot", str(bare), "--dynamic-factor"]) == 2
     assert "--train" in capsys.readouterr().err
-    assert cli.main(["plot", str(path), "--dynamic-factor", "--train", str(TABLE1)]) == 0
-    out = capsys.readouterr().out
     kv, at = gears.dynamic_factor(m, b).maximum("g1_g2")
-    assert f"{kv:9.4g}" in out and f"{at:10.1f}" in out and "2837.8" in out
+    for extra in ([], ["--train", str(TABLE1)]):
+        assert cli.main(["plot", str(path), "--dynamic-factor", *extra]) == 0
+        out = capsys.readouterr().out
+        assert f"{kv:9.4g}" in out and f"{at:10.1f}" in out and "2837.8" in out
     assert (tmp_path / "b_dynamic_factor.png").stat().st_size > 0
     assert cli.main(["plot", str(path), "--train", str(TABLE1)]) == 2
     assert "--dynamic-factor" in capsys.readouterr().err

@@ -5,8 +5,8 @@ last cell, added here, checks every figure they drew against the figure rules
 (tests/figure_rules.py).  The README's command itself runs once, on a copy of one notebook in
 a folder that has no systems/ beside it.
 
-The short settings run in the suite; ``ANM_FULL=1`` (the notebooks' full figures) is not run by
-the suite: its run times are in notebooks/README.md."""
+The short settings run in the suite; the full figures (``ANM_FULL=1`` in the kernel) run with
+``ANM_NOTEBOOKS=full`` (test_notebook_executes_full): their run times are in notebooks/README.md."""
 
 import os
 import shutil
@@ -42,14 +42,33 @@ def test_the_readme_table_lists_every_notebook():
     assert "jupyter nbconvert --execute --inplace notebooks/*.ipynb" in text
 
 
+#: the full settings run only where asked for: ``ANM_NOTEBOOKS=full pytest tests/test_notebooks.py
+#: -k full`` (hours: the pump's alone takes an hour, notebooks/README.md)
+FULL = os.environ.get("ANM_NOTEBOOKS") == "full"
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", NOTEBOOKS)
 def test_notebook_executes(name, monkeypatch):
+    _execute(name, monkeypatch, full=False)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not FULL, reason="the full settings run with ANM_NOTEBOOKS=full")
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_notebook_executes_full(name, monkeypatch):
+    _execute(name, monkeypatch, full=True)
+
+
+def _execute(name, monkeypatch, full: bool):
     monkeypatch.setenv("MPLBACKEND", "Agg")
-    monkeypatch.delenv("ANM_FULL", raising=False)
+    if full:
+        monkeypatch.setenv("ANM_FULL", "1")
+    else:
+        monkeypatch.delenv("ANM_FULL", raising=False)
     nb = nbformat.read(ROOT / "notebooks" / name, as_version=4)
     nb.cells.append(nbformat.v4.new_code_cell(CHECK))
-    client = nbclient.NotebookClient(nb, timeout=900, kernel_name="python3",
+    client = nbclient.NotebookClient(nb, timeout=7200 if full else 900, kernel_name="python3",
                                      resources={"metadata": {"path": str(ROOT / "notebooks")}})
     client.execute()           # raises CellExecutionError, with the cell, on the first error
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])

@@ -108,6 +108,31 @@ def test_bundled_gear_study_builds_its_runs():
         build_system(study, {"meshes.0.dampin": 500})
 
 
+def test_a_gear_members_branch_holds_its_train_and_its_mesh_forces():
+    """A member's train (the study's file with the member's values) is stored with its branch,
+    and its mesh forces are in the branch's physical table: their mean is the member's own
+    load over the base radius (torque balance: gear 2 carries only the mesh force and it; to the
+    truncation error with the teeth in contact, measured 3e-12 at 16 harmonics)."""
+    import math
+
+    from anm import gears
+    from anm.sweep import build_system, run_one
+    from anm.system import load_yaml
+
+    study = load_study(SYSTEMS / "studies" / "table1_load_damping.yaml")
+    system = build_system(study, {"torques.g2.mean": 100, "meshes.0.damping": 500,
+                                  "speed.rpm": [2000, 2500]})
+    data, lines = load_yaml(system.subsystem_text, "member")
+    train = gears.train_from_dict(data)
+    assert train.torques[0].mean == 100 and train.meshes[0].damping == 500
+    r = run_one(system, "m", "torques.g2.mean=100", "study.yaml", "d_g1_g2")
+    assert r["ok"], r.get("error")
+    F = r["branch"].physical["F_g1_g2.mean"]
+    R = 3.0e-3 * 50 * math.cos(math.radians(20)) / 2
+    assert len(F) >= 2
+    np.testing.assert_allclose(F, 100 / R, rtol=1e-9)
+
+
 def test_workers_get_one_thread_each_unless_told(client):
     assert worker_env(1)["XLA_FLAGS"] == ONE_THREAD_XLA and worker_env(1)["OMP_NUM_THREADS"] == "1"
     assert worker_env(4) == {v: "4" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",

@@ -89,16 +89,22 @@ def model_of_branch(branch, train=None):
     where = branch.system.source
     if train is None:
         data = None
-        if branch.system.text:
+        # the train file stored beside the equations (subsystem_yaml), else the system text
+        # itself where it is a train description
+        for text in (branch.system.subsystem_text, branch.system.text):
+            if not text:
+                continue
             try:
-                data, lines = load_yaml(branch.system.text, str(where))
+                data, lines = load_yaml(text, str(where))
             except Exception:   # noqa: BLE001 - not a train description: say so below
                 data = None
+            if isinstance(data, dict) and "gears" in data:
+                break
         if not (isinstance(data, dict) and "gears" in data):
             raise InputError("the branch holds the generated equations of its train, not the "
                              "train description: give the train file (--train FILE, or "
                              "train=...)", source=where)
-        train = train_from_dict(data, source=where, text=branch.system.text, lines=lines)
+        train = train_from_dict(data, source=where, text=text, lines=lines)
     elif not isinstance(train, Train):
         train = load_train(train)
     level = _level_of(branch.variables)

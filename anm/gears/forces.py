@@ -184,3 +184,21 @@ def physical_table(gm, branch, n: int | None = None):
         for which in NORMS:
             t.add(column(name, which), values[which], "N", f"{label}: {NORMS[which]}")
     return t
+
+
+def physical_of_branch(branch):
+    """:func:`physical_table` of a geartrain's branch, from the train its system was generated
+    from (``System.subsystem_text``: the train file, stored in branch files too, so a branch
+    continued ``--from`` a file and a study's member have it), or None for any other system
+    (its table, without forces, is made where the branch is written)."""
+    from ..system import load_yaml
+    from .dynamic import model_of_branch
+
+    text = branch.system.subsystem_text
+    if getattr(branch.system, "units", None) is None or not text:
+        return None
+    data, _ = load_yaml(text, str(branch.system.source))
+    if not (isinstance(data, dict) and "gears" in data):
+        return None
+    return physical_table(model_of_branch(branch), branch)
+

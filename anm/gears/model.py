@@ -539,11 +539,29 @@ def _system(gm: GearModel, harmonics: int) -> System:
             f"{' / omega_r' if L != 1.0 else ''}; d_<mesh> = transmission error. Mesh stiffness: "
             + "; ".join(f"{m.name}: {m.stiffness_source}" for m in tr.meshes) + "]")
     gm.hbm_issues = tuple(issues)
-    return System.from_dict({"name": tr.name, "description": desc.strip(), "parameters": params,
+    system = System.from_dict({"name": tr.name, "description": desc.strip(), "parameters": params,
                              "equations": equations, "harmonics": harmonics,
                              "continuation": settings, "initial_guess": guess,
                              "units": physical_units(gm)},
                             source=tr.source)
+    # the train file it came from, stored in result files (model_of_branch finds it there),
+    # unless the train was changed after reading it (dataclasses.replace keeps the old text)
+    object.__setattr__(system, "subsystem_text", tr.text if _as_read(tr) else None)
+    return system
+
+
+def _as_read(tr: Train) -> bool:
+    """Whether `tr` is the train its text describes."""
+    if not tr.text:
+        return False
+    from ..system import load_yaml
+    from .spec import train_from_dict
+
+    try:
+        data, lines = load_yaml(tr.text, tr.source or "<train>")
+        return train_from_dict(data, source=tr.source, text=tr.text, lines=lines) == tr
+    except InputError:
+        return False
 
 
 def physical_units(gm: GearModel) -> dict:

@@ -124,9 +124,11 @@ class Train:
     rpm: tuple[float, float] = (1000.0, 3000.0)
     continuation: Mapping | None = None
     description: str = ""
-    source: str | None = None
-    text: str | None = None
-    lines: Mapping[str, int] = dataclasses.field(default_factory=dict)
+    # where it was read from: not part of what the train is (two trains with the same gears,
+    # meshes, links, loads and settings are equal wherever they came from)
+    source: str | None = dataclasses.field(default=None, compare=False)
+    text: str | None = dataclasses.field(default=None, compare=False, repr=False)
+    lines: Mapping[str, int] = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     # ---- kinematics ----------------------------------------------------------------------
     def speed_ratios(self) -> dict[str, Fraction]:
