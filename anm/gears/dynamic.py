@@ -173,7 +173,7 @@ def mesh_forces(gm, branch, U, n: int | None = None) -> tuple[np.ndarray, dict]:
     """(phase tau over one period (n samples), mesh -> F_m [N], shape (points, n)) at the
     branch points `U` (one vector or an array of them), from their Fourier series."""
     from ..fourier import synthesize
-    from .exact import mesh_stiffness, smooth_parts
+    from .exact import flank_force, flanks, mesh_stiffness
 
     U = np.atleast_2d(np.asarray(U, dtype=float))
     if U.shape[-1] != branch.points.shape[-1]:
@@ -194,16 +194,9 @@ def mesh_forces(gm, branch, U, n: int | None = None) -> tuple[np.ndarray, dict]:
     out = {}
     for mesh in tr.meshes:
         k = mesh_stiffness(gm, mesh, phase)[None, :]
-        total = 0.0
-        flanks = ("drive", "back") if gm.level == "planar" else ("drive",)
-        for flank, g in zip(flanks, gm.G[mesh.name]):
-            delta = np.einsum("i,ipt->pt", g, q)
-            rate = np.einsum("i,ipt->pt", g, qd)
-            _, phi, H = smooth_parts(gm, mesh, delta, eta, flank)
-            total = total + k * phi + tr.beta * k * H * rate
-            if flank == "drive":
-                total = total + mesh.damping * rate
-        out[mesh.name] = total
+        out[mesh.name] = sum(flank_force(gm, mesh, flank, k, np.einsum("i,ipt->pt", g, q),
+                                         np.einsum("i,ipt->pt", g, qd), eta)
+                             for flank, g in zip(flanks(gm), gm.G[mesh.name]))
     return tau, out
 
 
@@ -292,7 +285,7 @@ def dynamic_factor_of_state(gm, state, exact: bool = True, params: dict | None =
     ``exact=False``: the smoothed force of the harmonic-balance equations (for a state of
     ``gm.ode(exact=False)``).  The constant mesh damping acts always.  Meshes with a load table
     or a squeeze film are refused (their force is not the eq. 2 force)."""
-    from .exact import mesh_stiffness, smooth_parts
+    from .exact import flank_force, flanks, mesh_stiffness
 
     tr = gm.train
     bad = [m.name for m in tr.meshes if m.load_table is not None or m.squeeze is not None]
@@ -312,20 +305,8 @@ def dynamic_factor_of_state(gm, state, exact: bool = True, params: dict | None =
     out = {}
     for mesh in tr.meshes:
         k = mesh_stiffness(gm, mesh, phase)
-        h = mesh.backlash / 2
-        gd, gb = gm.G[mesh.name]
-        dd, rd, db, rb = gd @ q, gd @ qd, gb @ q, gb @ qd
-        if exact:
-            F = np.where(dd > h, k * (dd - h) + tr.beta * k * rd, 0.0)
-            F = F + np.where(db < -h, k * (db + h) + tr.beta * k * rb, 0.0)
-        else:
-            flanks = ((("drive", dd, rd), ("back", db, rb)) if gm.level == "planar"
-                      else (("drive", dd, rd),))
-            F = 0.0
-            for flank, d, r in flanks:
-                _, phi, H = smooth_parts(gm, mesh, d, p["eta"], flank)
-                F = F + k * phi + tr.beta * k * H * r
-        F = F + mesh.damping * rd
+        F = sum(flank_force(gm, mesh, flank, k, g @ q, g @ qd, p.get("eta"), exact)
+                for flank, g in zip(flanks(gm), gm.G[mesh.name]))
         peak = float(_periodic_max(np.atleast_2d(F))[0])
         out[mesh.name] = (float(_ratio(np.array(peak), np.array(static[mesh.name]))), peak,
                           float(static[mesh.name]))

@@ -62,6 +62,33 @@ def smooth_parts(gm, mesh, delta, eta, flank):
     return (s * s / 2 - _F(s, e)) / 2, (s - np.sqrt(s * s + e * e)) / 2, (1 - ss(s)) / 2
 
 
+def flanks(gm) -> tuple[str, ...]:
+    """The flanks with a line of action of their own: both in the planar model; one line in
+    the torsional and lateral models, whose "drive" flank carries both sides of the backlash."""
+    return ("drive", "back") if gm.level == "planar" else ("drive",)
+
+
+def flank_force(gm, mesh, flank, k, delta, rate, eta=None, exact=False):
+    """The force [N] `mesh` transmits on `flank`'s line of action (positive on the drive
+    flank) at stiffness k [N/m], deflection delta [m] and its rate [m/s] along that line:
+    the contact past the backlash, smoothed as harmonic balance solves it (:func:`smooth_parts`
+    at smoothing `eta`) or, with `exact`, on or off exactly (thesis eq. 2), with the Rayleigh
+    beta damping in contact; plus the constant mesh damping c_m delta' on the drive line.
+    Every mesh force of anm.gears (spectra, bearing forces, the dynamic factor) is this one."""
+    tr = gm.train
+    if exact:
+        h = mesh.backlash / 2
+        f = 0.0
+        if flank == "drive":
+            f = np.where(delta > h, k * (delta - h) + tr.beta * k * rate, 0.0)
+        if flank == "back" or gm.level != "planar":
+            f = f + np.where(delta < -h, k * (delta + h) + tr.beta * k * rate, 0.0)
+    else:
+        _, g, H = smooth_parts(gm, mesh, delta, eta, flank)
+        f = k * g + tr.beta * k * H * rate
+    return f + mesh.damping * rate if flank == "drive" else f
+
+
 def forcing(gm, t, phase, params, exact=True, xp=np):
     """Generalized external forces over q [N, N m] at model time(s) t (phase: fundamental
     phase): torques and the forces of links to a moving motor.  ``exact=False`` is the

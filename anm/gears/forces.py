@@ -36,7 +36,7 @@ class GearForces:
 
 def gear_forces(gm, branch, U, gear: str, n: int = 1024) -> GearForces:
     """Mesh and bearing forces on `gear` over one period of branch point U (smoothed model)."""
-    from .exact import mesh_stiffness, smooth_parts
+    from .exact import flank_force, flanks, mesh_stiffness
 
     if gm.level != "planar":
         raise ValueError("bearing-force trajectories need the planar model")
@@ -54,12 +54,8 @@ def gear_forces(gm, branch, U, gear: str, n: int = 1024) -> GearForces:
             continue
         k = mesh_stiffness(gm, mesh, phase)
         total = np.zeros((2, len(t)))
-        for flank, g in zip(("drive", "back"), gm.G[mesh.name]):
-            _, gfun, H = smooth_parts(gm, mesh, g @ q, eta, flank)
-            f = k * gfun + tr.beta * k * H * (g @ qd)
-            if flank == "drive":
-                f = f + mesh.damping * (g @ qd)
-            total += np.outer(g[rows], f)
+        for flank, g in zip(flanks(gm), gm.G[mesh.name]):
+            total += np.outer(g[rows], flank_force(gm, mesh, flank, k, g @ q, g @ qd, eta))
         per_mesh[mesh.name] = total
     gr = tr.gears[gear]
     u, ud = q[rows], qd[rows]
@@ -83,7 +79,7 @@ def train_signals(gm, signals: dict, t, params: dict, exact: bool = False) -> tu
     `signals`: the reduced coordinates and their velocities ``v_<coordinate>`` (model units,
     as the generated system names them) over one period, `t` its model time, `params` the
     parameters (omega, eta)."""
-    from .exact import mesh_stiffness, smooth_parts
+    from .exact import flank_force, flanks, mesh_stiffness
 
     ph = gm.physical(signals)
     q, qd = ph["q"], ph["qd"]
@@ -99,25 +95,10 @@ def train_signals(gm, signals: dict, t, params: dict, exact: bool = False) -> tu
             units["b_" + mesh.name] = "um"
     for mesh in tr.meshes:
         k = mesh_stiffness(gm, mesh, phase)
-        h = mesh.backlash / 2
-        flanks = ("drive", "back") if gm.level == "planar" else ("drive",)
-        for flank, g in zip(flanks, gm.G[mesh.name]):
-            delta, rate = g @ q, g @ qd
-            if exact:
-                if gm.level == "planar":
-                    on = delta > h if flank == "drive" else delta < -h
-                    f = np.where(on, k * (delta - (h if flank == "drive" else -h))
-                                 + tr.beta * k * rate, 0.0)
-                else:
-                    f = (np.where(delta > h, k * (delta - h) + tr.beta * k * rate, 0.0)
-                         + np.where(delta < -h, k * (delta + h) + tr.beta * k * rate, 0.0))
-            else:
-                _, gfun, H = smooth_parts(gm, mesh, delta, eta, flank)
-                f = k * gfun + tr.beta * k * H * rate
-            if flank == "drive":
-                f = f + mesh.damping * rate
+        for flank, g in zip(flanks(gm), gm.G[mesh.name]):
             key = ("F_" if flank == "drive" else "Fback_") + mesh.name
-            out[key], units[key] = f, "N"
+            out[key] = flank_force(gm, mesh, flank, k, g @ q, g @ qd, eta, exact)
+            units[key] = "N"
     ix = {c: i for i, c in enumerate(gm.coords)}
     for g, gear in tr.gears.items():
         comps = {"lateral": [("Fb_", f"u_{g}")],
