@@ -200,8 +200,10 @@ class Monitor:
                 va, vb = ends[0][key], ends[1][key]
                 if not (np.isfinite(va) and np.isfinite(vb)) or va * vb >= 0:
                     continue
-                if key == "det" and fold_inside:
-                    continue   # a fold inside: the tangent flips with the determinant's factor
+                # (with a fold inside too: det [J; tangent] is regular at a fold, so the sign
+                # changes only where the branch crosses another, e.g. a pitchfork met from its
+                # bifurcated branch, where d(parameter)/ds = 0 as well: a branch point, and
+                # the fold record at it is dropped, :func:`without_coincident_folds`)
                 how = "auto" if key == "det" else method
 
                 def h(x):
@@ -245,6 +247,14 @@ def with_multipliers(of, fold: SpecialPoint) -> SpecialPoint:
                                label="d(parameter)/ds = 0")
 
 
+def without_coincident_folds(folds, points) -> list:
+    """`folds` less those at a branch point of `points` (to 1e-7 of the arclength): a limit
+    point where two branches cross is a branch point (a pitchfork met from its bifurcated
+    branch has d(parameter)/ds = 0 there)."""
+    at = [p.s for p in points if p.kind is Kind.BRANCH_POINT]
+    return [f for f in folds if not any(abs(f.s - s) <= 1e-7 * max(1.0, abs(s)) for s in at)]
+
+
 def special_points(branch, samples_per_step: int = 1) -> list[SpecialPoint]:
     """Folds, period doublings, Neimark-Sacker points and simple branch points of a branch.
 
@@ -266,15 +276,16 @@ def special_points(branch, samples_per_step: int = 1) -> list[SpecialPoint]:
     multipliers, U, label: the test, test: its value there, interval).
     """
     folds = branch.folds()
-    out = [with_multipliers(branch, f) for f in folds]
     if not branch.steps:
-        return out
+        return [with_multipliers(branch, f) for f in folds]
     fl = branch.stability()
     monitor = Monitor(branch, samples_per_step)
+    out = []
     for k, st in enumerate(branch.steps):
         out += monitor.push(k, st, branch.points[k], fl[k], branch.points[k + 1], fl[k + 1],
                             [f for f in folds if f.step == k])
     out += monitor.finish()
+    out += [with_multipliers(branch, f) for f in without_coincident_folds(folds, out)]
     out.sort(key=lambda r: r.s)
     return out
 

@@ -35,7 +35,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .branch import Branch, Step, horner, series_derivative
-from .bifurcations import Monitor, with_multipliers
+from .taylor import geometric_tail, without_geometric
+from .bifurcations import Monitor, with_multipliers, without_coincident_folds
 from .events import Event, Fold, Kind, locate_events
 from .floquet import floquet
 from .fourier import max_abs
@@ -205,8 +206,8 @@ class Continuation:
         points), where stability was asked for."""
         if self.stability_points is None:
             return None
-        folds = [with_multipliers(self.problem, p) for p in self.special_points
-                 if p.kind is Kind.FOLD]
+        folds = [with_multipliers(self.problem, p) for p in without_coincident_folds(
+            [p for p in self.special_points if p.kind is Kind.FOLD], self.stability_points)]
         return sorted(folds + self.stability_points, key=lambda p: p.s)
 
     # -- one kernel call: several steps --------------------------------------------------------
@@ -287,6 +288,12 @@ class Continuation:
         if not ok:
             return Status.SINGULAR, {"value": self.U0[-1]}
         a_kernel = a_max = float(a_max)
+        over = _across_branch_point(series, a_max, alg)
+        if over is not None:        # the step's end beyond the branch point that shortened it
+            series, a_max = over
+            a_kernel, res, U_a = np.nan, None, None
+            self._buffer, self._speculative = [], None  # the kernel's next steps start short
+            self.stats["branch_points_crossed"] = self.stats.get("branch_points_crossed", 0) + 1
         cut = _boundary_cut(series[:, -1], a_max, self.lo, self.hi, self.hi - self.lo)
         if cut is not None:
             a_max, res, U_a = cut, None, None
@@ -476,6 +483,41 @@ def _returned(steps, starts, U_end) -> bool:
     t_then = steps[k].series[1]
     cos = t_now @ t_then / (np.linalg.norm(t_now) * np.linalg.norm(t_then))
     return bool(cos > 0.99)
+
+
+#: a step is taken across a simple branch point ahead of it (its series' geometric part, see
+#: :func:`anm.taylor.geometric_tail`) where the point lies within CROSS_REACH of the step's
+#: range (it is what shortened the step) and the series without its geometric part reaches
+#: CROSS_BEYOND times as far as the point
+CROSS_REACH = 4.0
+CROSS_BEYOND = 1.2
+
+
+def _across_branch_point(series, a_max, alg):
+    """(series, range) of a step taken across the simple branch point that shortens it: the
+    series without its geometric part and that series' own range of validity; None where the
+    step's series is not geometric at its end or the point is not just ahead.
+
+    Without it the steps shrink towards the point one after another (the series' radius is
+    the distance to it), and may slide onto the other branch there; the regular part of the
+    series is the branch through the point (Cochelin and Medale 2013), and the step's end,
+    past it, is corrected as any step's is where its residual is too large."""
+    if not isinstance(alg, ANM):
+        return None
+    tail = geometric_tail(np.asarray(series))
+    if tail is None:
+        return None
+    alpha, v = tail
+    a_point = 1.0 / alpha
+    if not a_max < a_point < CROSS_REACH * a_max:
+        return None
+    clean = without_geometric(np.asarray(series), alpha, v)
+    N = clean.shape[0] - 1
+    a_clean = min((alg.tolerance / np.linalg.norm(clean[N - 1])) ** (1.0 / (N - 2)),
+                  alg.max_step)
+    if a_clean < CROSS_BEYOND * a_point:
+        return None
+    return clean, a_clean
 
 
 def _finish_step(problem, solver, alg, options, series, a_max, s0, res=None,

@@ -190,9 +190,13 @@ def test_error_mid_branch_keeps_the_steps(duffing):
     assert b.status == "error" and len(b.steps) == 3 and "disk full" in b.message
 
 
-def test_a_branch_that_closes_on_itself_stops_after_one_turn():
-    # a 2-DOF oscillator with a cubic coupling: past a branch point near omega = 0.9594 the
-    # continuation runs around a closed loop between two folds
+def test_a_branch_through_a_branch_point_carries_on_to_the_end():
+    # a 2-DOF oscillator with a cubic coupling: at omega = 0.9594 a loop of other solutions
+    # crosses the branch, and its steps' series turn geometric towards the crossing.  The
+    # continuation used to slide onto the loop there and run around it, reporting its two
+    # crossings as "folds" and closing; it now steps across (anm.iterate._across_branch_point)
+    # and carries on to the end of the range, with both crossings as branch points and the
+    # branch's own two folds
     s = anm.System(name="loop", parameters={"m2": 0.05, "k1": 1.0, "k2": 0.0453, "d1": 0.002,
                                             "d2": 0.013, "knl": 0.0042, "F": 0.11, "omega": 0.7},
                    equations={"x1": "x1'' = F*cos(omega*t) - d1*x1' - d2*(x1' - x2') - k1*x1"
@@ -200,13 +204,18 @@ def test_a_branch_that_closes_on_itself_stops_after_one_turn():
                               "x2": "x2'' = (-d2*(x2' - x1') - k2*(x2 - x1) + knl*(x1 - x2)**3)/m2"},
                    harmonics=7,
                    continuation={"parameter": "omega", "start": 0.7, "end": 1.3, "max_steps": 3000})
-    b = anm.continuation(s)
-    assert b.status == "closed" and len(b.steps) < 200 and "closed loop" in b.message
-    folds = sorted({round(f["param"], 4) for f in b.folds()})
-    assert len(folds) == 2
-    # the same two folds as a converged balance (15 harmonics: 0.959412, 0.965855), to the
-    # accuracy of 7 harmonics
-    converged = anm.continuation(s, harmonics=15)
-    assert converged.status == "closed"
-    np.testing.assert_allclose(folds, sorted({round(f["param"], 4) for f in converged.folds()}),
-                               atol=1e-3)
+
+    def points(b):
+        return {k: sorted(round(p.param, 4) for p in b.special if p.kind == k)
+                for k in ("branch_point", "fold")}
+
+    b = anm.continuation(s, stability=True)
+    assert b.status == "end" and len(b.steps) < 200
+    assert b.stats["branch_points_crossed"] >= 1
+    found = points(b)
+    assert len(found["branch_point"]) == 2 and len(found["fold"]) == 2
+    # the same points as a converged balance (15 harmonics: branch points 0.959411 and
+    # 0.965855, folds 0.966178 and 0.971597), to the accuracy of 7 harmonics
+    converged = points(anm.continuation(s, harmonics=15, stability=True))
+    for k in found:
+        np.testing.assert_allclose(found[k], converged[k], atol=1e-3)
