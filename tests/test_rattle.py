@@ -149,3 +149,24 @@ def test_cli_rattle_writes_results(tmp_path):
         g = f["meshes/g1_g2"]
         assert g.attrs["rms"] > 0 and len(g["ri"]) == len(f["t"])
     assert main(["rattle", str(TRAINS / "nope.yaml")]) == 2
+
+
+def test_a_step_rk4_cannot_take_is_refused_before_the_run(capsys):
+    """The ten-gear train's beta-damped meshes have rates up to 1.8e5 1/s: RK4 at 2e-5 s
+    amplifies them 3 times a step and the run overflows; `anm rattle` refuses such a --dt at
+    once and names the step it can take, at which the same run stays bounded."""
+    from anm.cli import main
+
+    path = TRAINS / "table67_ten_gears.yaml"
+    m = gears.model(gears.load_train(path))
+    o = m.ode()
+    guess = m.equations.initial_guess
+    y0 = np.array([guess.get(n, 0.0) for n in o.names])
+    for dt, bounded in ((2e-5, False), (ti.max_rk4_step(m.stiffest_eigenvalues()), True)):
+        n = int(0.05 / dt)
+        _, Y = ti.rk4(o, y0, 0.0, dt * m.omega_r, n, every=n)
+        with np.errstate(invalid="ignore"):
+            assert bool(np.all(np.abs(Y) < 1e3)) is bounded, dt
+    assert main(["rattle", str(path), "--dt", "2e-5", "--duration", "0.01"]) == 2
+    err = capsys.readouterr().err
+    assert "--dt 2e-05 s: RK4 is unstable" in err and "at most 1.12e-05 s" in err

@@ -148,8 +148,17 @@ def simulate(gm, duration: float, dt: float = 1e-6, every: int = 10, y0=None,
     """RK4 of the exact model from rest at the static deflection (or `y0`) for `duration` [s]
     with step `dt` [s], keeping every `every`-th state: (o, t [model time], Y)."""
     from .. import timeint as ti
+    from ..errors import InputError
 
     o = gm.ode()
+    # RK4 of the stiffest linearisation: every mode's amplification at most 1, else the run
+    # blows up (anm.timeint.max_rk4_step is the step anm takes itself)
+    lam = gm.stiffest_eigenvalues()
+    z = dt * lam
+    if np.max(np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)) > 1.0 + 1e-12:
+        raise InputError(f"--dt {dt:g} s: RK4 is unstable on this train's fastest modes (rates "
+                         f"up to {np.max(np.abs(lam)):.3g} 1/s, gm.stiffest_eigenvalues); take "
+                         f"a step of at most {ti.max_rk4_step(lam):.3g} s", source=gm.train.source)
     if y0 is None:
         g = gm.equations.initial_guess
         y0 = np.array([g.get(n, 0.0) for n in o.names])
