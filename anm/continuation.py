@@ -45,7 +45,7 @@ def continuation(system: System, *, progress: bool = False,
                  callback: Callable[[Step], None] | None = None, U_start=None,
                  stride: int | None = None, events=(), algorithm=None,
                  stability: bool = False, problem: PeriodicProblem | None = None,
-                 **overrides) -> Branch:
+                 tangent=None, **overrides) -> Branch:
     """Continue the periodic solutions of `system` over its continuation range.
 
     Parameters
@@ -58,6 +58,9 @@ def continuation(system: System, *, progress: bool = False,
         given the problem first.
     U_start: a full start vector (same layout as the HBM unknowns) instead of Newton from
         ``system.initial_guess``.
+    tangent: with `U_start`, start from it as a point of a branch (its parameter kept, anywhere
+        in the range) in the direction `tangent` (full layout), instead of at the range's
+        ``start`` along the parameter (branch switching starts so).
     stride: the harmonic lattice to solve (default: chosen by the ``lattice`` setting, see
         :func:`anm.problem.choose_stride`); the branch is in the full layout of H harmonics
         either way.
@@ -94,6 +97,11 @@ def continuation(system: System, *, progress: bool = False,
                          where="continuation")
     if U_start is not None:
         U_start = problem.compress(problem.full_vector(U_start, "the start vector"))
+    if tangent is not None:
+        if U_start is None:
+            raise InputError("a start `tangent` needs the start point `U_start` it leaves from",
+                             where="continuation")
+        tangent = problem.compress(problem.full_vector(tangent, "the start tangent"))
     qs = problem.qs
     if not any(t.trig for t in qs.terms) and qs.phase is None:
         warnings.warn(f"{system.name}: no equation depends on time (an autonomous system): its "
@@ -102,7 +110,8 @@ def continuation(system: System, *, progress: bool = False,
                       "the start point converges to (typically an equilibrium)",
                       stacklevel=2)
     run = Continuation(problem, settings.algorithm if algorithm is None else algorithm,
-                       settings.options, U_start=U_start, events=events, stability=stability)
+                       settings.options, U_start=U_start, tangent=tangent, events=events,
+                       stability=stability)
     bar = _progress_bar(progress)
     callback = _callbacks(callback, settings.max_error)
     if hasattr(callback, "bind"):

@@ -32,7 +32,7 @@ def switch(branch, point: dict, delta: float | None = None, end: float | None = 
     Returns the new Branch (for a period doubling, of the system with twice the period and twice
     the harmonics). `delta`: distance along the new branch's direction for the first point
     (default 1e-3 of the point's size); `end`: where to continue to (default: the original
-    range's end on the side the new branch leaves to).
+    range, either side, from the new point along the new branch).
     """
     import jax.numpy as jnp
 
@@ -84,12 +84,14 @@ def switch(branch, point: dict, delta: float | None = None, end: float | None = 
     else:
         raise InputError(f"could not step onto the crossing branch at {branch.parameter} = "
                          f"{point['param']:.10g} (Newton did not converge); try another `delta`")
-    lam0, lam = float(point["param"]), float(Uc[-1])
-    if end is None:
-        lo, hi = sorted((settings.start, settings.end))
-        end = hi if lam >= lam0 else lo
+    lam = float(Uc[-1])
+    # from the new point along the new branch (away from the crossing), over the original
+    # range: a branch that turns back past the crossing's parameter goes on (a loop through
+    # the crossing closes on itself), unless `end` bounds it on its way out
+    start, end = (settings.start, settings.end) if end is None else (lam, end)
     # continued on the problem already built (the branch's own at a branch point)
     problem = branch.problem if kind == "branch_point" else PeriodicProblem(
         system, hb, branch.parameter)
-    return continuation(system, harmonics=H, U_start=hb.expand(Uc), start=lam, end=end,
-                        problem=problem, **options)
+    return continuation(system, harmonics=H, U_start=hb.expand(Uc),
+                        tangent=hb.expand((Uc - U) / np.linalg.norm(Uc - U)), start=start,
+                        end=end, problem=problem, **options)

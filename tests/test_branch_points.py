@@ -12,7 +12,8 @@ symmetric branch again at the second point, where d omega/ds = 0 as well (the pi
 from its bifurcated branch).  There the steps' series turn geometric (the bordered Jacobian
 nearly singular ahead) and, without its geometric part, the series crosses the point onto the
 mirror image of the loop (anm.iterate's _across_branch_point); the crossing is a branch point,
-not a fold (anm.bifurcations.without_coincident_folds).
+not a fold (anm.bifurcations.without_coincident_folds).  The mirror loop brings it back to the
+first point, across it, and the loop closes on itself.
 """
 
 import numpy as np
@@ -86,21 +87,21 @@ def test_the_symmetric_branch_has_both_branch_points(branches):
 
 def test_the_switched_branch_crosses_the_other_branch_point(branches):
     sym, bps, loop = branches
-    assert loop.stats.get("branch_points_crossed", 0) >= 1
-    found = [p for p in loop.special if p.kind == "branch_point"]
-    assert len(found) == 1
-    # the same omega as on the symmetric branch: measured 9e-12 (1.2e-8 at the default
-    # series tolerance 1e-8)
-    assert found[0].param == pytest.approx(bps[1].param, abs=1e-8)
+    assert loop.stats.get("branch_points_crossed", 0) >= 2
+    found = sorted(p.param for p in loop.special if p.kind == "branch_point")
+    # both crossings, at the symmetric branch's omegas: measured 4e-11 and 9e-12 (1.2e-8 at
+    # the default series tolerance 1e-8, the series' accuracy there)
+    assert len(found) == 2
+    np.testing.assert_allclose(found, sorted(p.param for p in bps), rtol=0, atol=1e-8)
     # no fold listed where the branches cross
     assert not [p for p in loop.special if p.kind == "fold"
-                and abs(p.param - bps[1].param) < 1e-6]
-    # across it the asymmetry x1 + x2 changes sign: the mirror image of the loop, which closes
-    # back on the first branch point
+                and min(abs(p.param - q.param) for q in bps) < 1e-6]
+    # across the second the asymmetry x1 + x2 changes sign (the mirror image of the loop),
+    # across the first back again, and the loop closes on itself after one turn
     asym = []
     for U in loop.points:
-        s = loop.coefficients("x1", U) + loop.coefficients("x2", U)
-        asym.append(s[np.argmax(np.abs(s))] if np.max(np.abs(s)) > 1e-6 else 0.0)
-    signs = np.sign([a for a in asym if a != 0.0])
-    assert signs[0] != signs[-1]
-    assert loop.status == "start" and loop.points[-1][-1] == pytest.approx(bps[0].param, abs=1e-6)
+        a = loop.coefficients("x1", U) + loop.coefficients("x2", U)
+        if np.max(np.abs(a)) > 1e-6:
+            asym.append(np.sign(a[np.argmax(np.abs(a))]))
+    assert np.count_nonzero(np.diff(asym)) >= 2 and asym[0] == asym[-1]
+    assert loop.status == "closed"

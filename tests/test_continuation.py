@@ -219,3 +219,10 @@ def test_a_branch_through_a_branch_point_carries_on_to_the_end():
     converged = points(anm.continuation(s, harmonics=15, stability=True))
     for k in found:
         np.testing.assert_allclose(found[k], converged[k], atol=1e-3)
+    # the loop through the second crossing, switched onto there, closes on itself: it is
+    # continued over the whole range from its first point, and stops after one turn
+    from anm.switching import switch
+
+    bp = [p for p in b.special if p.kind == "branch_point"]
+    loop = switch(b, bp[1])
+    assert loop.status == "closed" and len(loop.steps) < 200 and "closed loop" in loop.message
