@@ -27,7 +27,7 @@ def horner(series: np.ndarray, a):
 #: a series' last terms are geometric (Cochelin & Medale 2013) where each of the last
 #: GEOMETRIC_ORDERS is the one before times one ratio alpha to GEOMETRIC_TOL relative
 GEOMETRIC_ORDERS = 4
-GEOMETRIC_TOL = 1e-5
+GEOMETRIC_TOL = 1e-3
 
 
 def geometric_tail(series: np.ndarray, tol: float = GEOMETRIC_TOL):

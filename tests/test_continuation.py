@@ -226,3 +226,9 @@ def test_a_branch_through_a_branch_point_carries_on_to_the_end():
     bp = [p for p in b.special if p.kind == "branch_point"]
     loop = switch(b, bp[1])
     assert loop.status == "closed" and len(loop.steps) < 200 and "closed loop" in loop.message
+    # the loop through the first crossing meets another branch at omega = 0.96890, its series
+    # geometric only to 4e-4 there: it crosses too (it slid onto the main branch and ran
+    # down to 0.7 with a tolerance of 1e-5 on the geometric tail) and closes
+    other = switch(b, bp[0], stability=True)
+    assert other.status == "closed" and len(other.steps) < 200
+    assert [round(p.param, 4) for p in other.special if p.kind == "branch_point"] == [0.9689]
