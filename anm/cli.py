@@ -1043,7 +1043,10 @@ def _continue(args) -> int:
     lines = [
         f"{system.name}: {branch.message}",
         f"  steps {s['steps']}, points {len(branch)}, Newton corrections {s['newton_corrections']}"
-        f" ({s['newton_iterations']} iterations), harmonics {branch.harmonics}"
+        f" ({s['newton_iterations']} iterations)"
+        + (f", {s['branch_points_crossed']} taken across a branch point"
+           if s.get("branch_points_crossed") else "")
+        + f", harmonics {branch.harmonics}"
         f"{f' (auxiliaries {branch.H})' if branch.H != branch.harmonics else ''}, order "
         f"{system.continuation.order if not args.order else args.order}",
         *([f"  solver: {s['solver']}"] if s.get("solver") else []),
