@@ -13,7 +13,7 @@ from typing import Any, Sequence
 import numpy as np
 from scipy.optimize import brentq
 
-from .bifurcations import special_points
+from .bifurcations import special_points, without_coincident_folds
 from .events import Fold, Kind, scan
 from .floquet import floquets
 from .fourier import max_abs, max_value, synthesize
@@ -271,8 +271,11 @@ class Branch:
     def folds(self) -> list:
         """Limit points of the continuation parameter (d lambda / ds = 0), located on the
         series by root finding (:class:`anm.events.Fold`): :class:`anm.events.SpecialPoint`
-        records (kind, s, step, param, U; indexable as ``f["param"]``)."""
-        return [p for p in self.located_events() if p.kind is Kind.FOLD]
+        records (kind, s, step, param, U; indexable as ``f["param"]``).  Where the special
+        points are known, a limit point at a branch point is not listed (it is one: the branch
+        crosses another there)."""
+        folds = [p for p in self.located_events() if p.kind is Kind.FOLD]
+        return folds if not self.special else without_coincident_folds(folds, self.special)
 
     def located_events(self) -> list:
         """The events located on the series while the branch was continued (the folds and

@@ -1193,6 +1193,8 @@ def _dynamic_factor(args) -> int:
         try:
             gm = model_of_branch(branch)
         except InputError:
+            if branch.system.subsystem_text:    # the stored train is not this branch's: say so
+                raise
             raise InputError("--dynamic-factor needs the train the branch was computed from: "
                              "add --train TRAIN.yaml (this branch file holds its generated "
                              "equations only, not the train file)", source=args.branch) from None

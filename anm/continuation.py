@@ -102,6 +102,11 @@ def continuation(system: System, *, progress: bool = False,
             raise InputError("a start `tangent` needs the start point `U_start` it leaves from",
                              where="continuation")
         tangent = problem.compress(problem.full_vector(tangent, "the start tangent"))
+        lo, hi = settings.options.bounds
+        if not lo <= float(U_start[-1]) <= hi:
+            raise InputError(f"the start point's {settings.parameter} = {float(U_start[-1]):.10g}"
+                             f" lies outside the range [{lo:.10g}, {hi:.10g}]: widen `start` and "
+                             "`end` to hold it", where="continuation")
     qs = problem.qs
     if not any(t.trig for t in qs.terms) and qs.phase is None:
         warnings.warn(f"{system.name}: no equation depends on time (an autonomous system): its "

@@ -456,7 +456,7 @@ def _read_branch(r: _Reader) -> Branch:
         where = f"{exc.where}: " if exc.where else ""
         raise r.damaged(f"dataset system_yaml{at} (the system's YAML) is not a valid system: "
                         f"{where}{_one_line(exc.message)}") from None
-    object.__setattr__(system, "subsystem_text", subsystem)
+    object.__setattr__(system, "subsystem_text", subsystem or system.subsystem_text)
     b = Branch(system=system, variables=variables, H=H, parameter=parameter, steps=steps,
                points=U, status=status, message=message, stats=stats, stride=stride,
                harmonics=primary)

@@ -97,6 +97,15 @@ class Study:
                 or self.lines.get(("set", key)) or self.lines.get(("runs", run)))
 
 
+def _yaml_values(obj):
+    """`obj` with plain containers and numbers (numpy scalars, tuples) for yaml.safe_dump."""
+    if isinstance(obj, Mapping):
+        return {str(k): _yaml_values(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_yaml_values(v) for v in obj]
+    return obj.item() if isinstance(obj, np.generic) else obj
+
+
 def _label(name: str, values: Mapping[str, Any]) -> str:
     vals = ", ".join(f"{k} = {v}" for k, v in values.items())
     return f"{name} ({vals})" if vals else name
@@ -269,10 +278,12 @@ def build_system(study: Study, assignments: Mapping[str, Any], run: str | None =
             level = options.pop("level", None)
             import yaml
 
-            # the member's train as text: stored with its branch (System.subsystem_text)
-            text = yaml.safe_dump(doc, sort_keys=False)
-            system = model(train_from_dict(doc, source=str(study.system_path), text=text),
-                           level, **options).system
+            # the member's train as text, its model options in it (level is the key `model`):
+            # stored with its branch (System.subsystem_text), it generates the same equations
+            stored = {**doc, **options, **({"model": level} if level else {})}
+            text = yaml.safe_dump(_yaml_values(stored), sort_keys=False)
+            system = model(train_from_dict(stored, source=str(study.system_path),
+                                           text=text)).system
         else:
             system = System.from_dict(doc, source=str(study.system_path))
     except (InputError, TypeError, ValueError) as exc:   # a value the system rejects

@@ -31,8 +31,9 @@ def switch(branch, point: dict, delta: float | None = None, end: float | None = 
 
     Returns the new Branch (for a period doubling, of the system with twice the period and twice
     the harmonics). `delta`: distance along the new branch's direction for the first point
-    (default 1e-3 of the point's size); `end`: where to continue to (default: the original
-    range, either side, from the new point along the new branch).
+    (default 1e-3 of the point's size); `end`: where to continue to, from the new point along
+    the parameter (default: the original range, either side, from the new point along the new
+    branch).
     """
     import jax.numpy as jnp
 
@@ -85,13 +86,15 @@ def switch(branch, point: dict, delta: float | None = None, end: float | None = 
         raise InputError(f"could not step onto the crossing branch at {branch.parameter} = "
                          f"{point['param']:.10g} (Newton did not converge); try another `delta`")
     lam = float(Uc[-1])
-    # from the new point along the new branch (away from the crossing), over the original
-    # range: a branch that turns back past the crossing's parameter goes on (a loop through
-    # the crossing closes on itself), unless `end` bounds it on its way out
-    start, end = (settings.start, settings.end) if end is None else (lam, end)
     # continued on the problem already built (the branch's own at a branch point)
     problem = branch.problem if kind == "branch_point" else PeriodicProblem(
         system, hb, branch.parameter)
+    if end is not None:     # from the new point towards `end` along the parameter
+        return continuation(system, harmonics=H, U_start=hb.expand(Uc), start=lam, end=end,
+                            problem=problem, **options)
+    # from the new point along the new branch (away from the crossing), over the original
+    # range: a branch that turns back past the crossing's parameter goes on, and a loop
+    # through the crossing closes on itself
     return continuation(system, harmonics=H, U_start=hb.expand(Uc),
-                        tangent=hb.expand((Uc - U) / np.linalg.norm(Uc - U)), start=start,
-                        end=end, problem=problem, **options)
+                        tangent=hb.expand((Uc - U) / np.linalg.norm(Uc - U)),
+                        start=settings.start, end=settings.end, problem=problem, **options)

@@ -297,8 +297,8 @@ def fourier_coefficients(samples: np.ndarray, H: int) -> np.ndarray:
 
 
 #: RK4 on a linear mode of eigenvalue lambda: stable where dt |lambda| <= RK4_STABLE (the
-#: left half-disc of radius 2.5 lies in RK4's region, amplification at most 0.87; 2 leaves a
-#: margin), and an oscillation accurate where dt |Im lambda| <= RK4_ACCURATE (12.6 steps a
+#: left half-disc of radius 2.5 lies in RK4's region: amplification at most 1, 0.87 on its
+#: rim; 2 leaves a margin), and an oscillation accurate where dt |Im lambda| <= RK4_ACCURATE (12.6 steps a
 #: period, amplitude error (0.5)^6/144 = 1e-4 a step: a mode that fast is barely excited, those
 #: excited are slower).  A strongly damped mode (Rayleigh beta on a stiff mesh) needs only the
 #: first: its transient decays whatever its phase error.
@@ -584,7 +584,11 @@ def ramp(system: System | ODE, start: float, end: float, duration: float, *, par
             if bar is not None:
                 bar.close()
             at = start + (end - start) * min(1.0, t0 / duration)
-            raise ConvergenceError(f"the ramp's integration diverged near {parameter} = {at:g}: "
+            u = getattr(system, "units", None)
+            speed = (f" ({float(u.rpm(at)):.6g} {u.speed.unit})" if parameter == "omega" and u
+                     is not None and u.speed is not None else "")
+            raise ConvergenceError(f"the ramp's integration diverged near {parameter} = {at:g}"
+                                   f"{speed}: "
                                    "take more steps (steps_per_sample; `anm simulate "
                                    "--steps-per-period`) or check the system",
                                    source=system.source)

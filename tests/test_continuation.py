@@ -216,7 +216,8 @@ def test_a_branch_through_a_branch_point_carries_on_to_the_end():
     assert len(found["branch_point"]) == 2 and len(found["fold"]) == 2
     # the same points as a converged balance (15 harmonics: branch points 0.959411 and
     # 0.965855, folds 0.966178 and 0.971597), to the accuracy of 7 harmonics
-    converged = points(anm.continuation(s, harmonics=15, stability=True))
+    b15 = anm.continuation(s, harmonics=15, stability=True)
+    converged = points(b15)
     for k in found:
         np.testing.assert_allclose(found[k], converged[k], atol=1e-3)
     # the loop through the second crossing, switched onto there, closes on itself: it is
@@ -231,4 +232,12 @@ def test_a_branch_through_a_branch_point_carries_on_to_the_end():
     # down to 0.7 with a tolerance of 1e-5 on the geometric tail) and closes
     other = switch(b, bp[0], stability=True)
     assert other.status == "closed" and len(other.steps) < 200
-    assert [round(p.param, 4) for p in other.special if p.kind == "branch_point"] == [0.9689]
+    crossing = [p.param for p in other.special if p.kind == "branch_point"]
+    # the converged balance's loop crosses there too (measured 0.968905 at H = 7 and 15); it
+    # also crosses at 0.97092 and then runs to the range's end instead of closing: at 15
+    # harmonics the loops connect otherwise (not examined further)
+    bp15 = [p for p in b15.special if p.kind == "branch_point"]
+    loop15 = switch(b15, bp15[0], stability=True)
+    crossing15 = [p.param for p in loop15.special if p.kind == "branch_point"]
+    assert len(crossing) == 1
+    assert min(abs(c - crossing[0]) for c in crossing15) < 1e-3

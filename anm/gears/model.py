@@ -196,7 +196,9 @@ class GearModel:
     def ode(self, exact: bool = True):
         """The model for :mod:`anm.timeint` (``steady_state``, ``sweep``, ``ramp`` take it in
         place of a system).  ``exact=False`` is the smoothed natural form of :attr:`system`
-        (identical to ``anm.timeint.ode(model.system)``)."""
+        (``anm.timeint.ode(model.system)``), ``exact=True`` the exact model; both with
+        ``max_step``, the RK4 step the train's fastest modes allow
+        (:meth:`stiffest_eigenvalues`)."""
         from ..timeint import max_rk4_step
         from ..timeint import ode as natural_ode
 
