@@ -134,6 +134,15 @@ def _system_of(sim: dict, source: str):
         return None
 
 
+def _table_columns(t, m: str) -> list:
+    """The CSV columns of a physical table (:class:`anm.units.Table`, or None: none), each
+    headed by its name and unit (`m` where it has none)."""
+    if t is None:
+        return []
+    return [(header(name.replace(".", " "), t.units[name] or m), values)
+            for name, values in t.columns.items()]
+
+
 def simulation_columns(sim: dict, system=None) -> list:
     """The columns of a simulation file's CSV (:func:`anm.io.load_simulation`)."""
     m = "model" if system is not None and getattr(system, "units", None) is not None else "-"
@@ -142,12 +151,8 @@ def simulation_columns(sim: dict, system=None) -> list:
         x = np.asarray(sim["order_param"], dtype=float)
         cols = [("window", np.arange(len(x))), (header(parameter, m), x)]
         t = sim.get("physical/orders")
-        done = set()
-        if t is not None:
-            for name, values in t.columns.items():
-                cols.append((header(name.replace(".", " "), t.units[name] or m), values))
-                if "." in name:
-                    done.add(name)
+        cols += _table_columns(t, m)
+        done = {name for name in (t.columns if t is not None else ()) if "." in name}
         for key in sorted(k for k in sim if isinstance(k, str) and k.startswith("orders/")):
             _, order, var = key.split("/")
             if f"{order}.{var}" not in done:
@@ -156,11 +161,8 @@ def simulation_columns(sim: dict, system=None) -> list:
     values = np.asarray(sim["points/value"], dtype=float)
     cols = [("point", np.arange(len(values))), (header(parameter, m), values)]
     t = sim.get("physical")
-    done = set()
-    if t is not None:
-        for name, v in t.columns.items():
-            cols.append((header(name.replace(".", " "), t.units[name] or m), v))
-            done.add(name.split(".")[0])
+    cols += _table_columns(t, m)
+    done = {name.split(".")[0] for name in (t.columns if t is not None else ())}
     for key in ("periodic", "periods"):
         if f"points/{key}" in sim:
             cols.append((key, np.asarray(sim[f"points/{key}"]).astype(int)))

@@ -174,12 +174,14 @@ def physical_of_branch(branch):
     (its table, without forces, is made where the branch is written)."""
     from ..system import load_yaml
     from .dynamic import model_of_branch
+    from .spec import train_from_dict
 
     text = branch.system.subsystem_text
     if getattr(branch.system, "units", None) is None or not text:
         return None
-    data, _ = load_yaml(text, str(branch.system.source))
+    data, lines = load_yaml(text, str(branch.system.source))
     if not (isinstance(data, dict) and "gears" in data):
-        return None
-    return physical_table(model_of_branch(branch), branch)
+        return None             # another subsystem's (the pump's)
+    train = train_from_dict(data, source=branch.system.source, text=text, lines=lines)
+    return physical_table(model_of_branch(branch, train), branch)
 
