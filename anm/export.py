@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
-from .units import NORMS, column, norm, table
+from .units import NORMS, norm, table
 
 #: the formats of the files exported, by their attribute `format`
 FORMATS = ("anm-branch", "anm-simulation", "anm-study", "anm-rattle-1")
