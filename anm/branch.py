@@ -128,7 +128,7 @@ class Branch:
         """The angular frequency omega at the points (NaN if the system has none)."""
         if self.parameter == "omega":
             return self.param.copy()
-        if getattr(self.system, "autonomous", False) and "omega" in self.variables:
+        if "omega" in self.variables:   # solved for: autonomous, or a fold curve's constant
             return self.coefficients("omega")[:, 0].copy()
         return np.full(len(self), self.system.parameters.get("omega", np.nan))
 

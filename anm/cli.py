@@ -33,6 +33,11 @@ def _parser() -> argparse.ArgumentParser:
                    help="switch branches: start from a special point of this branch")
     c.add_argument("--point", type=int, metavar="K",
                    help="with --from: the special point [K] listed by `anm continue`")
+    c.add_argument("--free", metavar="P",
+                   help="with --from and a fold --point: continue the fold in this second "
+                        "parameter (a fold curve: where the branches jump, against P)")
+    c.add_argument("--to", type=float, metavar="VALUE",
+                   help="with --free: the value of P to continue the fold towards")
     c.add_argument("-o", "--output", help="HDF5 result (default: `output` in the file, else "
                    "<system>.h5)")
     c.add_argument("--plot", help="branch diagram PNG (default: beside the HDF5 file)")
@@ -709,6 +714,14 @@ def _plot(args) -> int:
         return _dynamic_factor(args)
     sims = [load_simulation(p) for p in args.overlay]       # (quicker to read than a branch)
     branch = load(args.branch)
+    if not hasattr(branch, "steps"):                        # a fold curve (anm.twoparam)
+        from .plot import fold_curve_plot
+
+        png = Path(args.output) if args.output else Path(args.branch).with_suffix(".png")
+        _check_image_path(png, "-o")
+        fold_curve_plot(branch, path=png)
+        print(f"wrote {png}")
+        return 0
     units = branch.system.units
     var = check_arguments(branch, args.var or (units.show[0] if units is not None and units.show
                                                else None),
@@ -915,6 +928,55 @@ def _check(args) -> int:
     return 0
 
 
+def _fold_curve(args, source) -> int:
+    """`anm continue --from B.h5 --point K --free P --to V`: the fold [K] of the branch
+    continued in P (anm.twoparam), written with its two-parameter diagram."""
+    import time
+
+    from .errors import InputError
+    from .twoparam import fold_curve, save_curve
+    from .writer import check_target
+
+    special = source.special_points()
+    if not 1 <= args.point <= len(special):
+        raise InputError(f"--point {args.point}: the branch has {len(special)} special points "
+                         "(numbered from 1 in the summary of `anm continue`)")
+    fold = special[args.point - 1]
+    if str(fold["kind"]) != "fold":
+        folds = [str(k) for k, p in enumerate(special, 1) if str(p["kind"]) == "fold"]
+        raise InputError(f"--point {args.point} is a {str(fold['kind']).replace('_', ' ')}, "
+                         "not a fold: --free continues a fold"
+                         + (f" (the folds: {', '.join(folds)})" if folds else
+                            " (this branch has none)"))
+    stem = Path(args.from_).stem + f"_fold{args.point}_{args.free}"
+    out = check_target(Path(args.output or f"{stem}.h5"))
+    png = _plot_path(args, out)
+    t0 = time.perf_counter()
+    curve = fold_curve(source, fold, args.free, args.to, progress=not args.no_progress,
+                       **({"max_steps": args.max_steps} if args.max_steps else {}),
+                       **({"order": args.order} if args.order else {}))
+    save_curve(curve, out, {"command": "anm continue --free", "point": args.point})
+    b = curve.branch
+    lam, mu = curve.dense() if b.steps else (curve.lam, curve.mu)
+    lines = [f"{source.system.name}: the fold at {source.parameter} = {fold['param']:.10g} "
+             f"continued in {args.free}: {curve.message}",
+             f"  steps {len(b.steps)}, points {len(b)}, harmonics {b.harmonics}",
+             f"  {args.free} reached [{mu.min():.8g}, {mu.max():.8g}]; the fold's "
+             f"{source.parameter} [{lam.min():.8g}, {lam.max():.8g}]"]
+    for p in curve.limit_points():
+        what = "cusp (the two folds meet and vanish)" if p.cusp else \
+            f"{args.free} turns back (the curve folds)"
+        lines.append(f"  {what} at {source.parameter} = {p.lam:.10g}, {args.free} = {p.mu:.10g}")
+    lines += [f"  wall time {time.perf_counter() - t0:.2f} s", f"  wrote {out}"]
+    if png is not None:
+        from .plot import fold_curve_plot
+
+        fold_curve_plot(curve, path=png)
+        lines.append(f"  wrote {png}")
+    print("\n".join(lines))
+    return 0 if curve.status.success else 1
+
+
 def _continue(args) -> int:
     import time
 
@@ -926,13 +988,24 @@ def _continue(args) -> int:
     from .errors import InputError
 
     source = None
+    if (args.free is None) != (args.to is None):
+        raise InputError("--free P and --to VALUE go together: the second parameter of a fold "
+                         "curve and the value to continue it towards")
+    if args.free is not None and not args.from_:
+        raise InputError("--free continues a fold of a computed branch: give --from BRANCH.h5 "
+                         "--point K (K: a fold listed by `anm continue`)")
     if args.from_:
         from .io import load
 
         if args.point is None:
             raise InputError("--from needs --point K (a special point of that branch)")
         source = load(args.from_)
+        if not hasattr(source, "steps"):
+            raise InputError(f"--from {args.from_}: a fold curve's file, not a branch of "
+                             "periodic solutions")
         system = source.system
+        if args.free is not None:
+            return _fold_curve(args, source)
     elif args.system is None:
         raise InputError("give a system file (or --from BRANCH.h5 --point K)")
     else:

@@ -81,10 +81,14 @@ class Operators(NamedTuple):
     anc_p: jax.Array        # (A,) exponent of "pow"
     anc_partner: jax.Array  # (A,) the cos anchor of a sin anchor and vice versa (else itself)
     at_zero: jax.Array      # (2H+1,) value at tau = 0 of each coefficient (1 for c_k, 0 for s_k)
-    # autonomous systems: row ph_row (the mean of omega's relation) is the phase condition
-    # U[ph_col] = 0 (ph_col: the s1 coefficient of the first unknown)
-    ph_row: jax.Array       # (0,) or (1,)
-    ph_col: jax.Array       # (0,) or (1,)
+    # conditions on one coefficient each, replacing the mean row of a constant unknown's
+    # relation: U[ph_col] = ph_val.  Autonomous systems: row ph_row (the mean of omega's
+    # relation) is the phase condition (ph_col: the s1 coefficient of the first unknown, value
+    # 0); an augmented system's normalisation (QuadraticSystem.normalisation: the mean of an
+    # unknown fixed, value 1)
+    ph_row: jax.Array       # (P,)
+    ph_col: jax.Array       # (P,)
+    ph_val: jax.Array       # (P,)
     # cyclic sums y = cyclic_sum(x, N) (anm.quadratic): the constant linear operator
     # -N [k multiple of N] from coefficient cy_col of x to row cy_row of y's residual
     cy_row: jax.Array       # (C,)
@@ -434,9 +438,13 @@ def _anchor_operators(qs: QuadraticSystem, H: int) -> dict:
     at_zero = np.zeros(size)
     at_zero[0] = 1.0
     at_zero[1::2] = 1.0
-    ph_row = np.array([qs.phase[0] * size] if qs.phase else [], dtype=np.int32)
-    ph_col = np.array([qs.phase[1] * size + 2] if qs.phase else [], dtype=np.int32)
+    conditions = ([(qs.phase[0] * size, qs.phase[1] * size + 2, 0.0)] if qs.phase else []) + \
+        ([(qs.normalisation[0] * size, qs.normalisation[1] * size, qs.normalisation[2])]
+         if qs.normalisation else [])
+    ph_row, ph_col, ph_val = (np.array([c[k] for c in conditions], dtype=dt)
+                              for k, dt in enumerate((np.int32, np.int32, float)))
     return dict(ph_row=jnp.asarray(ph_row), ph_col=jnp.asarray(ph_col),
+                ph_val=jnp.asarray(ph_val),
                 anc_row=jnp.asarray(z * size, dtype=jnp.int32), anc_z=jnp.asarray(z),
                 anc_B=jnp.asarray(B), anc_kind=jnp.asarray(kind),
                 anc_p=jnp.asarray([a[3] for a in anchors], dtype=float).reshape(-1),
@@ -478,7 +486,7 @@ def anchor_values(ops: Operators, U):
 
 def _with_anchor_rows(ops: Operators, R, U):
     if ops.ph_row.shape[0]:
-        R = R.at[ops.ph_row].set(U[ops.ph_col])
+        R = R.at[ops.ph_row].set(U[ops.ph_col] - ops.ph_val)
     if ops.anc_row.shape[0] == 0:
         return R
     z0, B0 = anchor_values(ops, U)
@@ -492,7 +500,8 @@ def _replaced_rows(ops: Operators, U, ncols: int):
     idx, vals = [], []
     if ops.ph_row.shape[0]:
         idx.append(ops.ph_row)
-        vals.append(jnp.zeros((1, ncols), dtype=U.dtype).at[0, ops.ph_col].set(1.0))
+        P = ops.ph_row.shape[0]
+        vals.append(jnp.zeros((P, ncols), dtype=U.dtype).at[jnp.arange(P), ops.ph_col].set(1.0))
     A = ops.anc_row.shape[0]
     if A:
         size = ops.E.shape[1]

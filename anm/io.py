@@ -330,14 +330,20 @@ def _format(r: _Reader, expected: str, latest: int, default_version=None) -> int
 # -- branches ------------------------------------------------------------------------------------
 
 def load(path):
-    """Read a branch written by :func:`save` (or ``anm continue``).
+    """Read a branch written by :func:`save` (or ``anm continue``); a fold curve's file
+    (:func:`anm.twoparam.save_curve`) gives its :class:`anm.twoparam.FoldCurve`.
 
     A file that is missing, not HDF5, truncated, damaged, of another kind or of a newer format
     than this anm reads is an :class:`InputError` naming the file and saying what is wrong."""
     path, f = open_hdf5(path, "an anm branch file")
     try:
         with f:
-            return read_branch(f, path)
+            branch = read_branch(f, path)
+            if f.attrs.get("two_parameter") == "fold":   # a fold curve (anm.twoparam)
+                from .twoparam import curve_of_branch
+
+                return curve_of_branch(branch, f.attrs)
+            return branch
     except InputError:
         raise
     except Exception as exc:  # noqa: BLE001 - the last line of defence, e.g. closing fails

@@ -662,3 +662,36 @@ def physical_diagram(branch, var: str | None = None, norm: str | None = None,
                  f"(ANM, H = {branch.harmonics})", fontsize=10)
     return _finish(ax, path, own)
 
+
+
+def fold_curve_plot(curves, ax=None, path=None, per_step: int = 24, x=None,
+                    xlabel: str | None = None, ylabel: str | None = None,
+                    labels=None, title: str | None = None):
+    """Two-parameter diagram of fold curves (:class:`anm.twoparam.FoldCurve`): the fold's
+    value of the first parameter (abscissa; `x` maps it, e.g. to rpm, with `xlabel`) against
+    the second (ordinate), drawn from the series; the region between the two folds of a curve
+    through a cusp (where the one-parameter branches have three solutions and jump) shaded;
+    cusps and the curve's other limit points marked.  Returns the Axes; saves to `path`."""
+    curves = list(curves) if isinstance(curves, (list, tuple)) else [curves]
+    own = ax is None
+    ax = _axes(ax, path)
+    xmap = x or (lambda v: v)
+    for k, c in enumerate(curves):
+        color = f"C{k}"
+        lam, mu = c.dense(per_step)
+        name = (labels[k] if labels else None) or f"folds in {c.parameter}"
+        ax.plot(xmap(lam), mu, "-", color=color, lw=1.6, label=name)
+        limits = c.limit_points()
+        if any(p.cusp for p in limits):
+            ax.fill(xmap(lam), mu, color=color, alpha=0.15, lw=0,
+                    label="multiple solutions (jumps)")
+        for p in limits:
+            ax.plot(xmap(p.lam), p.mu, "*" if p.cusp else "o", ms=10 if p.cusp else 6,
+                    color="k" if p.cusp else color, mfc="none" if not p.cusp else "k",
+                    label="cusp" if p.cusp else f"{c.free} turns back")
+    c = curves[0]
+    ax.set_xlabel(xlabel or f"{c.parameter} [-]")
+    ax.set_ylabel(ylabel or f"{c.free} [-]")
+    if ax.get_title() == "":
+        ax.set_title(title or f"{c.system.name}: folds in the ({c.parameter}, {c.free}) plane")
+    return _finish(ax, path, own)

@@ -146,6 +146,9 @@ class QuadraticSystem:
     forms: tuple[str, ...] = ()
     #: autonomous systems: (row unknown omega, unknown whose s1 coefficient vanishes)
     phase: tuple[int, int] | None = None
+    #: augmented systems (anm.twoparam): (row unknown c, unknown q, value): the mean row of the
+    #: constant unknown c's relation is replaced by mean(q) = value
+    normalisation: tuple[int, int, float] | None = None
     #: cyclic sums ``y = cyclic_sum(x, N)``: (row unknown y, unknown x, N); y's residual is
     #: ``y - sum_k x(t - k T/N)``, whose second part harmonic balance adds as a linear operator
     cyclic: tuple[tuple[int, int, int], ...] = ()
@@ -386,13 +389,17 @@ def _trig_harmonic(trig) -> int:
 # --------------------------------------------------------------------------------------------
 
 
-def build(system: System, parameter: str | None = None) -> QuadraticSystem:
+def build(system: System, parameter: str | None = None,
+          constant: str | None = None) -> QuadraticSystem:
     """Parse and check the equations of `system`; return its quadratic form.
 
     Parameters
     ----------
     system: the system.
     parameter: the continuation parameter (default: ``system.continuation.parameter``).
+    constant: a parameter made a constant unknown (its equation ``constant' = 0``, whose mean
+        row no condition replaces here: the caller adds one, as the normalisation of
+        :func:`anm.twoparam.fold_system`); time functions are allowed, unlike with `free`.
 
     Results are cached on the equations, parameter values, period and continuation parameter
     (a cached build is reused only when its error messages would name the same file).
@@ -400,10 +407,10 @@ def build(system: System, parameter: str | None = None) -> QuadraticSystem:
     if parameter is None and system.continuation is not None:
         parameter = system.continuation.parameter
     key = (tuple(system.equations.items()), tuple(system.parameters.items()), system.period,
-           parameter, system.source, tuple(sorted(system.lines.items())))
+           parameter, constant, system.source, tuple(sorted(system.lines.items())))
     qs = _BUILD_CACHE.get(key)
     if qs is None:
-        qs = _build(system, parameter)
+        qs = _build(system, parameter, constant)
         if len(_BUILD_CACHE) > 128:
             _BUILD_CACHE.clear()
         _BUILD_CACHE[key] = qs
@@ -413,7 +420,8 @@ def build(system: System, parameter: str | None = None) -> QuadraticSystem:
 _BUILD_CACHE: dict = {}
 
 
-def _build(system: System, parameter: str | None) -> QuadraticSystem:
+def _build(system: System, parameter: str | None,
+           constant: str | None = None) -> QuadraticSystem:
     if parameter is None:
         if system.continuation is None:
             raise InputError("no continuation parameter: give `continuation: {parameter: ..., "
@@ -436,6 +444,13 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
         if orders[var] == 2:
             variables.append(var + "_dot")
     free = "omega" if system.autonomous else system.free
+    if constant is not None:
+        if free or constant == parameter or constant not in system.parameters:
+            raise InputError(f"{constant!r} cannot be made a constant unknown: it must be a "
+                             "parameter other than the continuation parameter, of a system "
+                             "that is neither autonomous nor has a `free` parameter",
+                             source=system.source)
+        free = constant
     if free:
         if free in variables:
             raise InputError(f"`{free}` is solved for (autonomous/free); do not give it an "
@@ -449,7 +464,7 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
             natural.append((var, name, r))
             differential.append(is_diff)
     if free:
-        if parser.trig_syms:
+        if parser.trig_syms and constant is None:
             timed = next((v for v, _, r in natural if r.free_symbols & set(parser.trig_syms)),
                          None)
             raise InputError("an autonomous system (or one with a `free` unfolding parameter) "
@@ -535,7 +550,7 @@ def _build(system: System, parameter: str | None) -> QuadraticSystem:
                          auxiliaries=tuple(recaster.aux), derivatives=derivatives,
                          definitions=tuple(defined), forms=tuple(forms),
                          natural=tuple(v for v in variables if not v.startswith("aux_")),
-                         phase=(variables.index(free), 0) if free else None,
+                         phase=(variables.index(free), 0) if free and not constant else None,
                          cyclic=cyclic, source=system.source, lines=_equation_lines(system))
     qs.coefficients()  # fail now, naming the term, if a coefficient is not finite
     return qs

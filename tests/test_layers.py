@@ -30,7 +30,7 @@ LAYERS = [
     ("events", ["anm.events", "anm.bifurcations"]),
     ("natural equations", ["anm.timeint", "anm.accuracy"]),
     ("branch", ["anm.writer", "anm.branch", "anm.iterate", "anm.continuation"]),
-    ("analysis", ["anm.stability", "anm.switching"]),
+    ("analysis", ["anm.stability", "anm.switching", "anm.twoparam"]),
     ("subsystems", ["anm.gears", "anm.gears.*", "anm.pump"]),
     ("applications", ["anm.io", "anm.export", "anm.plot", "anm.sweep", "anm.cli", "anm.__main__", "anm"]),
 ]
