@@ -26,7 +26,8 @@ DATA = ROOT / "tests" / "data"
 #: the drawing functions of anm.plot (each rendered below) and its helpers that draw no figure
 DRAWING = {"branch_diagram", "multipliers_plot", "simulation_plot", "rattle_plot",
            "rattle_threshold_plot", "overlay_simulation", "rattle_axis", "sweep_plot",
-           "ramp_plot", "order_map", "waterfall", "spectrum_plot", "physical_diagram"}
+           "ramp_plot", "order_map", "waterfall", "spectrum_plot", "physical_diagram",
+           "fold_curve_plot"}
 HELPERS = {"check_arguments", "check_overlay", "legend", "figure_legend", "quantity",
            "speed_axis", "train_units"}
 #: plot functions outside anm.plot (a public function that imports matplotlib or is named
@@ -295,3 +296,14 @@ def test_titles_give_the_primaries_harmonics(branch):
     b.harmonics = 3
     assert plot.branch_diagram(b, "x").get_title().endswith("(harmonic balance, H = 3)")
     assert plot.physical_diagram(b).get_title().endswith("(ANM, H = 3)")
+
+
+def test_fold_curve_plot(branch):
+    from anm.twoparam import fold_curve
+
+    curve = fold_curve(branch, branch.folds()[0], "F", end=0.1)     # through its cusp
+    assert curve.cusps
+    ax = plot.fold_curve_plot(curve)
+    ok(ax.figure)
+    labels = ax.get_legend_handles_labels()[1]
+    assert "cusp" in labels and "multiple solutions (jumps)" in labels

@@ -1,0 +1,145 @@
+"""Fold curves (anm.twoparam): a fold of a branch continued in a second parameter.
+
+Checked against the shooting folds of tests/reference/shooting.py (the Duffing oscillator of
+systems/duffing.yaml at five forcing amplitudes, on both sides of its cusp) and, for the gear
+pair in natural form (square-root auxiliaries with more harmonics), against the folds of
+one-parameter branches computed at other loads.
+"""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import anm
+from anm.errors import InputError
+from anm.twoparam import FoldCurve, fold_curve, fold_system
+from anm.quadratic import build
+from conftest import ROOT
+from reference import shooting as S
+
+ZETA, GAMMA = 0.05, 0.1
+
+
+@pytest.fixture(scope="module")
+def duffing():
+    system = anm.load_system(ROOT / "systems" / "duffing.yaml")
+    branch = anm.continuation(system)
+    assert branch.status == "end" and len(branch.folds()) == 2
+    return branch
+
+
+@pytest.fixture(scope="module")
+def upwards(duffing):
+    return fold_curve(duffing, duffing.folds()[0], "F", end=0.6)
+
+
+@pytest.fixture(scope="module")
+def through_cusp(duffing):
+    return fold_curve(duffing, duffing.folds()[0], "F", end=0.1)
+
+
+def test_the_augmented_system_is_quadratic_with_the_null_vector_and_its_norm():
+    system = anm.load_system(ROOT / "systems" / "duffing.yaml")
+    qs = fold_system(build(system, "F", constant="omega"), "omega")
+    assert qs.parameter == "F"
+    assert qs.variables == ("x", "v", "r", "omega", "null_x", "null_v", "null_r", "null_norm")
+    assert all(t.degree <= 2 for t in qs.terms)
+    # the linearised equation of r = x^2: null_r - 2 x null_x (two terms x*null_x)
+    lin = [t for t in qs.terms if t.equation == qs.variables.index("null_r")]
+    assert sorted(float(t.coefficient) for t in lin) == [-1.0, -1.0, 1.0]
+    assert qs.normalisation == (3, 7, 1.0)
+
+
+def test_the_fold_curve_matches_the_shooting_folds(upwards):
+    assert upwards.status == "end"
+    for F in (0.2, 0.3, 0.45):
+        got = upwards.at(F)
+        ref = S.duffing_folds(ZETA, GAMMA, F)[0]
+        assert len(got) == 1
+        assert got[0] == pytest.approx(max(ref), abs=1e-7)
+
+
+def test_through_the_cusp_onto_the_other_fold(duffing, through_cusp):
+    c = through_cusp
+    # from the upper fold through the cusp back to the start value of F on the lower fold
+    assert c.status == "start"
+    assert c.lam[-1] == pytest.approx(duffing.folds()[1]["param"], abs=1e-9)
+    for F in (0.17, 0.175):
+        got = sorted(c.at(F))
+        ref = sorted(S.duffing_folds(ZETA, GAMMA, F)[0])
+        assert len(got) == 2
+        assert got == pytest.approx(ref, abs=1e-7)
+    cusps = c.cusps
+    assert len(cusps) == 1 and len(c.limit_points()) == 1
+    # below the cusp the branch has no fold, just above it two close ones
+    lo, hi = cusps[0].mu * (1 - 1e-3), cusps[0].mu * (1 + 1e-3)
+    assert _folds_at(duffing.system, lo) == 0
+    assert _folds_at(duffing.system, hi) == 2
+
+
+def _folds_at(system, F):
+    s = system.replace(parameters={**system.parameters, "F": F},
+                       continuation={**system.continuation.to_dict(), "start": 1.0,
+                                     "end": 1.2})
+    return len(anm.continuation(s).folds())
+
+
+def test_gear_pair_fold_curve_matches_branches_at_other_loads():
+    system = anm.load_system(ROOT / "systems" / "gear_pair_natural.yaml")
+    system = system.replace(harmonics=12, continuation={**system.continuation.to_dict(),
+                                                        "start": 0.6, "end": 0.95})
+    branch = anm.continuation(system)
+    assert branch.H > branch.harmonics           # auxiliaries with more harmonics
+    folds = branch.folds()
+    assert len(folds) == 2
+    curves = [fold_curve(branch, f, "F", end=0.62) for f in folds]
+    for F in (0.52, 0.6):
+        other = anm.continuation(system.replace(parameters={**system.parameters, "F": F}))
+        ref = sorted(f["param"] for f in other.folds())
+        got = sorted(x for c in curves for x in c.at(F))
+        assert got == pytest.approx(ref, abs=1e-6)
+
+
+def test_curve_files_and_the_cli(duffing, tmp_path):
+    b = tmp_path / "d.h5"
+    duffing.save(b)
+    run = subprocess.run([sys.executable, "-m", "anm", "continue", "--from", str(b),
+                          "--point", "1", "--free", "F", "--to", "0.1", "--no-progress",
+                          "-o", str(tmp_path / "c.h5")], capture_output=True, text=True,
+                         cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert "cusp (the two folds meet and vanish) at omega = 1.0901" in run.stdout
+    assert (tmp_path / "c.png").exists()
+    curve = anm.load(tmp_path / "c.h5")
+    assert isinstance(curve, FoldCurve) and curve.free == "F" and curve.parameter == "omega"
+    # the curve read back locates the same cusp on its series; omega of its points is the fold's
+    assert curve.cusps[0].mu == pytest.approx(fold_curve(
+        duffing, duffing.folds()[0], "F", end=0.1).cusps[0].mu, abs=1e-12)
+    assert np.allclose(curve.branch.omega, curve.lam)
+    run = subprocess.run([sys.executable, "-m", "anm", "plot", str(tmp_path / "c.h5")],
+                         capture_output=True, text=True)
+    assert run.returncode == 0 and "wrote" in run.stdout
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["--point", "1", "--free", "F"], "--free P and --to VALUE go together"),
+    (["--point", "1", "--free", "eta", "--to", "1"], "'eta' is not a parameter"),
+    (["--point", "1", "--free", "omega", "--to", "1"], "must differ from"),
+])
+def test_cli_refuses_bad_fold_curve_requests(duffing, tmp_path, argv, says):
+    b = tmp_path / "d.h5"
+    duffing.save(b)
+    run = subprocess.run([sys.executable, "-m", "anm", "continue", "--from", str(b), *argv,
+                          "--no-progress", "--no-plot"], capture_output=True, text=True,
+                         cwd=tmp_path)
+    assert run.returncode == 2
+    assert says in run.stderr
+
+
+def test_a_fold_curve_starts_only_at_a_fold(duffing):
+    point = dict(kind="branch_point", U=duffing.points[3], step=3, s=duffing.s[3],
+                 param=duffing.param[3])
+    with pytest.raises(InputError, match="starts at a fold"):
+        fold_curve(duffing, point, "F", end=0.3)
