@@ -217,7 +217,7 @@ class LimitPoint:
 
 def fold_curve(branch, fold, free: str, end: float, *, range_=None, max_steps: int = 300,
                order: int | None = None, tolerance: float | None = None,
-               progress: bool = False) -> FoldCurve:
+               linear_solver=None, progress: bool = False) -> FoldCurve:
     """Continue the fold `fold` of `branch` (a record of ``branch.folds()``) in the second
     parameter `free`, from its value in the system towards `end`.
 
@@ -236,7 +236,8 @@ def fold_curve(branch, fold, free: str, end: float, *, range_=None, max_steps: i
                          f"parameter {lam_name!r}", source=system.source)
     mu0 = float(system.parameters[free])
     settings = system.continuation
-    alg = ANM(order=order or settings.order, tolerance=tolerance or settings.tolerance)
+    alg = ANM(order=order or settings.order, tolerance=tolerance or settings.tolerance,
+              linear_solver=linear_solver or settings.linear_solver)
     options = Options(start=mu0, end=float(end), max_steps=max_steps,
                       newton_tol=settings.newton_tol, max_newton=settings.max_newton,
                       bound_factor=0.0)
@@ -312,7 +313,8 @@ def start_vector(branch, fold, problem: PeriodicProblem, mu0: float) -> np.ndarr
     for v in branch.variables:
         out[qs.variables.index(NULL + v)] /= math.sqrt(norm)
     q = sum((E @ out[i]) ** 2 for i in natural)
-    out[qs.variables.index(NORM)] = np.linalg.lstsq(E, q, rcond=None)[0]
+    # its harmonics 0..H on the uniform grid (the projection: exact, q has 2H < 4H + 2)
+    out[qs.variables.index(NORM)] = (2.0 / tau.size) * (E.T @ q) * np.r_[0.5, np.ones(2 * H)]
     return np.r_[out.reshape(-1), mu0]
 
 
