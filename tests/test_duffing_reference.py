@@ -116,3 +116,65 @@ def test_published_duffing_values(force, end, folds, h1_peak):
     assert b.peak("x", harmonic=1)["value"] == pytest.approx(h1_peak, rel=2e-6)
     if force == 0.1:
         assert b.peak("x")["value"] == pytest.approx(0.82626, abs=1e-5)
+
+
+# -- the cusp of the fold curve (tests/reference/shooting.duffing_cusp) ---------------------------
+
+@pytest.fixture(scope="module")
+def cusp():
+    return S.duffing_cusp(ZETA, GAMMA)
+
+
+def _fold_at_x0(zeta, gamma, x0, guess):
+    """The fold point with x(0) = x0: (v0 / omega, omega, F) from periodicity and det(M - I) = 0,
+    first-order flow only and a finite-difference Jacobian (none of duffing_cusp's pieces)."""
+    def fun(X):
+        w0, om, F_ = X
+        fl = S._duffing_tau_flow(zeta, gamma, F_, om, (x0, w0))
+        res = np.array([fl["yT"][0] - x0, fl["yT"][1] - w0, np.linalg.det(fl["Phi"] - np.eye(2))])
+        return res, np.empty((0, 3))
+
+    return S._newton_system(fun, guess, 0, 1e-13, name="fold at x0")[0]
+
+
+def test_hb1_cusp_closed_form_is_where_the_hb1_folds_appear():
+    w, Fc, _ = S.duffing_hb1_cusp(ZETA, GAMMA)
+    near = (0.98 * w, 1.02 * w)                 # grid step 1e-5 (the folds are 1e-4 apart)
+    assert len(S.duffing_hb1_folds(ZETA, GAMMA, Fc * (1 - 1e-2), near)[0]) == 0
+    folds = S.duffing_hb1_folds(ZETA, GAMMA, Fc * (1 + 1e-2), near)[0]
+    assert len(folds) == 2
+    np.testing.assert_allclose(folds, w, rtol=2e-2)
+
+
+def test_cusp_is_where_the_two_folds_merge(cusp):
+    wc, Fc, y, r = cusp["omega"], cusp["F"], cusp["y0"], cusp["null"]
+    assert np.abs(cusp["multipliers"][0] - 1) < 1e-9
+    # the HB1 cusp is within 0.5 % (weak nonlinearity)
+    w1, F1, _ = S.duffing_hb1_cusp(ZETA, GAMMA)
+    assert abs(wc / w1 - 1) < 5e-3 and abs(Fc / F1 - 1) < 5e-3
+    # just above F_c: two distinct folds (one on each side of the cusp orbit along the null
+    # vector), close to omega_c; their distance in omega grows as (F - F_c)^(3/2)
+    h = 0.05 * np.linalg.norm(y)
+    gaps = []
+    for eps in (1e-5, 1e-4):
+        om, ys, mu = S.duffing_folds(ZETA, GAMMA, Fc * (1 + eps), [wc, wc], [y + h * r, y - h * r])
+        assert np.linalg.norm(ys[0] - ys[1]) > np.sqrt(eps)     # two folds, not one twice
+        assert np.all(np.abs(om / wc - 1) < 2 * eps) and np.all(np.abs(mu[:, 0] - 1) < 1e-9)
+        gaps.append(abs(om[0] - om[1]))
+    assert np.log(gaps[1] / gaps[0]) / np.log(10) == pytest.approx(1.5, abs=1e-3)
+    # below F_c there is no fold near the cusp: along the fold curve (parametrised by x(0), found
+    # without duffing_cusp's second-order equations) F is minimal at the cusp
+    guess = [y[1] / wc, wc, Fc]
+    at = {d: _fold_at_x0(ZETA, GAMMA, y[0] + d, guess) for d in (-1e-3, 0.0, 1e-3)}
+    assert at[0.0][2] == pytest.approx(Fc, rel=1e-11) and at[0.0][1] == pytest.approx(wc, rel=1e-11)
+    rise = {d: at[d][2] - Fc for d in (-1e-3, 1e-3)}
+    assert min(rise.values()) > 0
+    assert abs(rise[1e-3] - rise[-1e-3]) < 1e-2 * (rise[1e-3] + rise[-1e-3])   # dF/dx0 = 0 there
+
+
+def test_cusp_scales_with_gamma(cusp):
+    # x = y / 2: x'' + ... + gamma x^3 = F cos  <=>  y'' + ... + (gamma / 4) y^3 = 2 F cos
+    c4 = S.duffing_cusp(ZETA, 4 * GAMMA)
+    assert c4["omega"] == pytest.approx(cusp["omega"], rel=1e-11)
+    assert 2 * c4["F"] == pytest.approx(cusp["F"], rel=1e-11)
+    np.testing.assert_allclose(2 * c4["y0"], cusp["y0"], rtol=1e-9)

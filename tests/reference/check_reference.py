@@ -2,10 +2,11 @@
 
 Run from anywhere:  python tests/reference/check_reference.py [--no-crosscheck]
 
-Prints the Duffing reference numbers (10 significant digits), compares them
-with published values, and (by default) cross-checks the fold-based peak
-values against a plain 1-D maximisation along the branch done with the
-generic physical-time shooting (periodic_orbit + orbit_max / FFT).
+Prints the Duffing reference numbers (10 significant digits; 12 for the fold
+curve's cusp), compares them with published values, and (by default)
+cross-checks the fold-based peak values against a plain 1-D maximisation along
+the branch done with the generic physical-time shooting (periodic_orbit +
+orbit_max / FFT).
 """
 
 import math
@@ -102,6 +103,12 @@ def main():
             print(f"   max x={g10(s['xmax'])}  y0(t=0)=({g10(s['y0'][0])}, {g10(s['y0'][1])})"
                   f"  multipliers={mults(s['multipliers'])}  "
                   f"{'stable' if s['stable'] else 'UNSTABLE'}")
+    for zeta, gamma in ((0.05, 0.1), (0.1, 1.0)):
+        t = time.time()
+        c = S.duffing_cusp(zeta, gamma)
+        w1, F1, _ = S.duffing_hb1_cusp(zeta, gamma)
+        print(f"\ncusp of the fold curve, zeta={zeta}, gamma={gamma}: omega={c['omega']:.12g}, "
+              f"F={c['F']:.12g}   [{time.time() - t:.2f} s]  (HB1: {g10(w1)}, {g10(F1)})")
     print(f"\ntotal {time.time() - t_all:.1f} s")
 
 

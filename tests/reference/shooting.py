@@ -23,6 +23,8 @@ Forced Duffing oscillator ``x'' + 2 zeta x' + x + gamma x^3 = F cos(omega t)``
 * :func:`duffing_rhs`, :func:`duffing_jac`
 * :func:`duffing_hb1`          -- one-harmonic approximation (used for guesses).
 * :func:`duffing_folds`        -- exact saddle-node (fold) frequencies.
+* :func:`duffing_cusp`         -- exact cusp of the fold curve in (omega, F)
+                                  (:func:`duffing_hb1_cusp`: its HB1 closed form).
 * :func:`duffing_peak`         -- exact branch maxima of max_t x(t) and of the
                                   first-harmonic magnitude.
 * :func:`duffing_periodic_solutions` -- all coexisting T-periodic orbits at a
@@ -61,6 +63,8 @@ __all__ = [
     "duffing_hb1",
     "duffing_hb1_folds",
     "duffing_folds",
+    "duffing_hb1_cusp",
+    "duffing_cusp",
     "duffing_peak",
     "duffing_periodic_solutions",
     "duffing_harmonics",
@@ -532,6 +536,155 @@ def duffing_folds(zeta, gamma, F, omega_guesses=None, y_guesses=None, xtol=1e-13
         y0s.append(_tau_to_phys(om, X[:2]))
         mus.append(_multipliers(fl["Phi"]))
     return np.array(omegas), np.array(y0s), np.array(mus)
+
+
+# Second-order flow for the cusp (phase time, as above).  Integrated together:
+#   z[0:2]   state (u, w)
+#   z[2:6]   Phi = d(u, w)/d(u0, w0)                    (row major)
+#   z[6:8]   s   = d(u, w)/d omega
+#   z[8:10]  sF  = d(u, w)/d F
+#   z[10:16] Psi = d^2(u, w)/d(u0, w0)^2: pairs (00, 01, 11), each (d^2 u, d^2 w)
+# The only second derivative of the field is d^2 w'/du^2 = -6 gamma u / omega^2.
+
+def _duffing_tau_rhs2(zeta, gamma, F, omega):
+    inv2 = 1.0 / (omega * omega)
+    inv3 = inv2 / omega
+    a11 = -2.0 * zeta / omega
+    cos = math.cos
+
+    def f(tau, z):
+        u, w, p00, p01, p10, p11, s0, s1, f0, f1, q0, r0, q1, r1, q2, r2 = z
+        c = cos(tau)
+        g = F * c - u - gamma * u * u * u
+        a10 = -(1.0 + 3.0 * gamma * u * u) * inv2
+        b = -6.0 * gamma * u * inv2
+        return np.array([
+            w, g * inv2 + a11 * w,
+            p10, p11, a10 * p00 + a11 * p10, a10 * p01 + a11 * p11,
+            s1, a10 * s0 + a11 * s1 - 2.0 * g * inv3 + 2.0 * zeta * w * inv2,
+            f1, a10 * f0 + a11 * f1 + c * inv2,
+            r0, a10 * q0 + a11 * r0 + b * p00 * p00,
+            r1, a10 * q1 + a11 * r1 + b * p00 * p01,
+            r2, a10 * q2 + a11 * r2 + b * p01 * p01,
+        ])
+
+    return f
+
+
+def _duffing_tau_flow2(zeta, gamma, F, omega, y0, rtol=RTOL, atol=ATOL):
+    z0 = np.zeros(16)
+    z0[0:2] = y0
+    z0[2] = z0[5] = 1.0
+    sol = solve_ivp(_duffing_tau_rhs2(zeta, gamma, F, omega), (0.0, 2.0 * math.pi), z0,
+                    method="DOP853", rtol=rtol, atol=atol)
+    if not sol.success:  # pragma: no cover
+        raise RuntimeError(sol.message)
+    z = sol.y[:, -1]
+    q = z[10:16].reshape(3, 2)          # q[pair, i] = d^2 y_i / d y0_j d y0_k
+    Psi = np.empty((2, 2, 2))            # Psi[i, j, k]
+    for (j, k), row in zip(((0, 0), (0, 1), (1, 1)), q):
+        Psi[:, j, k] = Psi[:, k, j] = row
+    return dict(yT=z[0:2].copy(), Phi=z[2:6].reshape(2, 2).copy(), s=z[6:8].copy(),
+                sF=z[8:10].copy(), Psi=Psi)
+
+
+def _adjugate(A):
+    return np.array([[A[1, 1], -A[0, 1]], [-A[1, 0], A[0, 0]]])
+
+
+def duffing_hb1_cusp(zeta, gamma):
+    """Cusp of the HB1 fold curve in closed form (used as the default guess).
+
+    The HB1 amplitude cubic in ``rho = r^2`` has a triple root where
+    ``1 - w^2 = -sqrt(3) 2 zeta w``, i.e. ``w_c = sqrt(3) zeta + sqrt(1 + 3 zeta^2)``,
+    ``rho_c = -2 (1 - w_c^2) / (3 g)``, ``F_c = g rho_c^(3/2)`` with ``g = 3 gamma / 4``.
+    Returns ``(omega_c, F_c, (a, b))`` (HB1 coefficients of the orbit there).
+    """
+    if not (zeta > 0 and gamma > 0):
+        raise ValueError(f"duffing_hb1_cusp needs zeta > 0 and gamma > 0 (got {zeta}, {gamma})")
+    g = 0.75 * gamma
+    w = math.sqrt(3.0) * zeta + math.sqrt(1.0 + 3.0 * zeta * zeta)
+    d = 1.0 - w * w
+    c = 2.0 * zeta * w
+    rho = -2.0 * d / (3.0 * g)
+    Fc = g * rho ** 1.5
+    K = d + g * rho
+    den = K * K + c * c
+    return w, Fc, (Fc * K / den, Fc * c / den)
+
+
+def duffing_cusp(zeta, gamma, guess=None, xtol=1e-12):
+    """Cusp of the fold curve of the T-periodic Duffing orbits in the (omega, F) plane.
+
+    Two folds (the upper and lower jump frequency of the primary resonance) exist for
+    ``F > F_c`` and merge at the cusp ``(omega_c, F_c)``: the smallest forcing at which the
+    response is multivalued.  In phase time (state ``(u, w) = (x, v / omega)``, period
+    2 pi) Newton's method solves the 4 x 4 system for ``(u0, w0, omega, F)``
+
+        phi(2 pi; u0, w0, omega, F) - (u0, w0) = 0        (periodicity, 2 eqs)
+        det(A) = 0,  A = M - I                              (multiplier +1, a fold)
+        tr(adj(A) D_u M[r]) = l^T D^2_u phi[r, r] = 0        (the cusp)
+
+    where ``r`` (right) and ``l`` (left null vector) of ``A`` come from its adjugate
+    ``adj(A) = r l^T`` (``r`` = one column, kept fixed during the solve).  The last condition
+    is the vanishing of the quadratic coefficient of the fold's normal form, equivalently
+    ``grad_u det(A) . r = 0``: the tangent of the fold curve in ``(u0, w0, omega, F)`` is
+    ``(r, 0, 0)``, so both ``d omega`` and ``d F`` vanish along it and ``F`` is minimal
+    there.  ``D^2_u phi`` comes from the second-order variational equations (exact, the
+    only second derivative of the field being ``-6 gamma u / omega^2``), ``d phi / dF``
+    and ``d phi / d omega`` from the parameter sensitivities; the periodicity rows of the
+    Jacobian are exact, the two last rows forward differences.  A small error in the cusp
+    condition moves the point along the fold curve, where ``(omega, F)`` vary only
+    quadratically: the result's accuracy is that of the fold conditions.
+
+    Parameters
+    ----------
+    guess : None or (omega, F[, (x0, v0)])
+        Starting point; default: the HB1 cusp (:func:`duffing_hb1_cusp`) and its orbit.
+
+    Returns
+    -------
+    dict with ``omega``, ``F`` (the cusp), ``y0`` = ``(x0, v0)`` (orbit state at ``t = 0``),
+    ``multipliers`` (Floquet multipliers; one is 1), ``null`` (the right null vector ``r`` of
+    ``M - I`` in physical coordinates, unit length), ``iterations``.
+    """
+    if not (zeta > 0 and gamma > 0):
+        raise ValueError(f"duffing_cusp needs zeta > 0 and gamma > 0 (got {zeta}, {gamma})")
+    if guess is None:
+        w_g, F_g, (a, b) = duffing_hb1_cusp(zeta, gamma)
+        y_g = (a, w_g * b)
+    else:
+        w_g, F_g = float(guess[0]), float(guess[1])
+        if len(guess) > 2:
+            y_g = tuple(float(v) for v in guess[2])
+        else:
+            ab = duffing_hb1_folds(zeta, gamma, F_g, (0.9 * w_g, 1.1 * w_g), 400)[1]
+            if len(ab) == 0:
+                raise ValueError(f"duffing_cusp: give the orbit (x0, v0) in the guess: HB1 "
+                                 f"has no fold near omega = {w_g} at F = {F_g}")
+            y_g = (ab[0, 0], w_g * ab[0, 1])
+    X0 = np.array([y_g[0], y_g[1] / w_g, w_g, F_g])
+    A0 = _duffing_tau_flow2(zeta, gamma, F_g, w_g, X0[:2])["Phi"] - np.eye(2)
+    col = int(np.argmax(np.linalg.norm(_adjugate(A0), axis=0)))  # r = column col of adj(A)
+
+    def fun(X):
+        u0, w0, om, Fx = X
+        fl = _duffing_tau_flow2(zeta, gamma, Fx, om, (u0, w0))
+        A = fl["Phi"] - np.eye(2)
+        adj = _adjugate(A)
+        r = adj[:, col]
+        # tr(adj(A) dM[r]),  dM[r]_ij = sum_k Psi_ijk r_k
+        cusp = np.einsum("ji,ijk,k->", adj, fl["Psi"], r)
+        res = np.array([fl["yT"][0] - u0, fl["yT"][1] - w0, np.linalg.det(A), cusp])
+        return res, np.column_stack([A, fl["s"], fl["sF"]])
+
+    X, _, it = _newton_system(fun, X0, 2, xtol, name="duffing_cusp")
+    u0, w0, om, Fc = X
+    fl = _duffing_tau_flow2(zeta, gamma, Fc, om, (u0, w0))
+    r = _tau_to_phys(om, _adjugate(fl["Phi"] - np.eye(2))[:, col])
+    return dict(omega=om, F=Fc, y0=_tau_to_phys(om, X[:2]),
+                multipliers=_multipliers(fl["Phi"]), null=r / np.linalg.norm(r),
+                iterations=it)
 
 
 def duffing_peak(zeta, gamma, F, guess=None, xtol=1e-13):
