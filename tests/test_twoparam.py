@@ -143,3 +143,14 @@ def test_a_fold_curve_starts_only_at_a_fold(duffing):
                  param=duffing.param[3])
     with pytest.raises(InputError, match="starts at a fold"):
         fold_curve(duffing, point, "F", end=0.3)
+
+
+def test_the_cusp_matches_the_shooting_cusp(duffing, through_cusp):
+    ref = S.duffing_cusp(ZETA, GAMMA)
+    p = through_cusp.cusps[0]
+    assert p.lam == pytest.approx(ref["omega"], abs=1e-8)
+    assert p.mu == pytest.approx(ref["F"], abs=1e-8)
+    # to the series' accuracy: a tighter tolerance locates it closer (measured 4e-12)
+    tight = fold_curve(duffing, duffing.folds()[0], "F", end=0.1, tolerance=1e-10).cusps[0]
+    assert tight.lam == pytest.approx(ref["omega"], abs=1e-10)
+    assert tight.mu == pytest.approx(ref["F"], abs=1e-10)
