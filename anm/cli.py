@@ -34,7 +34,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--point", type=int, metavar="K",
                    help="with --from: the special point [K] listed by `anm continue`")
     c.add_argument("--free", metavar="P",
-                   help="with --from and a fold --point: continue the fold in this second "
+                   help="with --from and a fold or period-doubling --point: continue it in this second "
                         "parameter (a fold curve: where the branches jump, against P)")
     c.add_argument("--to", type=float, metavar="VALUE",
                    help="with --free: the value of P to continue the fold towards")
@@ -934,7 +934,7 @@ def _fold_curve(args, source) -> int:
     import time
 
     from .errors import InputError
-    from .twoparam import fold_curve, save_curve
+    from .twoparam import KINDS, fold_curve, save_curve
     from .writer import check_target
 
     special = source.special_points()
@@ -942,13 +942,13 @@ def _fold_curve(args, source) -> int:
         raise InputError(f"--point {args.point}: the branch has {len(special)} special points "
                          "(numbered from 1 in the summary of `anm continue`)")
     fold = special[args.point - 1]
-    if str(fold["kind"]) != "fold":
-        folds = [str(k) for k, p in enumerate(special, 1) if str(p["kind"]) == "fold"]
-        raise InputError(f"--point {args.point} is a {str(fold['kind']).replace('_', ' ')}, "
-                         "not a fold: --free continues a fold"
-                         + (f" (the folds: {', '.join(folds)})" if folds else
+    if str(fold["kind"]) not in KINDS:
+        folds = [str(k) for k, p in enumerate(special, 1) if str(p["kind"]) in KINDS]
+        raise InputError(f"--point {args.point} is a {str(fold['kind']).replace('_', ' ')}: "
+                         "--free continues a fold or a period doubling"
+                         + (f" (this branch's: {', '.join(folds)})" if folds else
                             " (this branch has none)"))
-    stem = Path(args.from_).stem + f"_fold{args.point}_{args.free}"
+    stem = Path(args.from_).stem + f"_point{args.point}_{args.free}"
     out = check_target(Path(args.output or f"{stem}.h5"))
     png = _plot_path(args, out)
     t0 = time.perf_counter()
@@ -958,15 +958,16 @@ def _fold_curve(args, source) -> int:
     save_curve(curve, out, {"command": "anm continue --free", "point": args.point})
     b = curve.branch
     lam, mu = curve.dense() if b.steps else (curve.lam, curve.mu)
-    lines = [f"{source.system.name}: the fold at {source.parameter} = {fold['param']:.10g} "
+    what = str(fold["kind"]).replace("_", " ")
+    lines = [f"{source.system.name}: the {what} at {source.parameter} = {fold['param']:.10g} "
              f"continued in {args.free}: {curve.message}",
              f"  steps {len(b.steps)}, points {len(b)}, harmonics {b.harmonics}",
-             f"  {args.free} reached [{mu.min():.8g}, {mu.max():.8g}]; the fold's "
+             f"  {args.free} reached [{mu.min():.8g}, {mu.max():.8g}]; the {what}'s "
              f"{source.parameter} [{lam.min():.8g}, {lam.max():.8g}]"]
     for p in curve.limit_points():
-        what = "cusp (the two folds meet and vanish)" if p.cusp else \
+        turn = "cusp (the two folds meet and vanish)" if p.cusp else \
             f"{args.free} turns back (the curve folds)"
-        lines.append(f"  {what} at {source.parameter} = {p.lam:.10g}, {args.free} = {p.mu:.10g}")
+        lines.append(f"  {turn} at {source.parameter} = {p.lam:.10g}, {args.free} = {p.mu:.10g}")
     lines += [f"  wall time {time.perf_counter() - t0:.2f} s", f"  wrote {out}"]
     if png is not None:
         from .plot import fold_curve_plot

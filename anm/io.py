@@ -331,7 +331,7 @@ def _format(r: _Reader, expected: str, latest: int, default_version=None) -> int
 
 def load(path):
     """Read a branch written by :func:`save` (or ``anm continue``); a fold curve's file
-    (:func:`anm.twoparam.save_curve`) gives its :class:`anm.twoparam.FoldCurve`.
+    (:func:`anm.twoparam.save_curve`) gives its :class:`anm.twoparam.Curve`.
 
     A file that is missing, not HDF5, truncated, damaged, of another kind or of a newer format
     than this anm reads is an :class:`InputError` naming the file and saying what is wrong."""
@@ -339,7 +339,7 @@ def load(path):
     try:
         with f:
             branch = read_branch(f, path)
-            if f.attrs.get("two_parameter") == "fold":   # a fold curve (anm.twoparam)
+            if f.attrs.get("two_parameter") in ("fold", "period_doubling"):   # anm.twoparam
                 from .twoparam import curve_of_branch
 
                 return curve_of_branch(branch, f.attrs)

@@ -667,7 +667,8 @@ def physical_diagram(branch, var: str | None = None, norm: str | None = None,
 def fold_curve_plot(curves, ax=None, path=None, per_step: int = 24, x=None,
                     xlabel: str | None = None, ylabel: str | None = None,
                     labels=None, title: str | None = None):
-    """Two-parameter diagram of fold curves (:class:`anm.twoparam.FoldCurve`): the fold's
+    """Two-parameter diagram of fold and period-doubling curves (:class:`anm.twoparam.Curve`):
+    the special point's
     value of the first parameter (abscissa; `x` maps it, e.g. to rpm, with `xlabel`) against
     the second (ordinate), drawn from the series; the region between the two folds of a curve
     through a cusp (where the one-parameter branches have three solutions and jump) shaded;
@@ -679,7 +680,7 @@ def fold_curve_plot(curves, ax=None, path=None, per_step: int = 24, x=None,
     for k, c in enumerate(curves):
         color = f"C{k}"
         lam, mu = c.dense(per_step)
-        name = (labels[k] if labels else None) or f"folds in {c.parameter}"
+        name = (labels[k] if labels else None) or f"{c.label} in {c.parameter}"
         ax.plot(xmap(lam), mu, "-", color=color, lw=1.6, label=name)
         limits = c.limit_points()
         if any(p.cusp for p in limits):
@@ -693,5 +694,7 @@ def fold_curve_plot(curves, ax=None, path=None, per_step: int = 24, x=None,
     ax.set_xlabel(xlabel or f"{c.parameter} [-]")
     ax.set_ylabel(ylabel or f"{c.free} [-]")
     if ax.get_title() == "":
-        ax.set_title(title or f"{c.system.name}: folds in the ({c.parameter}, {c.free}) plane")
+        what = " and ".join(dict.fromkeys(cc.label for cc in curves))
+        ax.set_title(title or f"{c.system.name}: {what} in the ({c.parameter}, {c.free}) "
+                     "plane")
     return _finish(ax, path, own)

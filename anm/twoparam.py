@@ -20,7 +20,7 @@ The second parameter mu is made the augmented system's continuation parameter (i
 curve's), lambda a constant unknown: so ``fold_curve(branch, fold, "F", end=1.0)`` follows the
 fold from the branch's value of F towards 1.0.  A fold curve whose mu turns back is reported as
 a limit point of the curve; where lambda turns back at the same point too the two folds of the
-one-parameter branches meet and vanish: a cusp (:attr:`FoldCurve.cusps`).
+one-parameter branches meet and vanish: a cusp (:attr:`Curve.cusps`).
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from .errors import InputError
-from .events import Event, Kind, scan
+from .events import Event, scan
 from .fourier import synthesis_matrices
 from .hbm import HarmonicBalance
 from .iterate import Continuation
@@ -39,6 +39,7 @@ from .options import ANM, Options
 from .problem import PeriodicProblem
 from .quadratic import ONE, QuadraticSystem, Term, build
 from .status import Status
+from .switching import embed_period
 
 #: prefix of the null vector's unknowns (null_x for x) and the normalisation's auxiliary
 NULL = "null_"
@@ -127,21 +128,29 @@ def fold_system(qs: QuadraticSystem, constant: str) -> QuadraticSystem:
 
 
 @dataclasses.dataclass
-class FoldCurve:
-    """A fold curve: the folds of the one-parameter branches in `parameter` (lambda) as the
-    second parameter `free` (mu) varies.
+class Curve:
+    """A curve of special points: the folds (``kind = "fold"``) or period doublings
+    (``"period_doubling"``) of the one-parameter branches in `parameter` (lambda) as the second
+    parameter `free` (mu) varies.
 
     Attributes: ``branch`` (the :class:`anm.Branch` of the augmented system, continued in
     `free`; its unknowns are the system's, `parameter` as a constant unknown, the null vector
-    ``null_*`` and ``null_norm``), ``parameter``, ``free``, ``system`` (the original system),
-    ``source_fold`` (the fold record the curve started from).
+    ``null_*`` and ``null_norm``; a period doubling's in the balance of twice the period),
+    ``parameter``, ``free``, ``system`` (the original system), ``kind``, ``source`` (the record
+    the curve started from, None when read from a file).
     """
 
     branch: object
     parameter: str
     free: str
     system: object
-    source_fold: object = None
+    kind: str = "fold"
+    source: object = None
+
+    @property
+    def label(self) -> str:
+        """The kind in words, plural ("folds", "period doublings")."""
+        return {"fold": "folds", "period_doubling": "period doublings"}[self.kind]
 
     @property
     def status(self):
@@ -182,8 +191,8 @@ class FoldCurve:
 
     def limit_points(self) -> list["LimitPoint"]:
         """Where mu turns back along the curve (the limit points of the augmented branch),
-        each with ``cusp`` True where lambda turns back there too (its rate along the curve
-        below CUSP_RATE times its largest at the steps' starts)."""
+        each with ``cusp`` True on a fold curve where lambda turns back there too (its rate
+        along the curve below CUSP_RATE times its largest at the steps' starts)."""
         i = self.branch.variables.index(self.parameter) * (2 * self.branch.H + 1)
         scale = max([abs(st.derivative(0.0)[i]) for st in self.branch.steps], default=0.0)
         out = []
@@ -191,7 +200,8 @@ class FoldCurve:
             k = self.branch.steps[p.step]
             rate = abs(float(k.derivative(p.s - k.s0)[i])) / max(scale, 1e-300)
             out.append(LimitPoint(s=p.s, step=p.step, lam=float(p.U[i]), mu=float(p.U[-1]),
-                                  cusp=rate <= CUSP_RATE, lambda_rate=rate, U=p.U))
+                                  cusp=self.kind == "fold" and rate <= CUSP_RATE,
+                                  lambda_rate=rate, U=p.U))
         return out
 
     @property
@@ -215,18 +225,28 @@ class LimitPoint:
     U: np.ndarray = dataclasses.field(repr=False)
 
 
-def fold_curve(branch, fold, free: str, end: float, *, range_=None, max_steps: int = 300,
+def fold_curve(branch, point, free: str, end: float, *, range_=None, max_steps: int = 300,
                order: int | None = None, tolerance: float | None = None,
-               linear_solver=None, progress: bool = False) -> FoldCurve:
-    """Continue the fold `fold` of `branch` (a record of ``branch.folds()``) in the second
-    parameter `free`, from its value in the system towards `end`.
+               linear_solver=None, progress: bool = False) -> "Curve":
+    """Continue the fold or period doubling `point` of `branch` (a record of
+    ``branch.folds()`` or ``branch.special_points()``) in the second parameter `free`, from its
+    value in the system towards `end`.
 
-    The curve stops where `free` leaves [its start, end] (either side: a curve that turns back
-    past the start stops there), where the first parameter leaves `range_` (default: the
-    branch's continuation range), or after `max_steps` steps.  Returns a :class:`FoldCurve`.
+    A period doubling is continued as the branch point it is in the balance of twice the period
+    and twice the harmonics (its null vector: the critical Floquet mode, on the odd harmonics of
+    the half base frequency), with the same augmented system as a fold.  The curve stops where
+    `free` leaves [its start, end] (either side: a curve that turns back past the start stops
+    there), where the first parameter leaves `range_` (default: the branch's continuation
+    range), or after `max_steps` steps.  Returns a :class:`Curve`.
     """
     system = branch.system
     lam_name = branch.parameter
+    kind = str(getattr(point, "kind", None) or point.get("kind"))
+    kind = {"Kind.FOLD": "fold", "Kind.PERIOD_DOUBLING": "period_doubling"}.get(kind, kind)
+    if kind not in KINDS:
+        raise InputError(f"a curve of special points starts at a fold or a period doubling "
+                         f"(records of branch.folds() or branch.special_points()), got a "
+                         f"{kind.replace('_', ' ')!r} point")
     if free not in system.parameters:
         raise InputError(f"the second parameter {free!r} is not a parameter of the system "
                          f"(its parameters: {', '.join(system.parameters)})",
@@ -245,13 +265,23 @@ def fold_curve(branch, fold, free: str, end: float, *, range_=None, max_steps: i
         range_ = (settings.start, settings.end)
     lam_lo, lam_hi = min(range_), max(range_)
     base = branch.problem
+    H, Ha, stride = base.harmonics, base.auxiliary_harmonics, base.stride
+    U = np.asarray(point["U"], dtype=float)
+    if kind == "fold":
+        k = branch.steps[min(point["step"], len(branch.steps) - 1)]
+        null = np.asarray(k.derivative(point["s"] - k.s0), dtype=float)[:-1]
+    else:
+        system = system.replace(period=2 * system.period)
+        H, Ha = 2 * H, (2 * Ha if Ha else None)
+        U = embed_period(branch, U)
+        null = _critical_mode(system, U, H, Ha, stride, lam_name)
     qs = fold_system(build(system, free, constant=lam_name), lam_name)
-    hb = HarmonicBalance.build(qs, base.harmonics, system.parameters, stride=base.stride,
-                               auxiliary_harmonics=base.auxiliary_harmonics or None)
+    hb = HarmonicBalance.build(qs, H, system.parameters, stride=stride, auxiliary_harmonics=Ha)
     problem = PeriodicProblem(system, hb, free)
-    U0 = start_vector(branch, fold, problem, mu0)
+    U0 = start_vector(branch.variables, U, null, problem, lam_name, mu0)
     run = Continuation(problem, alg, options, U_start=problem.compress(U0))
-    bar = _bar(progress)
+    bar = _bar(progress, kind)
+    what = "fold's" if kind == "fold" else "period doubling's"
     try:
         for step in run:
             lam = float(step.U_end[qs.variables.index(lam_name) * (2 * problem.H + 1)])
@@ -260,57 +290,80 @@ def fold_curve(branch, fold, free: str, end: float, *, range_=None, max_steps: i
                 bar.set_postfix({lam_name: f"{lam:.6g}", free: f"{step.U_end[-1]:.6g}"})
             if not lam_lo <= lam <= lam_hi:
                 run.terminate(Status.LEFT_RANGE, {
-                    "unknown": f"the fold's {lam_name}", "reached": lam, "lo": lam_lo,
+                    "unknown": f"the {what} {lam_name}", "reached": lam, "lo": lam_lo,
                     "hi": lam_hi, "value": float(step.U_end[-1])})
     except KeyboardInterrupt:
         run.terminate(Status.INTERRUPTED, {"cause": "by the user"})
     finally:
         if bar is not None:
             bar.close()
-    return FoldCurve(run.branch(), lam_name, free, system, fold)
+    return Curve(run.branch(), lam_name, free, branch.system, kind, point)
 
 
-def _bar(enabled):
+#: the special points a curve is continued from
+KINDS = ("fold", "period_doubling")
+
+
+def _critical_mode(system, U, H, Ha, stride, lam_name) -> np.ndarray:
+    """The null vector of J_X (lambda fixed) of the balance of `system` at U (full layout):
+    at a period doubling, in the balance of twice the period, the critical Floquet mode.  The
+    right singular vector of the smallest singular value; InputError where J_X is not
+    singular there (not a period doubling)."""
+    import jax.numpy as jnp
+
+    from .hbm import jacobian
+
+    hb = HarmonicBalance.build(build(system, lam_name), H, system.parameters, stride=stride,
+                               auxiliary_harmonics=Ha)
+    J = np.asarray(jacobian(hb.ops, jnp.asarray(hb.compress(U))))[:, :-1]
+    _, sv, Vt = np.linalg.svd(J)
+    if not sv[-1] <= SINGULAR * sv[-2]:
+        raise InputError(f"the point at {lam_name} = {U[-1]:.10g} is not a period doubling of "
+                         f"the doubled balance (its smallest singular values {sv[-1]:.3g}, "
+                         f"{sv[-2]:.3g}): give a period_doubling record of "
+                         "branch.special_points()")
+    return hb.expand(np.r_[Vt[-1], 0.0])[:-1]
+
+
+#: a period doubling's J_X (doubled balance): its smallest singular value below this times the
+#: next one
+SINGULAR = 1e-5
+
+
+def _bar(enabled, kind):
     if not enabled:
         return None
     from tqdm.auto import tqdm
 
-    return tqdm(desc="anm fold curve", unit="step", leave=False)
+    return tqdm(desc=f"anm {kind.replace('_', ' ')} curve", unit="step", leave=False)
 
 
-def start_vector(branch, fold, problem: PeriodicProblem, mu0: float) -> np.ndarray:
-    """The augmented system's start (its full layout) at the fold `fold` of `branch`: the
-    fold's coefficients, lambda as the constant unknown, the null vector from the branch's
-    tangent there (d lambda/ds = 0 at a fold, so J_X t = 0), normalised, and `mu0`."""
-    kind = getattr(fold, "kind", None) or fold.get("kind")
-    if str(kind) not in ("fold", "Kind.FOLD") and kind is not Kind.FOLD:
-        raise InputError(f"a fold curve starts at a fold record of branch.folds(), got a "
-                         f"{str(kind).replace('_', ' ')!r} point")
+def start_vector(variables, U, null, problem: PeriodicProblem, lam_name: str,
+                 mu0: float) -> np.ndarray:
+    """The augmented system's start (its full layout): the point U's coefficients (full
+    layout of the unknowns `variables`), lambda as the constant unknown, the null vector
+    `null` (the unknowns' part, full layout) normalised, and `mu0`."""
     qs = problem.qs
-    w = 2 * problem.H + 1
-    if branch.H != problem.H:
-        raise InputError(f"the branch has {branch.H} harmonics in its full layout, the fold "
-                         f"system {problem.H}")
-    k = branch.steps[min(fold["step"], len(branch.steps) - 1)]
-    U = np.asarray(fold["U"], dtype=float)
-    t = np.asarray(k.derivative(fold["s"] - k.s0), dtype=float)
-    Xb, Tb = U[:-1].reshape(-1, w), t[:-1].reshape(-1, w)
+    H = problem.H
+    w = 2 * H + 1
+    if U.size != len(variables) * w + 1:
+        raise InputError(f"the point has {U.size} entries where the curve's balance has "
+                         f"{len(variables) * w + 1} ({len(variables)} unknowns, {H} harmonics)")
+    Xb, Tb = U[:-1].reshape(-1, w), np.asarray(null).reshape(-1, w)
     out = np.zeros((qs.n, w))
-    lam_name = branch.parameter
-    for i, v in enumerate(branch.variables):
+    for i, v in enumerate(variables):
         out[qs.variables.index(v)] = Xb[i]
         out[qs.variables.index(NULL + v)] = Tb[i]
     out[qs.variables.index(lam_name), 0] = float(U[-1])
-    natural = [qs.variables.index(NULL + v) for v in branch.variables if v in qs.natural] \
-        or [qs.variables.index(NULL + v) for v in branch.variables]
-    H = problem.H
+    natural = [qs.variables.index(NULL + v) for v in variables if v in qs.natural] \
+        or [qs.variables.index(NULL + v) for v in variables]
     tau = 2 * math.pi * np.arange(4 * H + 2) / (4 * H + 2)
     E, _ = synthesis_matrices(H, tau)
     norm = np.mean(sum((E @ out[i]) ** 2 for i in natural))
     if not norm > 0:
-        raise InputError("the branch's tangent at the fold has no component in the unknowns: "
-                         "not a fold of the unknowns")
-    for v in branch.variables:
+        raise InputError("the null vector has no component in the natural unknowns: not a "
+                         "fold or period doubling of them")
+    for v in variables:
         out[qs.variables.index(NULL + v)] /= math.sqrt(norm)
     q = sum((E @ out[i]) ** 2 for i in natural)
     # its harmonics 0..H on the uniform grid (the projection: exact, q has 2H < 4H + 2)
@@ -322,7 +375,7 @@ def start_vector(branch, fold, problem: PeriodicProblem, mu0: float) -> np.ndarr
 KIND_ATTR = "two_parameter"
 
 
-def save_curve(curve: FoldCurve, path, settings: dict | None = None) -> None:
+def save_curve(curve: Curve, path, settings: dict | None = None) -> None:
     """Write `curve` to `path`: the augmented branch in the layout of an anm branch file
     (:func:`anm.writer.write_branch`; ``points/omega`` is then the fold frequency), the root
     attributes ``two_parameter = "fold"``, ``fold_parameter``, ``free``, and the group
@@ -339,14 +392,14 @@ def save_curve(curve: FoldCurve, path, settings: dict | None = None) -> None:
     run.update(settings or {})
     with replacing(path) as tmp, h5py.File(tmp, "w") as f:
         write_branch(f, b, run)
-        f.attrs[KIND_ATTR] = "fold"
+        f.attrs[KIND_ATTR] = curve.kind
         f.attrs["fold_parameter"] = curve.parameter
         f.attrs["free"] = curve.free
         g = f.create_group("fold_curve")
-        g.attrs["meaning"] = (f"the folds (limit points in {curve.parameter}) of the "
+        g.attrs["meaning"] = (f"the {curve.label} (in {curve.parameter}) of the "
                               f"one-parameter branches, continued in {curve.free}")
         g.create_dataset("lam", data=curve.lam).attrs["meaning"] = \
-            f"{curve.parameter} at the fold, at the points"
+            f"{curve.parameter} at the {curve.kind.replace('_', ' ')}, at the points"
         g.create_dataset("mu", data=curve.mu).attrs["meaning"] = f"{curve.free} at the points"
         if b.steps:
             lam, mu = curve.dense()
@@ -358,7 +411,8 @@ def save_curve(curve: FoldCurve, path, settings: dict | None = None) -> None:
         g.create_dataset("limit_cusp", data=np.array([p.cusp for p in lp], dtype=bool))
 
 
-def curve_of_branch(branch, attrs) -> FoldCurve:
-    """The :class:`FoldCurve` of an augmented branch read from a file with the root
+def curve_of_branch(branch, attrs) -> Curve:
+    """The :class:`Curve` of an augmented branch read from a file with the root
     attributes `attrs` (:func:`save_curve`)."""
-    return FoldCurve(branch, str(attrs["fold_parameter"]), str(attrs["free"]), branch.system)
+    return Curve(branch, str(attrs["fold_parameter"]), str(attrs["free"]), branch.system,
+                 str(attrs[KIND_ATTR]))

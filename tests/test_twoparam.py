@@ -1,9 +1,11 @@
-"""Fold curves (anm.twoparam): a fold of a branch continued in a second parameter.
+"""Curves of special points (anm.twoparam): a fold or period doubling of a branch continued
+in a second parameter.
 
-Checked against the shooting folds of tests/reference/shooting.py (the Duffing oscillator of
-systems/duffing.yaml at five forcing amplitudes, on both sides of its cusp) and, for the gear
-pair in natural form (square-root auxiliaries with more harmonics), against the folds of
-one-parameter branches computed at other loads.
+Checked against the shooting folds and cusp of tests/reference/shooting.py (the Duffing
+oscillator of systems/duffing.yaml at five forcing amplitudes, on both sides of its cusp), for
+the gear pair in natural form (square-root auxiliaries with more harmonics) against the folds
+of one-parameter branches computed at other loads, and the period-doubling curve of the
+Mathieu-Duffing oscillator against det(M + I) = 0 of the linear Mathieu equation (the tongue).
 """
 
 import subprocess
@@ -14,7 +16,7 @@ import pytest
 
 import anm
 from anm.errors import InputError
-from anm.twoparam import FoldCurve, fold_curve, fold_system
+from anm.twoparam import Curve, fold_curve, fold_system
 from anm.quadratic import build
 from conftest import ROOT
 from reference import shooting as S
@@ -113,7 +115,7 @@ def test_curve_files_and_the_cli(duffing, tmp_path):
     assert "cusp (the two folds meet and vanish) at omega = 1.0901" in run.stdout
     assert (tmp_path / "c.png").exists()
     curve = anm.load(tmp_path / "c.h5")
-    assert isinstance(curve, FoldCurve) and curve.free == "F" and curve.parameter == "omega"
+    assert isinstance(curve, Curve) and curve.free == "F" and curve.parameter == "omega"
     # the curve read back locates the same cusp on its series; omega of its points is the fold's
     assert curve.cusps[0].mu == pytest.approx(fold_curve(
         duffing, duffing.folds()[0], "F", end=0.1).cusps[0].mu, abs=1e-12)
@@ -154,3 +156,46 @@ def test_the_cusp_matches_the_shooting_cusp(duffing, through_cusp):
     tight = fold_curve(duffing, duffing.folds()[0], "F", end=0.1, tolerance=1e-10).cusps[0]
     assert tight.lam == pytest.approx(ref["omega"], abs=1e-10)
     assert tight.mu == pytest.approx(ref["F"], abs=1e-10)
+
+
+def _mathieu_det(eps, zeta=0.02):
+    """det(M + I) of the linear Mathieu equation x'' + 2 zeta x' + (1 + eps cos wt) x = 0 at
+    frequency w: zero at its period doublings (the trivial solution's tongue boundary)."""
+    from scipy.integrate import solve_ivp
+
+    def det(w):
+        def f(t, z):
+            k = 1 + eps * np.cos(w * t)
+            return [z[1], -2 * zeta * z[1] - k * z[0], z[3], -2 * zeta * z[3] - k * z[2]]
+        z = solve_ivp(f, (0, 2 * np.pi / w), [1, 0, 0, 1], method="DOP853", rtol=1e-12,
+                      atol=1e-13).y[:, -1]
+        return np.linalg.det(np.array([[z[0], z[2]], [z[1], z[3]]]) + np.eye(2))
+    return det
+
+
+def test_period_doubling_curve_is_the_mathieu_tongue():
+    from scipy.optimize import brentq
+
+    s = anm.System(name="md", parameters={"zeta": 0.02, "eps": 0.3, "gamma": 0.5,
+                                          "omega": 1.5},
+                   equations={"x": "x'' = -2*zeta*x' - (1 + eps*cos(omega*t))*x - gamma*x**3"},
+                   harmonics=8, continuation={"parameter": "omega", "start": 1.5, "end": 2.5})
+    b = anm.continuation(s)
+    pd = [r for r in b.special_points() if r["kind"] == "period_doubling"]
+    assert len(pd) == 2
+    # from the first period doubling down the tongue's edge, round its tip, up to the second
+    c = fold_curve(b, pd[0], "eps", end=0.01)
+    assert c.kind == "period_doubling" and c.status == "start"
+    assert c.lam[-1] == pytest.approx(pd[1]["param"], abs=1e-9)
+    tip = c.limit_points()
+    assert len(tip) == 1 and not tip[0].cusp
+    for eps in (0.1, 0.2):
+        det = _mathieu_det(eps)
+        got = sorted(c.at(eps))
+        ref = [brentq(det, got[0] - 0.02, got[0] + 0.02, xtol=1e-13),
+               brentq(det, got[1] - 0.02, got[1] + 0.02, xtol=1e-13)]
+        assert got == pytest.approx(ref, abs=1e-7)
+    # the tip: at its omega, below it the trivial solution is stable (det(M + I) > 0), above it
+    # inside the tongue (a multiplier below -1)
+    assert _mathieu_det(tip[0].mu * (1 - 1e-3))(tip[0].lam) > 0
+    assert _mathieu_det(tip[0].mu * (1 + 1e-3))(tip[0].lam) < 0
