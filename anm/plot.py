@@ -672,19 +672,38 @@ def fold_curve_plot(curves, ax=None, path=None, per_step: int = 24, x=None,
     value of the first parameter (abscissa; `x` maps it, e.g. to rpm, with `xlabel`) against
     the second (ordinate), drawn from the series; the region between the two folds of a curve
     through a cusp (where the one-parameter branches have three solutions and jump) shaded;
-    cusps and the curve's other limit points marked.  Returns the Axes; saves to `path`."""
+    cusps and the curve's other limit points marked.  The curves of one kind share a colour
+    and a legend entry unless `labels` names each.  Returns the Axes; saves to `path`."""
     curves = list(curves) if isinstance(curves, (list, tuple)) else [curves]
     own = ax is None
     ax = _axes(ax, path)
     xmap = x or (lambda v: v)
+    colors = {"fold": "C0", "period_doubling": "C3"}
+    filled = []
     for k, c in enumerate(curves):
-        color = f"C{k}"
+        color = f"C{k}" if labels else colors.get(c.kind, "C2")   # one colour per kind
         lam, mu = c.dense(per_step)
-        name = (labels[k] if labels else None) or f"{c.label} in {c.parameter}"
+        name = (labels[k] if labels else None) or c.label
         ax.plot(xmap(lam), mu, "-", color=color, lw=1.6, label=name)
         limits = c.limit_points()
-        if any(p.cusp for p in limits):
-            ax.fill(xmap(lam), mu, color=color, alpha=0.15, lw=0,
+        cusps = [p for p in limits if p.cusp]
+        seen = len(cusps) == 1 and any(abs(cusps[0].lam - x) <= 1e-6 * abs(x) and
+                                       abs(cusps[0].mu - y) <= 1e-6 * max(abs(y), 1e-300)
+                                       for x, y in filled)
+        if len(cusps) == 1 and not seen:     # (a cusp reached from both its folds: once)
+            filled.append((cusps[0].lam, cusps[0].mu))
+            # the region between the curve's two arms from the cusp, each arm extended by the
+            # curves of the plot that start where it ends (the same folds continued further)
+            s_dense = np.concatenate([st.s0 + np.linspace(0.0, st.length, per_step,
+                                                          endpoint=False)
+                                      for st in c.branch.steps] + [[c.branch.s[-1]]])
+            i = np.searchsorted(s_dense, cusps[0].s)
+            others = [o for o in curves if not o.cusps]
+            arms = [_extended(lam[:i][::-1], mu[:i][::-1], others, per_step),
+                    _extended(lam[i:], mu[i:], others, per_step)]
+            x_poly = np.r_[arms[0][0][::-1], cusps[0].lam, arms[1][0]]
+            y_poly = np.r_[arms[0][1][::-1], cusps[0].mu, arms[1][1]]
+            ax.fill(xmap(x_poly), y_poly, color=color, alpha=0.15, lw=0,
                     label="multiple solutions (jumps)")
         for p in limits:
             ax.plot(xmap(p.lam), p.mu, "*" if p.cusp else "o", ms=10 if p.cusp else 6,
@@ -698,3 +717,19 @@ def fold_curve_plot(curves, ax=None, path=None, per_step: int = 24, x=None,
         ax.set_title(title or f"{c.system.name}: {what} in the ({c.parameter}, {c.free}) "
                      "plane")
     return _finish(ax, path, own)
+
+
+def _extended(lam, mu, curves, per_step):
+    """An arm of a curve (lam, mu from its cusp outwards) followed by the curve of `curves`
+    (those without a cusp) that starts where it ends (to 1e-6), if any: the same fold
+    continued further."""
+    if len(lam) == 0:
+        return lam, mu
+    for other in curves:
+        if not len(other.lam):
+            continue
+        if abs(other.lam[0] - lam[-1]) <= 1e-6 * abs(lam[-1]) and \
+                abs(other.mu[0] - mu[-1]) <= 1e-6 * max(abs(mu[-1]), 1e-300):
+            ol, om = other.dense(per_step)
+            return np.r_[lam, ol], np.r_[mu, om]
+    return lam, mu
