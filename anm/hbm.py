@@ -439,8 +439,7 @@ def _anchor_operators(qs: QuadraticSystem, H: int) -> dict:
     at_zero[0] = 1.0
     at_zero[1::2] = 1.0
     conditions = ([(qs.phase[0] * size, qs.phase[1] * size + 2, 0.0)] if qs.phase else []) + \
-        ([(qs.normalisation[0] * size, qs.normalisation[1] * size, qs.normalisation[2])]
-         if qs.normalisation else [])
+        [(row * size, col * size, value) for row, col, value in qs.normalisation]
     ph_row, ph_col, ph_val = (np.array([c[k] for c in conditions], dtype=dt)
                               for k, dt in enumerate((np.int32, np.int32, float)))
     return dict(ph_row=jnp.asarray(ph_row), ph_col=jnp.asarray(ph_col),

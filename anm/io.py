@@ -339,7 +339,7 @@ def load(path):
     try:
         with f:
             branch = read_branch(f, path)
-            if f.attrs.get("two_parameter") in ("fold", "period_doubling"):   # anm.twoparam
+            if f.attrs.get("two_parameter") in ("fold", "period_doubling", "neimark_sacker"):
                 from .twoparam import curve_of_branch
 
                 return curve_of_branch(branch, f.attrs)

@@ -678,7 +678,7 @@ def fold_curve_plot(curves, ax=None, path=None, per_step: int = 24, x=None,
     own = ax is None
     ax = _axes(ax, path)
     xmap = x or (lambda v: v)
-    colors = {"fold": "C0", "period_doubling": "C3"}
+    colors = {"fold": "C0", "period_doubling": "C3", "neimark_sacker": "C2"}
     filled = []
     for k, c in enumerate(curves):
         color = f"C{k}" if labels else colors.get(c.kind, "C2")   # one colour per kind

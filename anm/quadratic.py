@@ -146,9 +146,9 @@ class QuadraticSystem:
     forms: tuple[str, ...] = ()
     #: autonomous systems: (row unknown omega, unknown whose s1 coefficient vanishes)
     phase: tuple[int, int] | None = None
-    #: augmented systems (anm.twoparam): (row unknown c, unknown q, value): the mean row of the
-    #: constant unknown c's relation is replaced by mean(q) = value
-    normalisation: tuple[int, int, float] | None = None
+    #: augmented systems (anm.twoparam): conditions (row unknown c, unknown q, value): the mean
+    #: row of the constant unknown c's relation is replaced by mean(q) = value
+    normalisation: tuple[tuple[int, int, float], ...] = ()
     #: cyclic sums ``y = cyclic_sum(x, N)``: (row unknown y, unknown x, N); y's residual is
     #: ``y - sum_k x(t - k T/N)``, whose second part harmonic balance adds as a linear operator
     cyclic: tuple[tuple[int, int, int], ...] = ()

@@ -38,6 +38,9 @@ class Status(str, enum.Enum):
     LEFT_RANGE = ("left_range", "{unknown} reached {reached:.10g}, outside its range "
                   "[{lo:g}, {hi:g}], near {parameter} = {value:.10g} (the end of the curve "
                   "within that range)", True)
+    RESONANCE = ("resonance", "the Neimark-Sacker multipliers reached {which} near "
+                 "{parameter} = {value:.10g}: a strong resonance, where the curve ends ({meets})",
+                 True)
     UNDER_RESOLVED = ("under_resolved", "the estimated error reached {error:.2g} ({unknown}) "
                       "near {parameter} = {value:.10g}, above max_error = {max_error:g}: the "
                       "branch is under-resolved at H = {H} and stopped rather than winding on; "

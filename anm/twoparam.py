@@ -41,12 +41,129 @@ from .quadratic import ONE, QuadraticSystem, Term, build
 from .status import Status
 from .switching import embed_period
 
-#: prefix of the null vector's unknowns (null_x for x) and the normalisation's auxiliary
+#: prefixes of the null vector's unknowns (null_x for x; the imaginary part nulli_x of a
+#: Neimark-Sacker mode), its normalisation's and phase condition's auxiliaries, and the
+#: Neimark-Sacker exponent's frequency
 NULL = "null_"
+NULL_IM = "nulli_"
 NORM = "null_norm"
+PHASE = "null_phase"
+NU = "null_nu"
 #: a limit point of the fold curve (mu turning back) is a cusp where lambda's rate along the
 #: curve there is below this fraction of its largest rate over the curve's steps
 CUSP_RATE = 1e-3
+
+
+class _Augmented:
+    """The unknowns and signals of an augmented system: those of `qs`, then for each prefix a
+    copy of every unknown but `constant` (the null vector's parts), then `extra` unknowns
+    (constants and auxiliaries; `extra_rates` of them with a tau-derivative signal); the terms
+    are built by the callers."""
+
+    def __init__(self, qs: QuadraticSystem, constant: str, prefixes, extra, extra_rates=()):
+        if qs.anchors:
+            raise InputError("the continuation of special points does not handle the anchored "
+                             "auxiliaries of transcendental functions of the unknowns (exp, "
+                             "sin, ... of an unknown) yet: write the system with polynomials, "
+                             "square roots or the smoothed functions", source=qs.source)
+        if qs.phase is not None:
+            raise InputError("the continuation of special points of an autonomous system (or "
+                             "one with a `free` parameter) is not supported yet",
+                             source=qs.source)
+        taken = set(qs.variables) | set(qs.parameters)
+        if any(v.startswith(NULL) for v in taken):
+            raise InputError(f"names starting with {NULL!r} are reserved for the null vector "
+                             "of the continuation of special points: rename the unknown or "
+                             "parameter", source=qs.source)
+        self.qs, self.n, self.ic = qs, qs.n, qs.variables.index(constant)
+        self.nullable = [i for i in range(qs.n) if i != self.ic]
+        self.prefixes = tuple(prefixes)
+        copies = [p + qs.variables[i] for p in self.prefixes for i in self.nullable]
+        self.variables = (*qs.variables, *copies, *extra)
+        self.index = {v: k for k, v in enumerate(self.variables)}
+        copy_d = [self.index[p + qs.variables[i]] for p in self.prefixes for i in qs.derivatives
+                  if i != self.ic]
+        self.derivatives = (*qs.derivatives, *copy_d, *(self.index[v] for v in extra_rates))
+        self.signals = ("1", *self.variables, *(self.variables[i] + "'"
+                                                for i in self.derivatives), qs.parameter)
+        self._d = {i: k for k, i in enumerate(self.derivatives)}
+        # the natural unknowns' indices (the norm's sum), those of qs but the constant
+        self.natural = [i for i in self.nullable if qs.variables[i] in qs.natural] or \
+            self.nullable
+
+    def var(self, name) -> int:
+        """The signal of unknown `name`."""
+        return 1 + self.index[name]
+
+    def rate(self, name) -> int:
+        """The signal of unknown `name`'s tau-derivative."""
+        return 1 + len(self.variables) + self._d[self.index[name]]
+
+    def row(self, prefix, e) -> int | None:
+        """The equation of the copy `prefix` of equation e of qs (None: the constant's)."""
+        return None if e == self.ic else self.index[prefix + self.qs.variables[e]]
+
+    def old(self, s, prefix=None):
+        """The new signal of signal s of qs (prefix None), or that of its copy `prefix` (None
+        where it has none: the constant signal, lambda, the constant unknown)."""
+        qs, n = self.qs, self.n
+        if s == ONE:
+            return None if prefix else ONE
+        if s == qs.lam_index:
+            return None if prefix else len(self.signals) - 1
+        i = s - 1 if s <= n else qs.derivatives[s - n - 1]
+        if prefix and i == self.ic:
+            return None
+        name = (prefix or "") + qs.variables[i]
+        return self.var(name) if s <= n else self.rate(name)
+
+    def linearised(self, prefix):
+        """The terms of R_X v for the copy `prefix` (v: its unknowns), equation by equation."""
+        out = []
+        for t in self.qs.terms:
+            e = self.row(prefix, t.equation)
+            if e is None:
+                continue
+            a, b = t.factors
+            for mine, other in ((a, b), (b, a)):
+                d = self.old(mine, prefix)
+                if d is not None:
+                    out.append(Term(e, tuple(sorted((d, self.old(other)))), t.trig,
+                                    t.coefficient))
+        return out
+
+    def norm_terms(self, name, prefixes):
+        """name - sum over the natural unknowns of the copies' squares = 0."""
+        e = self.index[name]
+        out = [Term(e, (ONE, self.var(name)), (), 1)]
+        for p in prefixes:
+            for i in self.natural:
+                s = self.var(p + self.qs.variables[i])
+                out.append(Term(e, (s, s), (), -1))
+        return out
+
+    def system(self, terms, extra_forms, conditions) -> QuadraticSystem:
+        qs, k = self.qs, len(self.prefixes)
+        forms = (*qs.forms, *[qs.forms[i] for i in self.nullable] * k, *extra_forms)
+        differential = (*qs.differential, *[qs.differential[i] for i in self.nullable] * k,
+                        *(False for _ in extra_forms))
+        cyclic = (*qs.cyclic, *((self.index[p + qs.variables[y]], self.index[p + qs.variables[x]],
+                                 N) for p in self.prefixes for y, x, N in qs.cyclic))
+        natural = (*qs.natural, *(p + qs.variables[i] for p in self.prefixes
+                                  for i in self.nullable if qs.variables[i] in qs.natural),
+                   *self.variables[len(self.variables) - len(extra_forms):])
+        lines = dict(qs.lines)
+        lines.update({p + v: lines[v] for p in self.prefixes for v in qs.variables
+                      if v in lines})
+        return dataclasses.replace(qs, variables=self.variables, differential=differential,
+                                   signals=self.signals, terms=tuple(terms),
+                                   derivatives=self.derivatives, forms=forms, natural=natural,
+                                   cyclic=cyclic, normalisation=tuple(conditions), lines=lines)
+
+    def copied(self):
+        """The terms of qs on the new signals."""
+        return [Term(t.equation, tuple(sorted((self.old(t.factors[0]), self.old(t.factors[1])))),
+                     t.trig, t.coefficient) for t in self.qs.terms]
 
 
 def fold_system(qs: QuadraticSystem, constant: str) -> QuadraticSystem:
@@ -55,76 +172,86 @@ def fold_system(qs: QuadraticSystem, constant: str) -> QuadraticSystem:
     ``null_<x>`` of every unknown but `constant`), mean(sum of phi^2 over the natural
     unknowns) = 1 (the unknown ``null_norm``, whose mean replaces the mean row of the constant's
     relation)."""
-    if qs.anchors:
-        raise InputError("the fold continuation does not handle the anchored auxiliaries of "
-                         "transcendental functions of the unknowns (exp, sin, ... of an "
-                         "unknown) yet: write the system with polynomials, square roots or "
-                         "the smoothed functions", source=qs.source)
-    if qs.phase is not None:
-        raise InputError("the fold continuation of an autonomous system (or one with a `free` "
-                         "parameter) is not supported yet", source=qs.source)
-    taken = set(qs.variables) | set(qs.parameters)
-    if any(v.startswith(NULL) for v in taken):
-        raise InputError(f"names starting with {NULL!r} are reserved for the null vector of "
-                         "the fold continuation: rename the unknown or parameter",
-                         source=qs.source)
-    n, ic = qs.n, qs.variables.index(constant)
-    null_of = {i: k for k, i in enumerate(i for i in range(n) if i != ic)}   # -> null index
-    nulls = [NULL + qs.variables[i] for i in null_of]
-    variables = (*qs.variables, *nulls, NORM)
-    n_aug = len(variables)
-    iq = n_aug - 1
-    derivatives = (*qs.derivatives, *(n + null_of[i] for i in qs.derivatives if i in null_of))
-    signals = ("1", *variables, *(variables[i] + "'" for i in derivatives), qs.parameter)
-    d_pos = {i: k for k, i in enumerate(derivatives)}
+    aug = _Augmented(qs, constant, (NULL,), (NORM,))
+    terms = aug.copied() + aug.linearised(NULL) + aug.norm_terms(NORM, (NULL,))
+    return aug.system(terms, ("algebraic",), [(aug.ic, aug.index[NORM], 1.0)])
 
-    def signal_of_variable(i):
-        return 1 + i
 
-    def signal_of_derivative(i):
-        return 1 + n_aug + d_pos[i]
+def ns_system(qs: QuadraticSystem, constant: str, reference: np.ndarray, H: int,
+              omega: str = "omega") -> QuadraticSystem:
+    """The augmented quadratic system of the Neimark-Sacker points of `qs` (built with
+    `constant` a constant unknown): R = 0 and the critical Floquet mode exp(i nu t) (p + i q)(tau)
+    of the linearisation, (J_X + i nu (period/omega) B)(p + i q) = 0 (p: ``null_<x>``, q:
+    ``nulli_<x>``, nu: the constant unknown ``null_nu``, B the tau-derivatives' multipliers,
+    as in Hill's method), with mean(sum p^2 + q^2) = 1 (``null_norm``, replacing the mean row
+    of nu's relation) and mean(sum p_0 q) = 0 (``null_phase``, p_0 = `reference`: the real part
+    of the start's mode, full layout of the natural unknowns but the constant, H harmonics;
+    replacing the mean row of the constant's relation).
 
-    def old_signal(s):
-        """(new signal, its null signal or None) of a signal of `qs`."""
-        if s == ONE:
-            return ONE, None
-        if s == qs.lam_index:
-            return len(signals) - 1, None
-        if s <= n:
-            i = s - 1
-            return signal_of_variable(i), (signal_of_variable(n + null_of[i])
-                                           if i in null_of else None)
-        i = qs.derivatives[s - n - 1]
-        return signal_of_derivative(i), (signal_of_derivative(n + null_of[i])
-                                         if i in null_of else None)
-
-    terms = []
+    A tau-derivative enters the linearisation with the factor period/omega: its terms are
+    quadratic where the derivative's partner is omega itself (the constant, or the
+    continuation parameter) or the constant signal with omega a fixed parameter; other
+    partners are refused."""
+    aug = _Augmented(qs, constant, (NULL, NULL_IM), (NU, NORM, PHASE), extra_rates=(NU,))
+    nu = aug.var(NU)
+    n = qs.n
+    omega_signal = (aug.var(omega) if omega in qs.variables else
+                    len(aug.signals) - 1 if qs.parameter == omega else None)
+    terms = aug.copied() + aug.linearised(NULL) + aug.linearised(NULL_IM)
     for t in qs.terms:
-        (a, da), (b, db) = old_signal(t.factors[0]), old_signal(t.factors[1])
-        terms.append(Term(t.equation, tuple(sorted((a, b))), t.trig, t.coefficient))
-        if t.equation not in null_of:
-            continue
-        e = n + null_of[t.equation]
-        if da is not None:
-            terms.append(Term(e, tuple(sorted((da, b))), t.trig, t.coefficient))
-        if db is not None:
-            terms.append(Term(e, tuple(sorted((a, db))), t.trig, t.coefficient))
-    natural = [i for i in range(qs.n_natural) if i != ic] if qs.natural else list(null_of)
-    terms.append(Term(iq, (ONE, signal_of_variable(iq)), (), 1))
-    for i in natural:
-        s = signal_of_variable(n + null_of[i])
-        terms.append(Term(iq, (s, s), (), -1))
-    forms = (*qs.forms, *(qs.forms[i] for i in null_of), "algebraic")
-    differential = (*qs.differential, *(qs.differential[i] for i in null_of), False)
-    cyclic = (*qs.cyclic, *((n + null_of[y], n + null_of[x], N) for y, x, N in qs.cyclic))
-    natural_names = (*qs.natural, *(NULL + qs.variables[i] for i in null_of
-                                    if qs.variables[i] in qs.natural), NORM)
-    lines = dict(qs.lines)
-    lines.update({NULL + v: lines[v] for v in qs.variables if v in lines})
-    return dataclasses.replace(qs, variables=variables, differential=differential,
-                               signals=signals, terms=tuple(terms), derivatives=derivatives,
-                               forms=forms, natural=natural_names, cyclic=cyclic,
-                               normalisation=(ic, iq, 1.0), lines=lines)
+        a, b = t.factors
+        for d, other in ((a, b), (b, a)):
+            if not n < d < qs.lam_index:           # a tau-derivative factor
+                continue
+            i = qs.derivatives[d - n - 1]
+            if i == aug.ic:
+                continue
+            if other == ONE:
+                if omega_signal is not None:
+                    raise _partner_error(qs, t)
+                factor = t.coefficient * qs.period / _symbol(omega)
+            elif aug.old(other) == omega_signal and omega_signal is not None:
+                factor = t.coefficient * qs.period
+            else:
+                raise _partner_error(qs, t)
+            v = qs.variables[i]
+            e_re, e_im = aug.row(NULL, t.equation), aug.row(NULL_IM, t.equation)
+            if e_re is None:
+                continue
+            terms.append(Term(e_re, tuple(sorted((nu, aug.var(NULL_IM + v)))), t.trig, -factor))
+            terms.append(Term(e_im, tuple(sorted((nu, aug.var(NULL + v)))), t.trig, factor))
+    terms.append(Term(aug.index[NU], (ONE, aug.rate(NU)), (), 1))      # nu' = 0: a constant
+    terms += aug.norm_terms(NORM, (NULL, NULL_IM))
+    e = aug.index[PHASE]
+    terms.append(Term(e, (ONE, aug.var(PHASE)), (), 1))
+    ref = np.asarray(reference, dtype=float).reshape(len(aug.natural), 2 * H + 1)
+    for row, i in zip(ref, aug.natural):
+        q = aug.var(NULL_IM + qs.variables[i])
+        for slot, c in enumerate(row):
+            if c == 0.0:
+                continue
+            k = (slot + 1) // 2
+            trig = () if slot == 0 else ((("cos" if slot % 2 else "sin"), k, 1),)
+            terms.append(Term(e, (ONE, q), trig, -float(c)))
+    out = aug.system(terms, ("phase", "algebraic", "algebraic"),
+                     [(aug.index[NU], aug.index[NORM], 1.0), (aug.ic, aug.index[PHASE], 0.0)])
+    if omega_signal is None and omega not in {str(p) for p in out.param_symbols}:
+        out = dataclasses.replace(out, param_symbols=(*out.param_symbols, _symbol(omega)))
+    return out
+
+
+def _symbol(name):
+    import sympy as sp
+
+    return sp.Symbol(name)
+
+
+def _partner_error(qs, t):
+    var = qs.variables[t.equation]
+    return InputError("the Neimark-Sacker continuation needs every tau-derivative in the form "
+                      "omega x' (a differential equation): a derivative times another unknown "
+                      "is not supported yet", source=qs.source, line=qs.lines.get(var),
+                      where=f"equation {var!r}")
 
 
 @dataclasses.dataclass
@@ -150,7 +277,8 @@ class Curve:
     @property
     def label(self) -> str:
         """The kind in words, plural ("folds", "period doublings")."""
-        return {"fold": "folds", "period_doubling": "period doublings"}[self.kind]
+        return {"fold": "folds", "period_doubling": "period doublings",
+                "neimark_sacker": "Neimark-Sacker points"}[self.kind]
 
     @property
     def status(self):
@@ -242,11 +370,12 @@ def fold_curve(branch, point, free: str, end: float, *, range_=None, max_steps: 
     system = branch.system
     lam_name = branch.parameter
     kind = str(getattr(point, "kind", None) or point.get("kind"))
-    kind = {"Kind.FOLD": "fold", "Kind.PERIOD_DOUBLING": "period_doubling"}.get(kind, kind)
+    kind = {"Kind.FOLD": "fold", "Kind.PERIOD_DOUBLING": "period_doubling",
+            "Kind.NEIMARK_SACKER": "neimark_sacker"}.get(kind, kind)
     if kind not in KINDS:
-        raise InputError(f"a curve of special points starts at a fold or a period doubling "
-                         f"(records of branch.folds() or branch.special_points()), got a "
-                         f"{kind.replace('_', ' ')!r} point")
+        raise InputError(f"a curve of special points starts at a fold, a period doubling or a "
+                         f"Neimark-Sacker point (records of branch.folds() or "
+                         f"branch.special_points()), got a {kind.replace('_', ' ')!r} point")
     if free not in system.parameters:
         raise InputError(f"the second parameter {free!r} is not a parameter of the system "
                          f"(its parameters: {', '.join(system.parameters)})",
@@ -269,25 +398,42 @@ def fold_curve(branch, point, free: str, end: float, *, range_=None, max_steps: 
     U = np.asarray(point["U"], dtype=float)
     if kind == "fold":
         k = branch.steps[min(point["step"], len(branch.steps) - 1)]
-        null = np.asarray(k.derivative(point["s"] - k.s0), dtype=float)[:-1]
-    else:
+        modes = {NULL: np.asarray(k.derivative(point["s"] - k.s0), dtype=float)[:-1]}
+    elif kind == "period_doubling":
         system = system.replace(period=2 * system.period)
         H, Ha = 2 * H, (2 * Ha if Ha else None)
         U = embed_period(branch, U)
-        null = _critical_mode(system, U, H, Ha, stride, lam_name)
-    qs = fold_system(build(system, free, constant=lam_name), lam_name)
+        modes = {NULL: _critical_mode(system, U, H, Ha, stride, lam_name)}
+    else:
+        stride = 1                       # the mode's harmonics are not the lattice's
+        nu, p, q = _ns_mode(system, U, H, Ha, lam_name)
+        modes = {NULL: p, NULL_IM: q}
+    H_full = (U.size - 1) // len(branch.variables) // 2
+    if kind == "neimark_sacker":
+        w = 2 * H_full + 1
+        rows = [i for i, v in enumerate(branch.variables) if v in build(system, lam_name).natural]
+        reference = modes[NULL].reshape(-1, w)[rows] / _rms(modes, rows, w)
+        qs = ns_system(build(system, free, constant=lam_name), lam_name, reference, H_full)
+    else:
+        qs = fold_system(build(system, free, constant=lam_name), lam_name)
     hb = HarmonicBalance.build(qs, H, system.parameters, stride=stride, auxiliary_harmonics=Ha)
     problem = PeriodicProblem(system, hb, free)
-    U0 = start_vector(branch.variables, U, null, problem, lam_name, mu0)
-    run = Continuation(problem, alg, options, U_start=problem.compress(U0))
+    U0 = start_vector(branch.variables, U, modes, problem, lam_name, mu0,
+                      {NU: nu} if kind == "neimark_sacker" else {})
+    resonance = _Resonance(problem, lam_name, free, system) if kind == "neimark_sacker" else None
+    run = Continuation(problem, alg, options, U_start=problem.compress(U0),
+                       events=[resonance] if resonance else [])
     bar = _bar(progress, kind)
-    what = "fold's" if kind == "fold" else "period doubling's"
+    what = {"fold": "fold's", "period_doubling": "period doubling's",
+            "neimark_sacker": "Neimark-Sacker point's"}[kind]
     try:
         for step in run:
             lam = float(step.U_end[qs.variables.index(lam_name) * (2 * problem.H + 1)])
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix({lam_name: f"{lam:.6g}", free: f"{step.U_end[-1]:.6g}"})
+            if resonance is not None and _ended_at_resonance(run, resonance):
+                continue
             if not lam_lo <= lam <= lam_hi:
                 run.terminate(Status.LEFT_RANGE, {
                     "unknown": f"the {what} {lam_name}", "reached": lam, "lo": lam_lo,
@@ -300,8 +446,60 @@ def fold_curve(branch, point, free: str, end: float, *, range_=None, max_steps: 
     return Curve(run.branch(), lam_name, free, branch.system, kind, point)
 
 
+class _Resonance(Event):
+    """The strong resonances on a Neimark-Sacker curve: sin(2 pi nu period/omega) = 0, where
+    the multipliers' angle nu T is a multiple of pi (1:1, a double multiplier 1: the curve
+    meets a fold curve; 1:2, a double -1: a period-doubling curve).  Beyond it the augmented
+    system's solution retraces the curve with the conjugate mode."""
+
+    samples = 33
+
+    def __init__(self, problem, lam_name, free, system):
+        w = 2 * problem.H + 1
+        v = problem.qs.variables
+        self.i_nu = v.index(NU) * w
+        self.i_omega = (v.index("omega") * w if "omega" in v else
+                        -1 if free == "omega" else None)
+        self.omega = float(system.parameters.get("omega", np.nan))
+        self.period = problem.qs.period
+        self.name, self.function, self._layout = "resonance", None, None
+
+    def bind(self, variables, H: int) -> "_Resonance":
+        return self
+
+    def ratio(self, U) -> np.ndarray:
+        """nu period/omega at the vectors U (last axis)."""
+        U = np.asarray(U)
+        omega = self.omega if self.i_omega is None else U[..., self.i_omega]
+        return U[..., self.i_nu] * self.period / omega
+
+    def values(self, step, a) -> np.ndarray:
+        U = step.evaluate(np.atleast_1d(np.asarray(a, dtype=float)))
+        return np.sin(2 * np.pi * self.ratio(U))
+
+
+def _ended_at_resonance(run, resonance) -> bool:
+    """Where the last step passed a strong resonance: the step cut there and the curve ended
+    (status resonance)."""
+    k = len(run.steps) - 1
+    hits = [p for p in run.special_points if p.name == "resonance" and p.step == k
+            and p.s > run.steps[k].s0 + 1e-12 * max(1.0, run.steps[k].length)]
+    if not hits:
+        return False
+    p, step = hits[0], run.steps[k]
+    a = p.s - step.s0
+    run.steps[k] = dataclasses.replace(step, length=a, U_end=step.evaluate(a))
+    r = float(resonance.ratio(p.U))
+    one = abs(r - round(r)) < 0.25
+    run.terminate(Status.RESONANCE, {
+        "which": "1 (1:1 resonance)" if one else "-1 (1:2 resonance)",
+        "meets": "on a fold curve: a Bogdanov-Takens point" if one else
+                 "on a period-doubling curve", "value": p.param})
+    return True
+
+
 #: the special points a curve is continued from
-KINDS = ("fold", "period_doubling")
+KINDS = ("fold", "period_doubling", "neimark_sacker")
 
 
 def _critical_mode(system, U, H, Ha, stride, lam_name) -> np.ndarray:
@@ -338,36 +536,92 @@ def _bar(enabled, kind):
     return tqdm(desc=f"anm {kind.replace('_', ' ')} curve", unit="step", leave=False)
 
 
-def start_vector(variables, U, null, problem: PeriodicProblem, lam_name: str,
-                 mu0: float) -> np.ndarray:
+def _rms(modes, rows, w) -> float:
+    """sqrt(mean over tau of the sum of the modes' squares over the unknowns `rows`)."""
+    H = (w - 1) // 2
+    weight = np.r_[1.0, np.full(2 * H, 0.5)]       # mean of a series' square from its slots
+    return math.sqrt(sum(float(np.sum(weight * m.reshape(-1, w)[rows] ** 2))
+                         for m in modes.values()))
+
+
+def _ns_mode(system, U, H, Ha, lam_name):
+    """(nu, p, q) at the Neimark-Sacker point U (full layout): the critical Floquet exponent
+    i nu of Hill's eigenproblem (the copy whose mode is most concentrated on the central
+    harmonics, as anm.floquet selects) and its mode p + i q, rotated so that p . q = 0 with p
+    the larger part (full layout of the unknowns)."""
+    import jax.numpy as jnp
+
+    from .floquet import hill_eig
+    from .hbm import hill_matrices
+
+    hb = HarmonicBalance.build(build(system, lam_name), H, system.parameters,
+                               auxiliary_harmonics=Ha).unmasked
+    qs = hb.qs
+    size = 2 * hb.H + 1
+    omega = float(U[-1]) if lam_name == "omega" else float(system.parameters["omega"])
+    J, B = (np.asarray(m) for m in hill_matrices(hb.ops, jnp.asarray(U)))
+    w, V = hill_eig(J, -(qs.period / omega) * B, size)
+    ok = np.isfinite(w) & (np.abs(w) < 1e12) & (w.imag > 1e-9 * omega)
+    if not ok.any():
+        raise InputError(f"no oscillating Floquet exponent at {lam_name} = {U[-1]:.10g}: not "
+                         "a Neimark-Sacker point")
+    w, V = w[ok], V[:, ok]
+    crit = np.abs(w.real) <= 1e-6 * omega + np.min(np.abs(w.real))
+    harm = np.tile(np.r_[0, np.repeat(np.arange(1, hb.H + 1), 2)], qs.n)
+    energy = np.abs(V) ** 2
+    mean_k = (harm @ energy) / np.maximum(energy.sum(axis=0), 1e-300)
+    c = np.flatnonzero(crit)[np.argmin(mean_k[crit])]
+    if abs(w[c].real) > 1e-5 * omega:
+        raise InputError(f"the exponents at {lam_name} = {U[-1]:.10g} are not on the imaginary "
+                         f"axis (nearest real part {w[c].real:.3g}): not a Neimark-Sacker point")
+    v = V[:, c]
+    # rotate: p . q = 0, |p| >= |q|
+    pp, qq, pq = v.real @ v.real, v.imag @ v.imag, v.real @ v.imag
+    theta = 0.5 * math.atan2(-2 * pq, pp - qq)
+    v = v * np.exp(1j * theta)
+    if v.real @ v.real < v.imag @ v.imag:
+        v = v * 1j
+    return float(w[c].imag), v.real.copy(), v.imag.copy()
+
+
+def start_vector(variables, U, modes: dict, problem: PeriodicProblem, lam_name: str,
+                 mu0: float, constants: dict | None = None) -> np.ndarray:
     """The augmented system's start (its full layout): the point U's coefficients (full
-    layout of the unknowns `variables`), lambda as the constant unknown, the null vector
-    `null` (the unknowns' part, full layout) normalised, and `mu0`."""
+    layout of the unknowns `variables`), lambda as the constant unknown, the null vector's
+    parts `modes` (prefix -> the unknowns' part, full layout) normalised together (mean of the
+    sum of their squares 1), the norm's and phase's auxiliaries, `constants` (name -> value),
+    and `mu0`."""
     qs = problem.qs
     H = problem.H
     w = 2 * H + 1
     if U.size != len(variables) * w + 1:
         raise InputError(f"the point has {U.size} entries where the curve's balance has "
                          f"{len(variables) * w + 1} ({len(variables)} unknowns, {H} harmonics)")
-    Xb, Tb = U[:-1].reshape(-1, w), np.asarray(null).reshape(-1, w)
     out = np.zeros((qs.n, w))
-    for i, v in enumerate(variables):
-        out[qs.variables.index(v)] = Xb[i]
-        out[qs.variables.index(NULL + v)] = Tb[i]
-    out[qs.variables.index(lam_name), 0] = float(U[-1])
-    natural = [qs.variables.index(NULL + v) for v in variables if v in qs.natural] \
-        or [qs.variables.index(NULL + v) for v in variables]
-    tau = 2 * math.pi * np.arange(4 * H + 2) / (4 * H + 2)
-    E, _ = synthesis_matrices(H, tau)
-    norm = np.mean(sum((E @ out[i]) ** 2 for i in natural))
-    if not norm > 0:
+    Xb = U[:-1].reshape(-1, w)
+    rows = [i for i, v in enumerate(variables) if v in qs.natural] or list(range(len(variables)))
+    scale = _rms(modes, rows, w)
+    if not scale > 0:
         raise InputError("the null vector has no component in the natural unknowns: not a "
                          "fold or period doubling of them")
-    for v in variables:
-        out[qs.variables.index(NULL + v)] /= math.sqrt(norm)
-    q = sum((E @ out[i]) ** 2 for i in natural)
-    # its harmonics 0..H on the uniform grid (the projection: exact, q has 2H < 4H + 2)
-    out[qs.variables.index(NORM)] = (2.0 / tau.size) * (E.T @ q) * np.r_[0.5, np.ones(2 * H)]
+    for i, v in enumerate(variables):
+        out[qs.variables.index(v)] = Xb[i]
+        for prefix, m in modes.items():
+            out[qs.variables.index(prefix + v)] = m.reshape(-1, w)[i] / scale
+    out[qs.variables.index(lam_name), 0] = float(U[-1])
+    for name, value in (constants or {}).items():
+        out[qs.variables.index(name), 0] = value
+    tau = 2 * math.pi * np.arange(4 * H + 2) / (4 * H + 2)
+    E, _ = synthesis_matrices(H, tau)
+
+    def project(q):          # harmonics 0..H on the uniform grid (exact: q has 2H < 4H + 2)
+        return (2.0 / tau.size) * (E.T @ q) * np.r_[0.5, np.ones(2 * H)]
+
+    samples = {p: [E @ out[qs.variables.index(p + variables[i])] for i in rows] for p in modes}
+    out[qs.variables.index(NORM)] = project(sum(x ** 2 for xs in samples.values() for x in xs))
+    if PHASE in qs.variables:        # mean(sum p_0 q): p_0 = p at the start
+        out[qs.variables.index(PHASE)] = project(sum(
+            a * b for a, b in zip(samples[NULL], samples[NULL_IM])))
     return np.r_[out.reshape(-1), mu0]
 
 

@@ -51,7 +51,7 @@ def test_the_augmented_system_is_quadratic_with_the_null_vector_and_its_norm():
     # the linearised equation of r = x^2: null_r - 2 x null_x (two terms x*null_x)
     lin = [t for t in qs.terms if t.equation == qs.variables.index("null_r")]
     assert sorted(float(t.coefficient) for t in lin) == [-1.0, -1.0, 1.0]
-    assert qs.normalisation == (3, 7, 1.0)
+    assert qs.normalisation == ((3, 7, 1.0),)
 
 
 def test_the_fold_curve_matches_the_shooting_folds(upwards):
@@ -199,3 +199,43 @@ def test_period_doubling_curve_is_the_mathieu_tongue():
     # inside the tongue (a multiplier below -1)
     assert _mathieu_det(tip[0].mu * (1 - 1e-3))(tip[0].lam) > 0
     assert _mathieu_det(tip[0].mu * (1 + 1e-3))(tip[0].lam) < 0
+
+
+def test_neimark_sacker_curve_of_the_forced_van_der_pol_against_shooting():
+    from scipy.optimize import brentq
+
+    mu = 0.2
+    s = anm.System(name="fvdp", parameters={"mu": mu, "F": 0.3, "omega": 0.7},
+                   equations={"x": "x'' = mu*(1 - x**2)*x' - x + F*cos(omega*t)"},
+                   harmonics=15, initial_guess={"x": {"c1": 2.0}},
+                   continuation={"parameter": "omega", "start": 0.7, "end": 1.3})
+    b = anm.continuation(s)
+    ns = [p for p in b.special_points() if p["kind"] == "neimark_sacker"]
+    assert len(ns) == 2
+    up = fold_curve(b, ns[0], "F", end=0.45)
+    down = fold_curve(b, ns[0], "F", end=0.1)
+    assert up.kind == "neimark_sacker" and up.status == "end"
+    # towards smaller forcing the multipliers' angle closes to 0: the curve ends at the 1:1
+    # resonance (a double multiplier 1), where omega and F both turn
+    assert down.status == "resonance" and "1:1" in down.message
+    nu = down.branch.coefficients("null_nu")[-1, 0]
+    assert nu == pytest.approx(down.lam[-1], rel=1e-8)
+
+    def shooting_ns(F, w0):
+        """omega where the largest multiplier's modulus is 1 (shooting of the natural
+        equation), near w0; the orbit's first guess from the curve's point."""
+        U = (up if F > 0.3 else down).branch.at(F)[0]
+
+        def excess(w):
+            rhs = lambda t, y: [y[1], mu * (1 - y[0] ** 2) * y[1] - y[0] + F * np.cos(w * t)]  # noqa: E731
+            _, info = S.periodic_orbit(rhs, start, 2 * np.pi / w)
+            return np.max(np.abs(info["multipliers"])) - 1
+
+        X, V = up.branch.coefficients("x", U), up.branch.coefficients("x_dot", U)
+        start = np.array([X[0] + X[1::2].sum(), V[0] + V[1::2].sum()])
+        return brentq(excess, w0 - 2e-3, w0 + 2e-3, xtol=1e-11)
+
+    for curve, F in ((down, 0.23), (down, 0.27), (up, 0.4)):
+        got = curve.at(F)
+        assert len(got) == 1
+        assert got[0] == pytest.approx(shooting_ns(F, got[0]), abs=1e-6)
