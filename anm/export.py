@@ -13,6 +13,9 @@ One row per point, one column per quantity, the header ``name [unit]``:
   each tracked order);
 * a study (``anm sweep``): its summary table (one row per run; folds and the peak's place also
   in rpm where the run's system has a speed), or with ``run`` one run's branch;
+* a curve of special points (``anm continue --free``): as a branch, its points along the curve
+  (the second parameter, the first, omega and the speed at the special point, the unknowns'
+  norms there);
 * a rattle simulation (``anm rattle``): time [s], each mesh's transmission error [um], rattle
   index and mesh force parts [N].
 
@@ -112,6 +115,16 @@ def branch_columns(branch) -> list:
     acc = getattr(branch, "accuracy", None)
     if acc is not None and len(acc.error) == len(branch):
         cols.append((header("error_estimate", "-"), acc.error))
+    return cols
+
+
+def curve_columns(curve) -> list:
+    """The columns of a fold, period-doubling or Neimark-Sacker curve (anm.twoparam): those of
+    its augmented branch (the second parameter, omega and the speed at the special point, the
+    norms of the unknowns there), with the first parameter where it is not omega."""
+    cols = branch_columns(curve.branch)
+    if curve.parameter != "omega":
+        cols.insert(3, (header(curve.parameter, _model(curve.system)), curve.lam))
     return cols
 
 
@@ -290,7 +303,8 @@ def export_csv(path, out=None, run: str | None = None) -> tuple[Path, int, int]:
         raise InputError(f"--run {run}: the file is not a study (anm sweep) but an {fmt!r} "
                          "file: leave --run out", source=str(path))
     if fmt == "anm-branch":
-        cols = branch_columns(load(path))
+        loaded = load(path)
+        cols = branch_columns(loaded) if hasattr(loaded, "steps") else curve_columns(loaded)
     elif fmt == "anm-simulation":
         sim = load_simulation(path)
         cols = simulation_columns(sim, _system_of(sim, str(path)))

@@ -239,3 +239,15 @@ def test_neimark_sacker_curve_of_the_forced_van_der_pol_against_shooting():
         got = curve.at(F)
         assert len(got) == 1
         assert got[0] == pytest.approx(shooting_ns(F, got[0]), abs=1e-6)
+
+
+def test_a_curve_file_exports_to_csv(through_cusp, tmp_path):
+    from anm.export import export_csv, read_csv
+    from anm.twoparam import save_curve
+
+    save_curve(through_cusp, tmp_path / "c.h5")
+    out, rows, _ = export_csv(tmp_path / "c.h5")
+    table = read_csv(out)
+    assert rows == len(through_cusp.branch)
+    assert np.allclose([float(v) for v in table["F [-]"]], through_cusp.mu)
+    assert np.allclose([float(v) for v in table["omega [-]"]], through_cusp.lam)
