@@ -28,7 +28,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = p.add_subparsers(dest="command", required=True)
     c = sub.add_parser("continue", help="continue a branch of periodic solutions")
-    c.add_argument("system", nargs="?", help="system YAML file (not needed with --from)")
+    c.add_argument("system", nargs="?", help="system YAML file (not needed with --from; a "
+                   "branch file here is taken as --from)")
     c.add_argument("--from", dest="from_", metavar="BRANCH.h5",
                    help="switch branches: start from a special point of this branch")
     c.add_argument("--point", type=int, metavar="K",
@@ -989,6 +990,8 @@ def _continue(args) -> int:
     from .errors import InputError
 
     source = None
+    if args.system and not args.from_ and Path(args.system).suffix.lower() in (".h5", ".hdf5"):
+        args.from_, args.system = args.system, None       # `anm continue b.h5 --point K`
     if (args.free is None) != (args.to is None):
         raise InputError("--free P and --to VALUE go together: the second parameter of a fold "
                          "curve and the value to continue it towards")

@@ -120,6 +120,13 @@ def test_curve_files_and_the_cli(duffing, tmp_path):
     assert curve.cusps[0].mu == pytest.approx(fold_curve(
         duffing, duffing.folds()[0], "F", end=0.1).cusps[0].mu, abs=1e-12)
     assert np.allclose(curve.branch.omega, curve.lam)
+    # the branch file as the positional argument, as `anm continue b.h5 --point K --free F`
+    run = subprocess.run([sys.executable, "-m", "anm", "continue", str(b), "--point", "2",
+                          "--free", "F", "--to", "0.3", "--no-progress", "--no-plot"],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert "the fold at omega = 1.100155036 continued in F: reached F = 0.3" in run.stdout
+    assert (tmp_path / "d_point2_F.h5").exists()
     run = subprocess.run([sys.executable, "-m", "anm", "plot", str(tmp_path / "c.h5")],
                          capture_output=True, text=True)
     assert run.returncode == 0 and "wrote" in run.stdout
