@@ -629,7 +629,9 @@ def run_study(study: Study, scheduler: str | None = None, workers: int = 2,
 #: how the summary line names the branch statuses of a success (Status.success), in its order;
 #: the others are "stopped early" but for Status.ERROR, "stopped by an error"
 _PHRASES = {Status.END.value: "reached the end", Status.START.value: "came back to the start",
-            Status.CLOSED.value: "closed a loop", Status.MAX_STEPS.value: "stopped at max_steps"}
+            Status.CLOSED.value: "closed a loop", Status.MAX_STEPS.value: "stopped at max_steps",
+            # (the ends of the curves of special points, anm.twoparam, not of a study's branches)
+            Status.LEFT_RANGE.value: "left the range", Status.RESONANCE.value: "ended at a resonance"}
 _ALWAYS = (Status.END.value, Status.MAX_STEPS.value)
 assert set(_PHRASES) == {m.value for m in Status if m.success}
 

@@ -337,6 +337,140 @@ class Curve:
         """The cusps on the curve (limit points of mu where lambda turns back too)."""
         return [p for p in self.limit_points() if p.cusp]
 
+    # -- codimension two: where another multiplier reaches the unit circle ---------------------
+
+    @property
+    def period_factor(self) -> int:
+        """2 for a period-doubling curve (its branch in the balance of twice the period)."""
+        return 2 if self.kind == "period_doubling" else 1
+
+    def orbit(self, U) -> np.ndarray:
+        """The periodic solution at the curve's vector U (full layout), in the full layout of
+        the original system's branch in `parameter` (period 1: a period doubling's on the even
+        harmonics of its doubled balance)."""
+        b = self.branch
+        w = 2 * b.H + 1
+        names = build(self.system, self.parameter).variables
+        X = np.array([np.asarray(U)[b.variables.index(v) * w:(b.variables.index(v) + 1) * w]
+                      for v in names])
+        if self.period_factor == 2:
+            k = np.arange(1, b.H // 2 + 1)
+            X = X[:, np.r_[0, np.ravel(np.column_stack([4 * k - 1, 4 * k]))]]
+        lam = float(np.asarray(U)[b.variables.index(self.parameter) * w])
+        return np.r_[X.reshape(-1), lam]
+
+    def multipliers(self, U) -> np.ndarray:
+        """The Floquet multipliers of the periodic solution at the curve's vector U (the
+        original system's balance at the point's two parameters; the monodromy matrix of the
+        orbit, anm.floquet), sorted by decreasing modulus."""
+        from .floquet import floquet
+
+        mu = float(np.asarray(U)[-1])
+        problem = self._problem_at(mu)
+        m = floquet(problem, self.orbit(U)).multipliers
+        return m[np.argsort(-np.abs(m))]
+
+    def _problem_at(self, mu: float):
+        cache = self.__dict__.setdefault("_problems", {})
+        if mu not in cache:
+            b, f = self.branch, self.period_factor
+            H = b.harmonics // f
+            Ha = b.H // f if b.H != b.harmonics else None
+            hb = HarmonicBalance.build(build(self.system, self.parameter), H,
+                                       {**self.system.parameters, self.free: mu},
+                                       auxiliary_harmonics=Ha)
+            if len(cache) > 64:
+                cache.clear()
+            cache[mu] = PeriodicProblem(self.system, hb, self.parameter)
+        return cache[mu]
+
+    def _others(self, U) -> np.ndarray:
+        """The multipliers at U but the curve's own critical one(s)."""
+        m = self.multipliers(U)
+        if self.kind == "fold":
+            drop = [int(np.argmin(np.abs(m - 1)))]
+        elif self.kind == "period_doubling":
+            drop = [int(np.argmin(np.abs(m + 1)))]
+        else:
+            b = self.branch
+            w = 2 * b.H + 1
+            nu = float(np.asarray(U)[b.variables.index(NU) * w])
+            omega = float(self.orbit(U)[-1]) if self.parameter == "omega" else \
+                float(self.system.parameters["omega"]) if self.free != "omega" else \
+                float(np.asarray(U)[-1])
+            target = np.exp(1j * nu * 2 * np.pi * self.system.period / omega)
+            i = int(np.argmin(np.abs(m - target)))
+            j = int(np.argmin(np.abs(m - np.conj(m[i])) + (np.arange(m.size) == i) * 1e9))
+            drop = [i, j]
+        return np.delete(m, drop)
+
+    def crossings(self, samples: int = 4) -> list["Crossing"]:
+        """Where another multiplier of the orbit reaches the unit circle along the curve: the
+        curve meets a fold curve (a multiplier 1: on a fold curve, a Bogdanov-Takens point),
+        a period-doubling curve (-1) or a Neimark-Sacker curve (a complex pair: its test
+        prod_{i<j}(mu_i mu_j - 1), at a pair that is complex), located on the series by root
+        finding in the path parameter; `samples` per step are examined.  Costs a Floquet
+        computation (and a balance) per sample."""
+        from scipy.optimize import brentq
+
+        tests = {"fold": lambda m: np.prod(m - 1).real,
+                 "period_doubling": lambda m: np.prod(m + 1).real,
+                 "neimark_sacker": lambda m: np.prod([m[i] * m[j] - 1 for i in range(m.size)
+                                                      for j in range(i + 1, m.size)]).real}
+        out = []
+        for k, st in enumerate(self.branch.steps):
+            grid = np.linspace(0.0, st.length, samples + 1)
+            others = [self._others(st.evaluate(a)) for a in grid]
+            vals = [{n: t(m) for n, t in tests.items()} for m in others]
+            for n, t in tests.items():
+                for j in range(samples):
+                    if vals[j][n] * vals[j + 1][n] >= 0:
+                        continue
+                    a = brentq(lambda a: t(self._others(st.evaluate(a))), grid[j],
+                               grid[j + 1], xtol=1e-12 * max(1.0, st.length))
+                    U = st.evaluate(a)
+                    m = self._others(U)
+                    if n == "neimark_sacker" and not np.any(np.abs(m.imag) > 1e-6):
+                        continue          # a real pair mu_i mu_j = 1: a neutral saddle
+                    lam = float(self.orbit(U)[-1])
+                    out.append(Crossing(meets=n, s=st.s0 + a, step=k, lam=lam,
+                                        mu=float(U[-1]), multipliers=self.multipliers(U),
+                                        U=U, name=_crossing_name(self.kind, n)))
+        return sorted(out, key=lambda c: c.s)
+
+
+#: the classical names of the codimension-two points (curve kind, the curve it meets)
+CROSSING_NAMES = {("fold", "fold"): "Bogdanov-Takens point (a double multiplier 1)",
+                  ("fold", "period_doubling"): "fold-flip point (multipliers 1 and -1)",
+                  ("fold", "neimark_sacker"): "fold-Neimark-Sacker point",
+                  ("period_doubling", "fold"): "fold-flip point (multipliers -1 and 1)",
+                  ("period_doubling", "period_doubling"): "double period doubling",
+                  ("period_doubling", "neimark_sacker"): "flip-Neimark-Sacker point",
+                  ("neimark_sacker", "fold"): "fold-Neimark-Sacker point",
+                  ("neimark_sacker", "period_doubling"): "flip-Neimark-Sacker point",
+                  ("neimark_sacker", "neimark_sacker"): "double Neimark-Sacker point"}
+
+
+def _crossing_name(kind, meets) -> str:
+    return CROSSING_NAMES[(kind, meets)]
+
+
+@dataclasses.dataclass(frozen=True)
+class Crossing:
+    """A codimension-two point on a curve: another multiplier reaches the unit circle there,
+    so the curve meets one of kind `meets` ("fold", "period_doubling", "neimark_sacker") at
+    (lam, mu), arclength `s` on step `step`; `name` says it classically; `multipliers` all of
+    the orbit's there."""
+
+    meets: str
+    s: float
+    step: int
+    lam: float
+    mu: float
+    multipliers: np.ndarray = dataclasses.field(repr=False)
+    U: np.ndarray = dataclasses.field(repr=False)
+    name: str = ""
+
 
 @dataclasses.dataclass(frozen=True)
 class LimitPoint:
