@@ -67,7 +67,8 @@ def _parser() -> argparse.ArgumentParser:
                         "pays), dense, sparse")
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
     c.add_argument("--no-stability", action="store_true",
-                   help="skip the Floquet multipliers (monodromy of the orbit) at the points")
+                   help="skip the Floquet multipliers (monodromy of the orbit) at the points "
+                        "(with --free: the codimension-two points on the curve)")
     c.add_argument("--no-estimate", action="store_true",
                    help="skip the error estimates of the points (the natural equations' "
                    "Newton correction, anm.accuracy)")
@@ -969,11 +970,20 @@ def _fold_curve(args, source) -> int:
         turn = "cusp (the two folds meet and vanish)" if p.cusp else \
             f"{args.free} turns back (the curve folds)"
         lines.append(f"  {turn} at {source.parameter} = {p.lam:.10g}, {args.free} = {p.mu:.10g}")
+    crossings = []
+    if not args.no_stability and len(b.steps):
+        try:             # where another multiplier reaches the unit circle (codimension two)
+            crossings = curve.crossings()
+            for p in crossings:
+                lines.append(f"  {p.name} at {source.parameter} = {p.lam:.10g}, {args.free} = "
+                             f"{p.mu:.10g}")
+        except Exception as exc:  # noqa: BLE001 - the curve is written without them
+            lines.append(f"  codimension-two points not computed: {_one_line(exc)}")
     lines += [f"  wall time {time.perf_counter() - t0:.2f} s", f"  wrote {out}"]
     if png is not None:
         from .plot import fold_curve_plot
 
-        fold_curve_plot(curve, path=png)
+        fold_curve_plot(curve, path=png, crossings=crossings)
         lines.append(f"  wrote {png}")
     print("\n".join(lines))
     return 0 if curve.status.success else 1

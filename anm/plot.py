@@ -666,14 +666,16 @@ def physical_diagram(branch, var: str | None = None, norm: str | None = None,
 
 def fold_curve_plot(curves, ax=None, path=None, per_step: int = 24, x=None,
                     xlabel: str | None = None, ylabel: str | None = None,
-                    labels=None, title: str | None = None):
+                    labels=None, title: str | None = None, crossings=()):
     """Two-parameter diagram of fold and period-doubling curves (:class:`anm.twoparam.Curve`):
     the special point's
     value of the first parameter (abscissa; `x` maps it, e.g. to rpm, with `xlabel`) against
     the second (ordinate), drawn from the series; the region between the two folds of a curve
     through a cusp (where the one-parameter branches have three solutions and jump) shaded;
-    cusps and the curve's other limit points marked.  The curves of one kind share a colour
-    and a legend entry unless `labels` names each.  Returns the Axes; saves to `path`."""
+    cusps and the curve's other limit points marked, and the codimension-two points
+    `crossings` (:meth:`anm.twoparam.Curve.crossings`, computed by the caller: they cost a
+    Floquet computation per sample).  The curves of one kind share a colour and a legend
+    entry unless `labels` names each.  Returns the Axes; saves to `path`."""
     curves = list(curves) if isinstance(curves, (list, tuple)) else [curves]
     own = ax is None
     ax = _axes(ax, path)
@@ -709,6 +711,9 @@ def fold_curve_plot(curves, ax=None, path=None, per_step: int = 24, x=None,
             ax.plot(xmap(p.lam), p.mu, "*" if p.cusp else "o", ms=10 if p.cusp else 6,
                     color="k" if p.cusp else color, mfc="none" if not p.cusp else "k",
                     label="cusp" if p.cusp else f"{c.free} turns back")
+    for p in crossings:
+        ax.plot(xmap(p.lam), p.mu, "D", ms=7, color="C1", mfc="none",
+                label=p.name.split(" (")[0])
     c = curves[0]
     ax.set_xlabel(xlabel or f"{c.parameter} [-]")
     ax.set_ylabel(ylabel or f"{c.free} [-]")

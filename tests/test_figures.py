@@ -303,7 +303,7 @@ def test_fold_curve_plot(branch):
 
     curve = fold_curve(branch, branch.folds()[0], "F", end=0.1)     # through its cusp
     assert curve.cusps
-    ax = plot.fold_curve_plot(curve)
+    ax = plot.fold_curve_plot(curve, crossings=curve.crossings())
     ok(ax.figure)
     labels = ax.get_legend_handles_labels()[1]
     assert "cusp" in labels and "multiple solutions (jumps)" in labels

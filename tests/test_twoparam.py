@@ -258,3 +258,29 @@ def test_a_curve_file_exports_to_csv(through_cusp, tmp_path):
     assert rows == len(through_cusp.branch)
     assert np.allclose([float(v) for v in table["F [-]"]], through_cusp.mu)
     assert np.allclose([float(v) for v in table["omega [-]"]], through_cusp.lam)
+
+
+def test_bogdanov_takens_where_the_fold_and_neimark_sacker_curves_meet():
+    # the forced van der Pol: its Neimark-Sacker curve ends at the 1:1 resonance; the fold
+    # curves through that point report it as a Bogdanov-Takens point (a second multiplier 1),
+    # two different augmented systems meeting at one point
+    def vdp(F):
+        return anm.System(name="fvdp", parameters={"mu": 0.2, "F": F, "omega": 0.7},
+                          equations={"x": "x'' = mu*(1 - x**2)*x' - x + F*cos(omega*t)"},
+                          harmonics=15, initial_guess={"x": {"c1": 2.0}},
+                          continuation={"parameter": "omega", "start": 0.7, "end": 1.3})
+    b = anm.continuation(vdp(0.3))
+    ns = [p for p in b.special_points() if p["kind"] == "neimark_sacker"][0]
+    end = fold_curve(b, ns, "F", end=0.1)
+    assert end.status == "resonance"
+    low = anm.continuation(vdp(0.18))
+    fold = [f for f in low.folds() if abs(f["param"] - 0.957) < 0.01][0]
+    curve = fold_curve(low, fold, "F", end=0.3)
+    bt = curve.crossings()
+    assert [p.meets for p in bt] == ["fold"] and bt[0].name.startswith("Bogdanov-Takens")
+    assert bt[0].lam == pytest.approx(end.lam[-1], abs=1e-8)
+    assert bt[0].mu == pytest.approx(end.mu[-1], abs=1e-8)
+    assert np.allclose(bt[0].multipliers, 1, atol=1e-4)      # a double 1 (split as sqrt)
+    # the Duffing's fold curves meet nothing (its second multiplier stays inside the circle)
+    duffing = anm.continuation(anm.load_system(ROOT / "systems" / "duffing.yaml"))
+    assert fold_curve(duffing, duffing.folds()[0], "F", end=0.1).crossings() == []
