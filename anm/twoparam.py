@@ -28,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import jax.numpy as jnp
 import numpy as np
 
 from .errors import InputError
@@ -551,6 +552,8 @@ def fold_curve(branch, point, free: str, end: float, *, range_=None, max_steps: 
     else:
         qs = fold_system(build(system, free, constant=lam_name), lam_name)
     hb = HarmonicBalance.build(qs, H, system.parameters, stride=stride, auxiliary_harmonics=Ha)
+    if kind == "period_doubling":
+        hb = _on_parities(hb)
     problem = PeriodicProblem(system, hb, free)
     U0 = start_vector(branch.variables, U, modes, problem, lam_name, mu0,
                       {NU: nu} if kind == "neimark_sacker" else {})
@@ -655,6 +658,22 @@ def _critical_mode(system, U, H, Ha, stride, lam_name) -> np.ndarray:
                          f"{sv[-2]:.3g}): give a period_doubling record of "
                          "branch.special_points()")
     return hb.expand(np.r_[Vt[-1], 0.0])[:-1]
+
+
+def _on_parities(hb: HarmonicBalance) -> HarmonicBalance:
+    """The doubled balance of a period-doubling curve solved on the coefficients that keep its
+    symmetry: the orbit (and the constants, the norm) on the even multiples of the lattice's
+    harmonic (period 1), the mode (``null_*``) on the odd ones (anti-periodic).  Without it the
+    orbit may drift off period 1 along the curve, onto the period-2 solutions' own folds; with
+    it the balance's rows for the other coefficients, identically zero, are not solved."""
+    w = 2 * hb.H + 1
+    odd = (np.r_[0, np.repeat(np.arange(1, hb.H + 1), 2)] % 2).astype(bool)
+    keep = np.arange(hb.n * w) if hb.keep is None else np.asarray(hb.keep)
+    var, slot = np.divmod(keep, w)
+    null = np.array([v.startswith(NULL) and v != NORM for v in hb.qs.variables])[var]
+    keep = keep[odd[slot] == null].astype(np.int32)
+    return dataclasses.replace(hb, keep=keep, harmonics=hb.harmonics or hb.H_full,
+                               ops=hb.ops._replace(keep=jnp.asarray(keep)), derived={})
 
 
 #: a period doubling's J_X (doubled balance): its smallest singular value below this times the
