@@ -3,7 +3,8 @@
 Run from anywhere:  python tests/reference/check_reference.py [--no-crosscheck]
 
 Prints the Duffing reference numbers (10 significant digits; 12 for the fold
-curve's cusp), compares them with published values, and (by default)
+curve's cusp) and the forced van der Pol's 1:1 resonance (12 digits, with three
+other ways to the same point), compares them with published values, and (by default)
 cross-checks the fold-based peak values against a plain 1-D maximisation along
 the branch done with the generic physical-time shooting (periodic_orbit +
 orbit_max / FFT).
@@ -15,7 +16,7 @@ import sys
 import time
 
 import numpy as np
-from scipy.optimize import minimize_scalar
+from scipy.optimize import brentq, minimize_scalar
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import shooting as S  # noqa: E402
@@ -84,6 +85,49 @@ def case(zeta, gamma, F, crosscheck):
     return om, p
 
 
+def vdp_resonance(mu, omega_guess, F_guess):
+    """vdp_double_one against: tighter integration; det M = 1 from Liouville's integral
+    instead of det(M - I) = 0; and the fold curve (3 x 3 solves at fixed F, first-order
+    flow, finite-difference Jacobian) with brentq on F for tr M = 2 along it."""
+    t = time.time()
+    r = S.vdp_double_one(mu, omega_guess, F_guess)
+    dt = time.time() - t
+    print(f"\n1:1 resonance of the forced van der Pol, mu={mu}: omega={r['omega']:.12g}, "
+          f"F={r['F']:.12g}   [{dt:.2f} s, {r['iterations']} Newton steps]")
+    print(f"   multipliers={mults(r['multipliers'])}  tr M - 2={r['trace'] - 2:.1e}  "
+          f"det M - 1={r['det'] - 1:.1e}")
+    X0 = [r["y0"][0], r["y0"][1] / r["omega"], r["omega"], r["F"]]
+    tight = S.vdp_double_one(mu, r["omega"], r["F"], r["y0"], rtol=3e-14, atol=1e-14)
+
+    def liouville(X):
+        u0, w0, om, F = X
+        fl = S._vdp_tau_flow(mu, F, om, (u0, w0))
+        return (np.array([fl["yT"][0] - u0, fl["yT"][1] - w0, fl["log_det"],
+                          np.trace(fl["Phi"]) - 2]),
+                np.column_stack([fl["Phi"] - np.eye(2), fl["s"], fl["sF"]]))
+
+    Xl = S._newton_system(liouville, [X0[0], X0[1], X0[2] * (1 + 1e-3), X0[3] * (1 + 1e-2)],
+                          2, 1e-12)[0]
+    state = [np.array(X0[:3])]
+
+    def fold_trace(F):
+        def fun(Y):
+            fl = S._vdp_tau_flow(mu, F, Y[2], Y[:2])
+            return (np.array([fl["yT"][0] - Y[0], fl["yT"][1] - Y[1],
+                              np.linalg.det(fl["Phi"] - np.eye(2))]), np.empty((0, 3)))
+
+        state[0] = S._newton_system(fun, state[0], 0, 1e-13)[0]
+        return np.trace(S._vdp_tau_flow(mu, F, state[0][2], state[0][:2])["Phi"]) - 2
+
+    Ff = brentq(fold_trace, r["F"] * (1 - 1e-3), r["F"] * (1 + 1e-3), xtol=1e-15, rtol=1e-15)
+    fold_trace(Ff)
+    for name, om, F in (("rtol 3e-14", tight["omega"], tight["F"]),
+                        ("det M = 1 (Liouville)", Xl[2], Xl[3]),
+                        ("fold curve, tr M = 2", state[0][2], Ff)):
+        print(f"   {name:22s} omega={om:.12g} F={F:.12g}  "
+              f"(differences {om - r['omega']:.1e}, {F - r['F']:.1e})")
+
+
 def main():
     crosscheck = "--no-crosscheck" not in sys.argv
     t_all = time.time()
@@ -109,6 +153,7 @@ def main():
         w1, F1, _ = S.duffing_hb1_cusp(zeta, gamma)
         print(f"\ncusp of the fold curve, zeta={zeta}, gamma={gamma}: omega={c['omega']:.12g}, "
               f"F={c['F']:.12g}   [{time.time() - t:.2f} s]  (HB1: {g10(w1)}, {g10(F1)})")
+    vdp_resonance(0.2, 0.95, 0.19)
     print(f"\ntotal {time.time() - t_all:.1f} s")
 
 

@@ -30,6 +30,15 @@ Forced Duffing oscillator ``x'' + 2 zeta x' + x + gamma x^3 = F cos(omega t)``
 * :func:`duffing_periodic_solutions` -- all coexisting T-periodic orbits at a
                                   given frequency, with Floquet multipliers.
 
+Forced van der Pol oscillator ``x'' = mu (1 - x^2) x' - x + F cos(omega t)``
+(state ``y = (x, v)``):
+
+* :func:`vdp_rhs`, :func:`vdp_jac`
+* :func:`vdp_hb1`              -- one-harmonic approximation (used for guesses).
+* :func:`vdp_double_one`       -- exact 1:1 resonance (double Floquet multiplier +1,
+                                  where the fold and Neimark-Sacker curves meet) in
+                                  (omega, F).
+
 Gear pair with smoothed backlash:
 
 * :func:`smoothed_gear_rhs`, :func:`smoothed_gear_jac`
@@ -68,6 +77,10 @@ __all__ = [
     "duffing_peak",
     "duffing_periodic_solutions",
     "duffing_harmonics",
+    "vdp_rhs",
+    "vdp_jac",
+    "vdp_hb1",
+    "vdp_double_one",
     "smoothed_gear_rhs",
     "smoothed_gear_jac",
 ]
@@ -855,6 +868,190 @@ def duffing_periodic_solutions(zeta, gamma, F, omega, grid=5, box=None):
                           stable=info["stable"]))
     found.sort(key=lambda d: d["xmax"])
     return found
+
+
+# ---------------------------------------------------------------------------
+# forced van der Pol oscillator
+# ---------------------------------------------------------------------------
+def vdp_rhs(mu, F, omega):
+    """``rhs(t, y)`` for ``x'' = mu (1 - x^2) x' - x + F cos(omega t)``, ``y = (x, v)``."""
+    def rhs(t, y):
+        x, v = y[0], y[1]
+        return np.array([v, mu * (1.0 - x * x) * v - x + F * math.cos(omega * t)])
+
+    return rhs
+
+
+def vdp_jac(mu, F, omega):
+    """``jac(t, y)`` matching :func:`vdp_rhs`."""
+    def jac(t, y):
+        x, v = y[0], y[1]
+        return np.array([[0.0, 1.0], [-2.0 * mu * x * v - 1.0, mu * (1.0 - x * x)]])
+
+    return jac
+
+
+# van der Pol in phase time tau = omega t, u = x, w = du/dtau = v / omega:
+#     u' = w,   w' = mu (1 - u^2) w / omega + (F cos(tau) - u) / omega^2.
+# Integrated together:
+#   z[0:2]   state (u, w)
+#   z[2:6]   Phi = d(u, w)/d(u0, w0)                    (row major)
+#   z[6:8]   s   = d(u, w)/d omega
+#   z[8:10]  sF  = d(u, w)/d F
+#   z[10]    int_0^tau (1 - u^2): Liouville, det Phi(2 pi) = exp(mu / omega * z[10])
+
+def _vdp_tau_rhs(mu, F, omega):
+    inv1 = 1.0 / omega
+    inv2 = inv1 * inv1
+    inv3 = inv2 * inv1
+    cos = math.cos
+
+    def f(tau, z):
+        u, w, p00, p01, p10, p11, s0, s1, f0, f1 = z[:10]
+        c = cos(tau)
+        d = 1.0 - u * u
+        g = F * c - u
+        a10 = -2.0 * mu * u * w * inv1 - inv2
+        a11 = mu * d * inv1
+        return np.array([
+            w, a11 * w + g * inv2,
+            p10, p11, a10 * p00 + a11 * p10, a10 * p01 + a11 * p11,
+            s1, a10 * s0 + a11 * s1 - mu * d * w * inv2 - 2.0 * g * inv3,
+            f1, a10 * f0 + a11 * f1 + c * inv2,
+            d,
+        ])
+
+    return f
+
+
+def _vdp_tau_flow(mu, F, omega, y0, rtol=RTOL, atol=ATOL):
+    z0 = np.zeros(11)
+    z0[0:2] = y0
+    z0[2] = z0[5] = 1.0
+    sol = solve_ivp(_vdp_tau_rhs(mu, F, omega), (0.0, 2.0 * math.pi), z0, method="DOP853",
+                    rtol=rtol, atol=atol)
+    if not sol.success:  # pragma: no cover
+        raise RuntimeError(sol.message)
+    z = sol.y[:, -1]
+    return dict(yT=z[0:2].copy(), Phi=z[2:6].reshape(2, 2).copy(), s=z[6:8].copy(),
+                sF=z[8:10].copy(), log_det=mu / omega * z[10])
+
+
+def vdp_hb1(mu, F, omega):
+    """One-harmonic (HB1) approximations ``x ~ a cos(wt) + b sin(wt)`` of the forced van der Pol.
+
+    With ``rho = a^2 + b^2``, ``d = 1 - w^2`` and ``c = mu w (1 - rho / 4)`` (the first
+    harmonic of ``(1 - x^2) x'`` is ``(1 - rho / 4) x'``): ``d a - c b = F``, ``d b + c a = 0``,
+    so ``rho (d^2 + c^2) = F^2``, a cubic in ``rho``.  Returns an array ``(k, 2)`` of
+    ``(a, b)`` for its k = 1 or 3 positive roots, by increasing amplitude.  Only used to
+    produce initial guesses.
+    """
+    d = 1.0 - omega * omega
+    m2 = (mu * omega) ** 2
+    roots = np.roots([m2 / 16.0, -m2 / 2.0, d * d + m2, -F * F])
+    rho = np.sort(roots[(np.abs(roots.imag) < 1e-9 * (1 + np.abs(roots))) & (roots.real > 0)].real)
+    out = []
+    for p in rho:
+        c = mu * omega * (1.0 - p / 4.0)
+        den = d * d + c * c
+        out.append((F * d / den, -F * c / den))
+    return np.array(out).reshape(-1, 2)
+
+
+def _vdp_orbit_guess(mu, F, omega):
+    """A T-periodic orbit's state at t = 0 near the amplitude 2 (see :func:`vdp_double_one`)."""
+    rhs = vdp_rhs(mu, F, omega)
+    jac = vdp_jac(mu, F, omega)
+    hb = sorted(vdp_hb1(mu, F, omega), key=lambda ab: abs(math.hypot(*ab) - 2.0))
+    seeds = [(a, omega * b) for a, b in hb]
+    seeds += [(2.0 * math.cos(p), -2.0 * omega * math.sin(p))
+              for p in np.pi * np.array([0.0, -0.25, 0.25, -0.5, 0.5, -0.75, 0.75, 1.0])]
+    for y in seeds:
+        try:
+            return periodic_orbit(rhs, y, 2.0 * math.pi / omega, jac=jac, max_iter=15,
+                                  max_halvings=6)[0]
+        except (RuntimeError, np.linalg.LinAlgError):
+            continue
+    raise RuntimeError(f"vdp_double_one: no periodic orbit found at omega = {omega}, F = {F} "
+                       f"from x = A cos(omega t + p), A near 2; give y_guess")
+
+
+def vdp_double_one(mu, omega_guess, F_guess, y_guess=None, xtol=1e-12, rtol=RTOL, atol=ATOL):
+    """1:1 resonance of the forced van der Pol oscillator: a double Floquet multiplier +1.
+
+    ``x'' = mu (1 - x^2) x' - x + F cos(omega t)``.  In the ``(omega, F)`` plane the fold
+    curve of the T-periodic orbits (``T = 2 pi / omega``) and the Neimark-Sacker curve meet
+    at this point (a Bogdanov-Takens point of the period map): there the monodromy matrix
+    ``M`` has the double eigenvalue 1 (a Jordan block).  In phase time ``tau = omega t``
+    (state ``(u, w) = (x, v / omega)``, period 2 pi) Newton's method solves the 4 x 4 system
+    for ``(u0, w0, omega, F)``
+
+        phi(2 pi; u0, w0, omega, F) - (u0, w0) = 0        (periodicity, 2 eqs)
+        det(M - I) = 0,   tr(M) - 2 = 0                    (both multipliers 1)
+
+    ``det`` and ``tr`` are invariant under the change of coordinates, so they are those of
+    the physical monodromy matrix.  The system is regular at a generic 1:1 resonance (as
+    ``f = 0, det J = 0, tr J = 0`` is at a Bogdanov-Takens point of an ODE): the
+    periodicity rows of the Jacobian are exact (``[M - I | d phi / d omega | d phi / d F]``
+    from variational and parameter-sensitivity equations), the last two rows forward
+    differences.  The multipliers themselves are the roots of ``l^2 - tr l + det`` with a
+    vanishing discriminant, so an ``eps`` error in ``tr`` or ``det`` splits them by
+    ``sqrt(eps)``: expect them to equal 1 only to ~1e-6 while ``omega`` and ``F`` are far
+    more accurate (the conditions themselves are regular).  Along the fold curve the second
+    multiplier crosses 1 there; along the curve ``det M = 1`` a neutral saddle (real
+    ``l, 1/l``) becomes a Neimark-Sacker point (a complex pair on the unit circle).
+
+    For ``mu = 0.2``: ``omega = 0.949341978467``, ``F = 0.192400588349``, agreeing to 5e-14
+    with the same conditions at ``rtol = 3e-14``, with ``det M = 1`` from Liouville's integral
+    in place of ``det(M - I) = 0``, and with ``tr M = 2`` located along the fold curve
+    (tests/reference/check_reference.py); about 1 s.
+
+    Parameters
+    ----------
+    omega_guess, F_guess : float
+        Starting point near the resonance.
+    y_guess : None or (x0, v0)
+        Orbit state at ``t = 0`` to start from.  Default: a periodic orbit found by
+        :func:`periodic_orbit` at ``(omega_guess, F_guess)`` from a harmonic guess
+        ``x = A cos(omega t + p)`` with ``A`` near 2 (the free limit cycle's amplitude):
+        first the one-harmonic solutions (:func:`vdp_hb1`), nearest to ``A = 2`` first,
+        then ``A = 2`` at the phases ``p = 0, -pi/4, pi/4, ..., pi``.  Outside the 1:1
+        entrainment region there is no T-periodic orbit near ``A = 2``: a ``RuntimeError``
+        then asks for ``y_guess``.
+    xtol : float
+        Newton's relative step at convergence.
+    rtol, atol : float
+        Integration tolerances (DOP853).
+
+    Returns
+    -------
+    dict with ``omega``, ``F`` (the resonance), ``y0`` = ``(x0, v0)`` (orbit state at
+    ``t = 0``), ``multipliers`` (both ~1), ``trace``, ``det`` (of ``M``), ``iterations``.
+    """
+    if not mu > 0:
+        raise ValueError(f"vdp_double_one needs mu > 0 (got {mu})")
+    if not (omega_guess > 0 and np.isfinite(omega_guess) and np.isfinite(F_guess)):
+        raise ValueError(f"vdp_double_one needs a finite omega_guess > 0 and F_guess "
+                         f"(got {omega_guess}, {F_guess})")
+    w_g, F_g = float(omega_guess), float(F_guess)
+    if y_guess is None:
+        y_guess = _vdp_orbit_guess(mu, F_g, w_g)
+    x0, v0 = (float(v) for v in y_guess)
+
+    def fun(X):
+        u0, w0, om, Fx = X
+        fl = _vdp_tau_flow(mu, Fx, om, (u0, w0), rtol, atol)
+        A = fl["Phi"] - np.eye(2)
+        res = np.array([fl["yT"][0] - u0, fl["yT"][1] - w0, np.linalg.det(A),
+                        np.trace(fl["Phi"]) - 2.0])
+        return res, np.column_stack([A, fl["s"], fl["sF"]])
+
+    X, _, it = _newton_system(fun, [x0, v0 / w_g, w_g, F_g], 2, xtol, name="vdp_double_one")
+    u0, w0, om, Fbt = X
+    fl = _vdp_tau_flow(mu, Fbt, om, (u0, w0), rtol, atol)
+    return dict(omega=om, F=Fbt, y0=_tau_to_phys(om, X[:2]), multipliers=_multipliers(fl["Phi"]),
+                trace=float(np.trace(fl["Phi"])), det=float(np.linalg.det(fl["Phi"])),
+                iterations=it)
 
 
 # ---------------------------------------------------------------------------
