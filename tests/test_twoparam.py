@@ -281,6 +281,12 @@ def test_bogdanov_takens_where_the_fold_and_neimark_sacker_curves_meet():
     assert bt[0].lam == pytest.approx(end.lam[-1], abs=1e-8)
     assert bt[0].mu == pytest.approx(end.mu[-1], abs=1e-8)
     assert np.allclose(bt[0].multipliers, 1, atol=1e-4)      # a double 1 (split as sqrt)
+    # and both where shooting puts the double multiplier 1 (det(M - I) = 0, tr M = 2)
+    ref = S.vdp_double_one(0.2, 0.95, 0.19)
+    assert bt[0].lam == pytest.approx(ref["omega"], abs=1e-9)
+    assert bt[0].mu == pytest.approx(ref["F"], abs=1e-9)
+    assert end.lam[-1] == pytest.approx(ref["omega"], abs=1e-8)
+    assert end.mu[-1] == pytest.approx(ref["F"], abs=1e-8)
     # the Duffing's fold curves meet nothing (its second multiplier stays inside the circle)
     duffing = anm.continuation(anm.load_system(ROOT / "systems" / "duffing.yaml"))
     assert fold_curve(duffing, duffing.folds()[0], "F", end=0.1).crossings() == []
