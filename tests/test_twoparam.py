@@ -290,3 +290,38 @@ def test_bogdanov_takens_where_the_fold_and_neimark_sacker_curves_meet():
     # the Duffing's fold curves meet nothing (its second multiplier stays inside the circle)
     duffing = anm.continuation(anm.load_system(ROOT / "systems" / "duffing.yaml"))
     assert fold_curve(duffing, duffing.folds()[0], "F", end=0.1).crossings() == []
+
+
+def test_period_doubling_curve_of_the_twin_well_duffing_against_shooting():
+    # a period doubling of a non-trivial orbit (the twin-well Duffing, one well), continued in
+    # omega: the orbit stays on period 1 (its odd harmonics of the doubled balance zero), and
+    # the forcing where shooting finds a multiplier -1 agrees
+    from scipy.optimize import brentq
+
+    d = 0.25
+    s = anm.System(name="twinwell", parameters={"d": d, "F": 0.1, "omega": 1.0},
+                   equations={"x": "x'' = -d*x' + x - x**3 + F*cos(omega*t)"}, harmonics=20,
+                   initial_guess={"x": {"c0": 1.0}},
+                   continuation={"parameter": "F", "start": 0.1, "end": 0.45})
+    b = anm.continuation(s, stability=True)
+    pd = [p for p in b.special if str(p.kind) == "period_doubling"]
+    assert len(pd) == 1
+    c = fold_curve(b, pd[0], "omega", end=1.3)
+    assert c.status == "end"
+    X = c.branch.coefficients("x")
+    assert np.max(np.abs(X[:, 1::4])) == 0.0 and np.max(np.abs(X[:, 3::4])) > 0.1
+    for w in (1.1, 1.25):
+        got = c.at(w)
+        assert len(got) == 1
+        U = c.branch.at(w)[0]
+        Xw, Vw = c.branch.coefficients("x", U), c.branch.coefficients("x_dot", U)
+        # period 1 from the doubled balance: x(0) = sum of the cosines
+        start = np.array([Xw[0] + Xw[1::2].sum(), Vw[0] + Vw[1::2].sum()])
+
+        def det_plus(F, w=w):
+            rhs = lambda t, y: [y[1], -d * y[1] + y[0] - y[0] ** 3 + F * np.cos(w * t)]  # noqa: E731
+            _, info = S.periodic_orbit(rhs, start, 2 * np.pi / w)
+            return np.linalg.det(info["monodromy"] + np.eye(2))
+
+        ref = brentq(det_plus, got[0] - 2e-3, got[0] + 2e-3, xtol=1e-12)
+        assert got[0] == pytest.approx(ref, abs=1e-7)
