@@ -35,8 +35,9 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--point", type=int, metavar="K",
                    help="with --from: the special point [K] listed by `anm continue`")
     c.add_argument("--free", metavar="P",
-                   help="with --from and a fold or period-doubling --point: continue it in this second "
-                        "parameter (a fold curve: where the branches jump, against P)")
+                   help="with --from and a fold, period-doubling or Neimark-Sacker --point: "
+                        "continue it in this second parameter (a fold curve: where the "
+                        "branches jump, against P)")
     c.add_argument("--to", type=float, metavar="VALUE",
                    help="with --free: the value of P to continue the fold towards")
     c.add_argument("-o", "--output", help="HDF5 result (default: `output` in the file, else "
@@ -947,14 +948,21 @@ def _fold_curve(args, source) -> int:
     if str(fold["kind"]) not in KINDS:
         folds = [str(k) for k, p in enumerate(special, 1) if str(p["kind"]) in KINDS]
         raise InputError(f"--point {args.point} is a {str(fold['kind']).replace('_', ' ')}: "
-                         "--free continues a fold or a period doubling"
+                         "--free continues a fold, a period doubling or a Neimark-Sacker point"
                          + (f" (this branch's: {', '.join(folds)})" if folds else
                             " (this branch has none)"))
     stem = Path(args.from_).stem + f"_point{args.point}_{args.free}"
     out = check_target(Path(args.output or f"{stem}.h5"))
     png = _plot_path(args, out)
     t0 = time.perf_counter()
+    ignored = [o for o in ("harmonics", "lattice", "solver", "auxiliary_harmonics")
+               if getattr(args, o) is not None]
+    if ignored:
+        raise InputError(f"--{ignored[0].replace('_', '-')} does not apply with --free: a curve "
+                         "keeps the branch's harmonics and lattice (continue the branch with "
+                         "them first)")
     curve = fold_curve(source, fold, args.free, args.to, progress=not args.no_progress,
+                       linear_solver=args.linear_solver,
                        **({"max_steps": args.max_steps} if args.max_steps else {}),
                        **({"order": args.order} if args.order else {}))
     save_curve(curve, out, {"command": "anm continue --free", "point": args.point})

@@ -14,7 +14,8 @@ step (the Jacobian of size about 2 n (2H+1)).  It is built term by term from the
 ``c k(tau) (phi_a s_b + s_a phi_b)`` of e's linearised equation ``null_e``, where phi of a
 derivative signal is the derivative of phi and the constant signal, lambda and mu have none.
 The normalisation is a quadratic auxiliary ``null_norm = sum_a null_a^2`` whose mean is fixed
-to 1 (replacing the mean row of mu's relation mu' = 0, mu being a constant unknown).
+to 1 (replacing the mean row of lambda's relation lambda' = 0, lambda being made a constant
+unknown).
 
 The second parameter mu is made the augmented system's continuation parameter (its range is the
 curve's), lambda a constant unknown: so ``fold_curve(branch, fold, "F", end=1.0)`` follows the
@@ -32,7 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .errors import InputError
-from .events import Event, scan
+from .events import Event, Kind, scan
 from .fourier import synthesis_matrices
 from .hbm import HarmonicBalance
 from .iterate import Continuation
@@ -72,15 +73,18 @@ class _Augmented:
                              "one with a `free` parameter) is not supported yet",
                              source=qs.source)
         taken = set(qs.variables) | set(qs.parameters)
-        if any(v.startswith(NULL) for v in taken):
-            raise InputError(f"names starting with {NULL!r} are reserved for the null vector "
-                             "of the continuation of special points: rename the unknown or "
-                             "parameter", source=qs.source)
+        if any(v.startswith((NULL, NULL_IM)) for v in taken):
+            raise InputError(f"names starting with {NULL!r} or {NULL_IM!r} are reserved for the "
+                             "null vector of the continuation of special points: rename the "
+                             "unknown or parameter", source=qs.source)
         self.qs, self.n, self.ic = qs, qs.n, qs.variables.index(constant)
         self.nullable = [i for i in range(qs.n) if i != self.ic]
         self.prefixes = tuple(prefixes)
         copies = [p + qs.variables[i] for p in self.prefixes for i in self.nullable]
         self.variables = (*qs.variables, *copies, *extra)
+        if len(set(self.variables)) != len(self.variables):       # (not by the prefixes)
+            raise InputError("the augmented system's unknowns would repeat a name: rename the "
+                             f"unknowns that clash with {', '.join(extra)}", source=qs.source)
         self.index = {v: k for k, v in enumerate(self.variables)}
         copy_d = [self.index[p + qs.variables[i]] for p in self.prefixes for i in qs.derivatives
                   if i != self.ic]
@@ -379,7 +383,7 @@ class Curve:
             Ha = b.H // f if b.H != b.harmonics else None
             hb = HarmonicBalance.build(build(self.system, self.parameter), H,
                                        {**self.system.parameters, self.free: mu},
-                                       auxiliary_harmonics=Ha)
+                                       stride=self.branch.stride, auxiliary_harmonics=Ha)
             if len(cache) > 64:
                 cache.clear()
             cache[mu] = PeriodicProblem(self.system, hb, self.parameter)
@@ -504,13 +508,23 @@ def fold_curve(branch, point, free: str, end: float, *, range_=None, max_steps: 
     """
     system = branch.system
     lam_name = branch.parameter
-    kind = str(getattr(point, "kind", None) or point.get("kind"))
-    kind = {"Kind.FOLD": "fold", "Kind.PERIOD_DOUBLING": "period_doubling",
-            "Kind.NEIMARK_SACKER": "neimark_sacker"}.get(kind, kind)
+    kind = getattr(point, "kind", None) or point.get("kind")
+    try:
+        kind = Kind(kind).value
+    except ValueError:
+        kind = str(kind)
     if kind not in KINDS:
         raise InputError(f"a curve of special points starts at a fold, a period doubling or a "
                          f"Neimark-Sacker point (records of branch.folds() or "
                          f"branch.special_points()), got a {kind.replace('_', ' ')!r} point")
+    if system.autonomous or system.free:
+        raise InputError("curves of special points of an autonomous system (or one with a "
+                         "`free` parameter) are not supported yet", source=system.source)
+    if kind == "neimark_sacker" and branch.stride > 1:
+        raise InputError(f"the branch is solved on a harmonic lattice (every {branch.stride}th "
+                         "harmonic): its Neimark-Sacker mode need not be; continue the branch "
+                         "with `lattice: full` first (anm continue --lattice full)",
+                         source=system.source)
     if free not in system.parameters:
         raise InputError(f"the second parameter {free!r} is not a parameter of the system "
                          f"(its parameters: {', '.join(system.parameters)})",
@@ -750,6 +764,12 @@ def start_vector(variables, U, modes: dict, problem: PeriodicProblem, lam_name: 
     if U.size != len(variables) * w + 1:
         raise InputError(f"the point has {U.size} entries where the curve's balance has "
                          f"{len(variables) * w + 1} ({len(variables)} unknowns, {H} harmonics)")
+    missing = [v for v in variables if v not in qs.variables]
+    if missing:
+        raise InputError(f"with {lam_name} as an unknown the recast differs from the branch's "
+                         f"(its auxiliaries {', '.join(missing)} are not there: {lam_name} "
+                         "multiplies a product of unknowns): continue the branch in another "
+                         "parameter, or write that product as an unknown of its own")
     out = np.zeros((qs.n, w))
     Xb = U[:-1].reshape(-1, w)
     rows = [i for i, v in enumerate(variables) if v in qs.natural] or list(range(len(variables)))
@@ -784,8 +804,9 @@ KIND_ATTR = "two_parameter"
 
 def save_curve(curve: Curve, path, settings: dict | None = None) -> None:
     """Write `curve` to `path`: the augmented branch in the layout of an anm branch file
-    (:func:`anm.writer.write_branch`; ``points/omega`` is then the fold frequency), the root
-    attributes ``two_parameter = "fold"``, ``fold_parameter``, ``free``, and the group
+    (:func:`anm.writer.write_branch`; ``points/omega`` is then the special point's frequency),
+    the root attributes ``two_parameter`` (the curve's kind), ``fold_parameter``, ``free``, and
+    the group
     ``fold_curve``: ``lam``, ``mu`` at the points, ``dense_lam``, ``dense_mu`` on the series,
     the limit points (``limit_lam``, ``limit_mu``, ``limit_cusp``)."""
     import h5py
@@ -821,5 +842,8 @@ def save_curve(curve: Curve, path, settings: dict | None = None) -> None:
 def curve_of_branch(branch, attrs) -> Curve:
     """The :class:`Curve` of an augmented branch read from a file with the root
     attributes `attrs` (:func:`save_curve`)."""
-    return Curve(branch, str(attrs["fold_parameter"]), str(attrs["free"]), branch.system,
-                 str(attrs[KIND_ATTR]))
+    kind = str(attrs[KIND_ATTR])
+    system = branch.system       # a period doubling's: the balance of twice the period
+    if kind == "period_doubling":
+        system = system.replace(period=system.period // 2)
+    return Curve(branch, str(attrs["fold_parameter"]), str(attrs["free"]), system, kind)

@@ -9,7 +9,7 @@ compiles everything):
 - the brute-force way: one branch per torque on a grid of K torques (what `anm sweep` runs),
   its folds located on its series.
 
-Accuracy: at the K torques of the grid, the fold speeds of the curves (`FoldCurve.at`) are
+Accuracy: at the K torques of the grid, the fold speeds of the curves (`Curve.at`) are
 compared with the grid branches' folds (the largest difference, relative); the curves give
 them at every torque in between too, the grid only at its K.  Ratio = grid time / curves time.
 

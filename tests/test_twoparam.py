@@ -60,7 +60,7 @@ def test_the_fold_curve_matches_the_shooting_folds(upwards):
         got = upwards.at(F)
         ref = S.duffing_folds(ZETA, GAMMA, F)[0]
         assert len(got) == 1
-        assert got[0] == pytest.approx(max(ref), abs=1e-7)
+        assert got[0] == pytest.approx(max(ref), abs=1e-8)   # (the issue asks 1e-7)
 
 
 def test_through_the_cusp_onto_the_other_fold(duffing, through_cusp):
@@ -72,7 +72,7 @@ def test_through_the_cusp_onto_the_other_fold(duffing, through_cusp):
         got = sorted(c.at(F))
         ref = sorted(S.duffing_folds(ZETA, GAMMA, F)[0])
         assert len(got) == 2
-        assert got == pytest.approx(ref, abs=1e-7)
+        assert got == pytest.approx(ref, abs=1e-8)
     cusps = c.cusps
     assert len(cusps) == 1 and len(c.limit_points()) == 1
     # below the cusp the branch has no fold, just above it two close ones
@@ -245,7 +245,7 @@ def test_neimark_sacker_curve_of_the_forced_van_der_pol_against_shooting():
     for curve, F in ((down, 0.23), (down, 0.27), (up, 0.4)):
         got = curve.at(F)
         assert len(got) == 1
-        assert got[0] == pytest.approx(shooting_ns(F, got[0]), abs=1e-6)
+        assert got[0] == pytest.approx(shooting_ns(F, got[0]), abs=1e-8)
 
 
 def test_a_curve_file_exports_to_csv(through_cusp, tmp_path):
@@ -325,3 +325,55 @@ def test_period_doubling_curve_of_the_twin_well_duffing_against_shooting():
 
         ref = brentq(det_plus, got[0] - 2e-3, got[0] + 2e-3, xtol=1e-12)
         assert got[0] == pytest.approx(ref, abs=1e-7)
+
+
+def test_a_curve_leaving_the_first_parameters_range_says_so(duffing):
+    c = fold_curve(duffing, duffing.folds()[0], "F", end=0.6, range_=(0.5, 1.2))
+    assert c.status == "left_range" and c.status.success
+    assert "the fold's omega reached" in c.message and "outside its range [0.5, 1.2]" in c.message
+
+
+def test_a_period_doubling_curve_read_back_has_the_same_multipliers(tmp_path):
+    from anm.twoparam import save_curve
+
+    s = anm.System(name="md", parameters={"zeta": 0.02, "eps": 0.3, "gamma": 0.5,
+                                          "omega": 1.5},
+                   equations={"x": "x'' = -2*zeta*x' - (1 + eps*cos(omega*t))*x - gamma*x**3"},
+                   harmonics=8, continuation={"parameter": "omega", "start": 1.5, "end": 2.5})
+    b = anm.continuation(s)
+    pd = [r for r in b.special_points() if r["kind"] == "period_doubling"]
+    c = fold_curve(b, pd[0], "eps", end=0.5)
+    save_curve(c, tmp_path / "pd.h5")
+    back = anm.load(tmp_path / "pd.h5")
+    assert back.kind == "period_doubling" and back.system.period == 1
+    for U in c.branch.points:
+        m = c.multipliers(U)
+        assert np.min(np.abs(m + 1)) < 1e-7            # its own -1 (period 1, not squared)
+        assert np.allclose(back.multipliers(U), m, atol=1e-10)
+
+
+def test_refused_augmentations_say_why(duffing):
+    from anm.twoparam import start_vector
+    from anm.hbm import HarmonicBalance
+    from anm.problem import PeriodicProblem
+
+    s = duffing.system
+    # an unknown whose copy would clash with the norm's auxiliary
+    clash = s.replace(equations={"x": "x' = v", "v": "v' = -2*zeta*v - x - gamma*x*norm "
+                                 "+ F*cos(omega*t)", "norm": "0 = norm - x*x"})
+    with pytest.raises(InputError, match="repeat a name"):
+        fold_system(build(clash, "F", constant="omega"), "omega")
+    # lambda (here gamma) multiplying a product: the recast with it as an unknown differs
+    g = s.replace(continuation={**s.continuation.to_dict(), "parameter": "gamma",
+                                "start": 0.1, "end": 0.2})
+    qs = fold_system(build(g, "F", constant="gamma"), "gamma")
+    problem = PeriodicProblem(g, HarmonicBalance.build(qs, 7), "F")
+    names = ("x", "v", "r", "aux_r_x")
+    U = np.zeros(len(names) * 15 + 1)
+    with pytest.raises(InputError, match="gamma multiplies a product"):
+        start_vector(names, U, {"null_": U[:-1]}, problem, "gamma", 0.18)
+    # an autonomous system
+    vdp = anm.load_system(ROOT / "systems" / "vanderpol.yaml")
+    fake = type("B", (), {"system": vdp, "parameter": "mu"})()
+    with pytest.raises(InputError, match="autonomous"):
+        fold_curve(fake, {"kind": "fold"}, "omega", end=1.0)
