@@ -35,9 +35,9 @@ class Status(str, enum.Enum):
                      "bounds (a run-away?); "
                      "the branch so far is kept (if this is physical, raise `bounds` or "
                      "`bound_factor`)", False)
-    LEFT_RANGE = ("left_range", "{unknown} reached {reached:.10g}, outside its range "
-                  "[{lo:g}, {hi:g}], near {parameter} = {value:.10g} (the end of the curve "
-                  "within that range)", True)
+    LEFT_RANGE = ("left_range", "{unknown} reached {reached:.10g}, the end of its range "
+                  "[{lo:g}, {hi:g}], at {parameter} = {value:.10g}: the curve ends there",
+                  True)
     RESONANCE = ("resonance", "the Neimark-Sacker multipliers reached {which} near "
                  "{parameter} = {value:.10g}: a strong resonance, where the curve ends ({meets})",
                  True)

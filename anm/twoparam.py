@@ -31,6 +31,7 @@ import math
 
 import jax.numpy as jnp
 import numpy as np
+from scipy.optimize import brentq
 
 from .errors import InputError
 from .events import Event, Kind, scan
@@ -416,8 +417,6 @@ class Curve:
         prod_{i<j}(mu_i mu_j - 1), at a pair that is complex), located on the series by root
         finding in the path parameter; `samples` per step are examined.  Costs a Floquet
         computation (and a balance) per sample."""
-        from scipy.optimize import brentq
-
         tests = {"fold": lambda m: np.prod(m - 1).real,
                  "period_doubling": lambda m: np.prod(m + 1).real,
                  "neimark_sacker": lambda m: np.prod([m[i] * m[j] - 1 for i in range(m.size)
@@ -585,16 +584,31 @@ def fold_curve(branch, point, free: str, end: float, *, range_=None, max_steps: 
                 bar.set_postfix({lam_name: f"{lam:.6g}", free: f"{step.U_end[-1]:.6g}"})
             if resonance is not None and _ended_at_resonance(run, resonance):
                 continue
-            if not lam_lo <= lam <= lam_hi:
+            if not lam_lo <= lam <= lam_hi:          # cut where it leaves: on the bound
+                i = qs.variables.index(lam_name) * (2 * problem.H + 1)
+                bound = lam_lo if lam < lam_lo else lam_hi
+                st = run.steps[-1]
+                a = brentq(lambda a: st.evaluate(a)[i] - bound, 0.0, st.length, xtol=1e-14)
+                _cut(run, a)
                 run.terminate(Status.LEFT_RANGE, {
-                    "unknown": f"the {what} {lam_name}", "reached": lam, "lo": lam_lo,
-                    "hi": lam_hi, "value": float(step.U_end[-1])})
+                    "unknown": f"the {what} {lam_name}", "reached": bound, "lo": lam_lo,
+                    "hi": lam_hi, "value": float(run.steps[-1].U_end[-1])})
     except KeyboardInterrupt:
         run.terminate(Status.INTERRUPTED, {"cause": "by the user"})
     finally:
         if bar is not None:
             bar.close()
     return Curve(run.branch(), lam_name, free, branch.system, kind, point)
+
+
+def _cut(run, a: float) -> None:
+    """The run's last step ended at path parameter `a` (where the curve ends), its events
+    beyond dropped."""
+    k = len(run.steps) - 1
+    step = run.steps[k]
+    run.steps[k] = dataclasses.replace(step, length=a, U_end=step.evaluate(a))
+    run.special_points[:] = [p for p in run.special_points
+                             if p.step != k or p.s <= step.s0 + a * (1 + 1e-12)]
 
 
 class _Resonance(Event):
@@ -637,9 +651,8 @@ def _ended_at_resonance(run, resonance) -> bool:
             and p.s > run.steps[k].s0 + 1e-12 * max(1.0, run.steps[k].length)]
     if not hits:
         return False
-    p, step = hits[0], run.steps[k]
-    a = p.s - step.s0
-    run.steps[k] = dataclasses.replace(step, length=a, U_end=step.evaluate(a))
+    p = hits[0]
+    _cut(run, p.s - run.steps[k].s0)
     r = float(resonance.ratio(p.U))
     one = abs(r - round(r)) < 0.25
     run.terminate(Status.RESONANCE, {

@@ -330,7 +330,10 @@ def test_period_doubling_curve_of_the_twin_well_duffing_against_shooting():
 def test_a_curve_leaving_the_first_parameters_range_says_so(duffing):
     c = fold_curve(duffing, duffing.folds()[0], "F", end=0.6, range_=(0.5, 1.2))
     assert c.status == "left_range" and c.status.success
-    assert "the fold's omega reached" in c.message and "outside its range [0.5, 1.2]" in c.message
+    assert "the fold's omega reached" in c.message and "the end of its range [0.5, 1.2]" in c.message
+    # the last step is cut on the bound
+    assert c.lam[-1] == pytest.approx(1.2, abs=1e-12)
+    assert c.at(0.3) == [] and c.mu[-1] < 0.3           # (the fold reaches 1.213 at F = 0.3)
 
 
 def test_a_period_doubling_curve_read_back_has_the_same_multipliers(tmp_path):
