@@ -180,15 +180,21 @@ def _mathieu_det(eps, zeta=0.02):
     return det
 
 
-def test_period_doubling_curve_is_the_mathieu_tongue():
-    from scipy.optimize import brentq
-
+@pytest.fixture(scope="module")
+def mathieu_duffing():
+    """The Mathieu-Duffing oscillator's trivial branch and its two period doublings."""
     s = anm.System(name="md", parameters={"zeta": 0.02, "eps": 0.3, "gamma": 0.5,
                                           "omega": 1.5},
                    equations={"x": "x'' = -2*zeta*x' - (1 + eps*cos(omega*t))*x - gamma*x**3"},
                    harmonics=8, continuation={"parameter": "omega", "start": 1.5, "end": 2.5})
     b = anm.continuation(s)
-    pd = [r for r in b.special_points() if r["kind"] == "period_doubling"]
+    return b, [r for r in b.special_points() if r["kind"] == "period_doubling"]
+
+
+def test_period_doubling_curve_is_the_mathieu_tongue(mathieu_duffing):
+    from scipy.optimize import brentq
+
+    b, pd = mathieu_duffing
     assert len(pd) == 2
     # from the first period doubling down the tongue's edge, round its tip, up to the second
     c = fold_curve(b, pd[0], "eps", end=0.01)
@@ -336,15 +342,10 @@ def test_a_curve_leaving_the_first_parameters_range_says_so(duffing):
     assert c.at(0.3) == [] and c.mu[-1] < 0.3           # (the fold reaches 1.213 at F = 0.3)
 
 
-def test_a_period_doubling_curve_read_back_has_the_same_multipliers(tmp_path):
+def test_a_period_doubling_curve_read_back_has_the_same_multipliers(mathieu_duffing, tmp_path):
     from anm.twoparam import save_curve
 
-    s = anm.System(name="md", parameters={"zeta": 0.02, "eps": 0.3, "gamma": 0.5,
-                                          "omega": 1.5},
-                   equations={"x": "x'' = -2*zeta*x' - (1 + eps*cos(omega*t))*x - gamma*x**3"},
-                   harmonics=8, continuation={"parameter": "omega", "start": 1.5, "end": 2.5})
-    b = anm.continuation(s)
-    pd = [r for r in b.special_points() if r["kind"] == "period_doubling"]
+    b, pd = mathieu_duffing
     c = fold_curve(b, pd[0], "eps", end=0.5)
     save_curve(c, tmp_path / "pd.h5")
     back = anm.load(tmp_path / "pd.h5")
