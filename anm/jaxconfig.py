@@ -5,8 +5,10 @@ compiled (`anm continue` on a system it has run before skips most of its compila
 The cache lives in ``$ANM_JAX_CACHE_DIR``, else ``$XDG_CACHE_HOME/anm/jax`` (``~/.cache/anm/jax``), in a
 folder per setting of ``XLA_FLAGS``;
 ``ANM_JAX_CACHE=0`` turns it off; a cache directory the user gave JAX itself
-(``JAX_COMPILATION_CACHE_DIR``) is left as it is.  Kernels that compile in under
-:data:`MIN_COMPILE_SECONDS` are not written (they cost less to compile than to read).
+(``JAX_COMPILATION_CACHE_DIR``) is left as it is.  Every kernel is written
+(:data:`MIN_COMPILE_SECONDS` 0: reading even the small ones back is faster than compiling
+them; with 0.1 s the second `anm continue systems/duffing.yaml` took 3.98 s against 3.69 s,
+``benchmarks/bench_cold.py``).
 """
 
 from __future__ import annotations
@@ -18,8 +20,8 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-#: compilations shorter than this are not cached
-MIN_COMPILE_SECONDS = 0.1
+#: compilations shorter than this are not cached (0: all are)
+MIN_COMPILE_SECONDS = 0.0
 
 
 def cache_dir() -> str | None:
