@@ -246,6 +246,16 @@ def ns_system(qs: QuadraticSystem, constant: str, reference: np.ndarray, H: int,
     return out
 
 
+def _omega(system, lam_name: str, free: str, lam, mu):
+    """The solution's angular frequency where the first parameter is `lam` and the second
+    `mu` (arrays broadcast): one of them if it is omega, else the system's fixed omega."""
+    if lam_name == "omega":
+        return lam
+    if free == "omega":
+        return mu
+    return np.full(np.shape(lam), float(system.parameters["omega"]))[()]
+
+
 def _symbol(name):
     import sympy as sp
 
@@ -401,9 +411,8 @@ class Curve:
             b = self.branch
             w = 2 * b.H + 1
             nu = float(np.asarray(U)[b.variables.index(NU) * w])
-            omega = float(self.orbit(U)[-1]) if self.parameter == "omega" else \
-                float(self.system.parameters["omega"]) if self.free != "omega" else \
-                float(np.asarray(U)[-1])
+            omega = float(_omega(self.system, self.parameter, self.free,
+                                 self.orbit(U)[-1], np.asarray(U)[-1]))
             target = np.exp(1j * nu * 2 * np.pi * self.system.period / omega)
             i = int(np.argmin(np.abs(m - target)))
             j = int(np.argmin(np.abs(m - np.conj(m[i])) + (np.arange(m.size) == i) * 1e9))
@@ -623,9 +632,8 @@ class _Resonance(Event):
         w = 2 * problem.H + 1
         v = problem.qs.variables
         self.i_nu = v.index(NU) * w
-        self.i_omega = (v.index("omega") * w if "omega" in v else
-                        -1 if free == "omega" else None)
-        self.omega = float(system.parameters.get("omega", np.nan))
+        self.i_lam = v.index(lam_name) * w
+        self.system, self.lam_name, self.free = system, lam_name, free
         self.period = problem.qs.period
         self.name, self.function, self._layout = "resonance", None, None
 
@@ -635,7 +643,7 @@ class _Resonance(Event):
     def ratio(self, U) -> np.ndarray:
         """nu period/omega at the vectors U (last axis)."""
         U = np.asarray(U)
-        omega = self.omega if self.i_omega is None else U[..., self.i_omega]
+        omega = _omega(self.system, self.lam_name, self.free, U[..., self.i_lam], U[..., -1])
         return U[..., self.i_nu] * self.period / omega
 
     def values(self, step, a) -> np.ndarray:
@@ -738,7 +746,7 @@ def _ns_mode(system, U, H, Ha, lam_name):
                                auxiliary_harmonics=Ha).unmasked
     qs = hb.qs
     size = 2 * hb.H + 1
-    omega = float(U[-1]) if lam_name == "omega" else float(system.parameters["omega"])
+    omega = float(_omega(system, lam_name, None, U[-1], None))
     J, B = (np.asarray(m) for m in hill_matrices(hb.ops, jnp.asarray(U)))
     w, V = hill_eig(J, -(qs.period / omega) * B, size)
     ok = np.isfinite(w) & (np.abs(w) < 1e12) & (w.imag > 1e-9 * omega)
@@ -755,11 +763,18 @@ def _ns_mode(system, U, H, Ha, lam_name):
         raise InputError(f"the exponents at {lam_name} = {U[-1]:.10g} are not on the imaginary "
                          f"axis (nearest real part {w[c].real:.3g}): not a Neimark-Sacker point")
     v = V[:, c]
-    # rotate: p . q = 0, |p| >= |q|
-    pp, qq, pq = v.real @ v.real, v.imag @ v.imag, v.real @ v.imag
-    theta = 0.5 * math.atan2(-2 * pq, pp - qq)
+    # rotate so that the phase condition holds at the start: mean over tau of the natural
+    # unknowns' sum p q = 0 (the slots' weights 1, 1/2, ...), with p the larger part
+    natural = np.array([var in qs.natural for var in qs.variables])
+    weight = (np.repeat(natural, size) * np.tile(np.r_[1.0, np.full(size - 1, 0.5)], qs.n))
+
+    def dot(a, b):
+        return float(np.sum(weight * a * b))
+
+    theta = 0.5 * math.atan2(-2 * dot(v.real, v.imag),
+                             dot(v.real, v.real) - dot(v.imag, v.imag))
     v = v * np.exp(1j * theta)
-    if v.real @ v.real < v.imag @ v.imag:
+    if dot(v.real, v.real) < dot(v.imag, v.imag):
         v = v * 1j
     return float(w[c].imag), v.real.copy(), v.imag.copy()
 
