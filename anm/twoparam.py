@@ -735,8 +735,8 @@ def _rms(modes, rows, w) -> float:
 def _ns_mode(system, U, H, Ha, lam_name):
     """(nu, p, q) at the Neimark-Sacker point U (full layout): the critical Floquet exponent
     i nu of Hill's eigenproblem (the copy whose mode is most concentrated on the central
-    harmonics, as anm.floquet selects) and its mode p + i q, rotated so that p . q = 0 with p
-    the larger part (full layout of the unknowns)."""
+    harmonics, as anm.floquet selects) and its mode p + i q (full layout of the unknowns),
+    rotated so that the phase condition mean(sum p q) = 0 holds, p the larger part."""
     import jax.numpy as jnp
 
     from .floquet import hill_eig
