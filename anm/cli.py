@@ -969,29 +969,39 @@ def _fold_curve(args, source) -> int:
     b = curve.branch
     lam, mu = curve.dense() if b.steps else (curve.lam, curve.mu)
     what = str(fold["kind"]).replace("_", " ")
-    lines = [f"{source.system.name}: the {what} at {source.parameter} = {fold['param']:.10g} "
+    lines = [f"{source.system.name}: the {what} at {_at(source, fold['param'])} "
              f"continued in {args.free}: {curve.message}",
              f"  steps {len(b.steps)}, points {len(b)}, harmonics {b.harmonics}",
              f"  {args.free} reached [{mu.min():.8g}, {mu.max():.8g}]; the {what}'s "
-             f"{source.parameter} [{lam.min():.8g}, {lam.max():.8g}]"]
+             f"{source.parameter} [{lam.min():.8g}, {lam.max():.8g}]"
+             + (f" = {_value(source.system, lam.min())} .. {_value(source.system, lam.max())}"
+                if _speed_of(source.system) and source.parameter == "omega" else "")]
     for p in curve.limit_points():
         turn = "cusp (the two folds meet and vanish)" if p.cusp else \
             f"{args.free} turns back (the curve folds)"
-        lines.append(f"  {turn} at {source.parameter} = {p.lam:.10g}, {args.free} = {p.mu:.10g}")
+        lines.append(f"  {turn} at {_at(source, p.lam)}, {args.free} = {p.mu:.10g}")
     crossings = []
     if not args.no_stability and len(b.steps):
         try:             # where another multiplier reaches the unit circle (codimension two)
             crossings = curve.crossings()
             for p in crossings:
-                lines.append(f"  {p.name} at {source.parameter} = {p.lam:.10g}, {args.free} = "
-                             f"{p.mu:.10g}")
+                lines.append(f"  {p.name} at {_at(source, p.lam)}, {args.free} = {p.mu:.10g}")
         except Exception as exc:  # noqa: BLE001 - the curve is written without them
             lines.append(f"  codimension-two points not computed: {_one_line(exc)}")
     lines += [f"  wall time {time.perf_counter() - t0:.2f} s", f"  wrote {out}"]
     if png is not None:
         from .plot import fold_curve_plot
 
-        fold_curve_plot(curve, path=png, crossings=crossings)
+        axes = {}
+        if _speed_of(source.system) and source.parameter == "omega":   # a train: in rpm, N m
+            from .gears.model import parameter_label
+
+            u = source.system.units
+            axes = dict(x=u.rpm, xlabel=f"{u.speed.label or 'speed'} [{u.speed.unit}]",
+                        ylabel=parameter_label(args.free) or f"{args.free} [model]",
+                        title=f"{source.system.name}: its {curve.label} against the speed and "
+                              f"{args.free}")
+        fold_curve_plot(curve, path=png, crossings=crossings, **axes)
         lines.append(f"  wrote {png}")
     print("\n".join(lines))
     return 0 if curve.status.success else 1

@@ -381,3 +381,21 @@ def test_refused_augmentations_say_why(duffing):
     fake = type("B", (), {"system": vdp, "parameter": "mu"})()
     with pytest.raises(InputError, match="autonomous"):
         fold_curve(fake, {"kind": "fold"}, "omega", end=1.0)
+
+
+def test_a_train_curve_from_the_cli_in_rpm_and_newton_metres(tmp_path):
+    from anm.gears.model import parameter_label
+
+    assert parameter_label("T_g2") == "mean torque on g2 [N m]" and parameter_label("x") is None
+    run = subprocess.run([sys.executable, "-m", "anm", "continue",
+                          str(ROOT / "systems" / "trains" / "table1_pair.yaml"), "-o", "t.h5",
+                          "--no-progress", "--no-plot", "--no-stability", "--no-estimate"],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    run = subprocess.run([sys.executable, "-m", "anm", "continue", "t.h5", "--point", "3",
+                          "--free", "T_g2", "--to", "220", "--no-progress", "--no-stability"],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert "the fold at 8932.935 rpm (omega = 0.85533" in run.stdout
+    assert "reached T_g2 = 220" in run.stdout and " rpm .. " in run.stdout
+    assert (tmp_path / "t_point3_T_g2.png").exists()

@@ -566,6 +566,18 @@ def _as_read(tr: Train) -> bool:
         return False
 
 
+def parameter_label(name: str) -> str | None:
+    """An axis label with its unit for a parameter of a generated train system: ``T_<gear>``
+    (the mean torque on a gear, N m, as the train file gives it) and ``eta`` (the smoothing,
+    relative to half the backlash); None for the others (omega: the speed, in rpm by the
+    system's units)."""
+    if name.startswith("T_"):
+        return f"mean torque on {name[2:]} [N m]"
+    if name == "eta":
+        return "smoothing eta (relative to half the backlash) [-]"
+    return None
+
+
 def physical_units(gm: GearModel) -> dict:
     """The physical units of the generated system (the ``units`` of :mod:`anm.units`): speed
     in rpm of the reference gear, time in s, transmission errors and translations in um,
