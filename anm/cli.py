@@ -931,6 +931,18 @@ def _check(args) -> int:
     return 0
 
 
+def _special_point(source, k: int):
+    """(the special point [k] of `source`, numbered from 1 as `anm continue` lists them, all
+    of them), or InputError for a number out of range."""
+    from .errors import InputError
+
+    special = source.special_points()
+    if not 1 <= k <= len(special):
+        raise InputError(f"--point {k}: the branch has {len(special)} special points "
+                         "(numbered from 1 in the summary of `anm continue`)")
+    return special[k - 1], special
+
+
 def _fold_curve(args, source) -> int:
     """`anm continue --from B.h5 --point K --free P --to V`: the fold [K] of the branch
     continued in P (anm.twoparam), written with its two-parameter diagram."""
@@ -940,11 +952,7 @@ def _fold_curve(args, source) -> int:
     from .twoparam import KINDS, fold_curve, save_curve
     from .writer import check_target
 
-    special = source.special_points()
-    if not 1 <= args.point <= len(special):
-        raise InputError(f"--point {args.point}: the branch has {len(special)} special points "
-                         "(numbered from 1 in the summary of `anm continue`)")
-    fold = special[args.point - 1]
+    fold, special = _special_point(source, args.point)
     if str(fold["kind"]) not in KINDS:
         folds = [str(k) for k, p in enumerate(special, 1) if str(p["kind"]) in KINDS]
         raise InputError(f"--point {args.point} is a {str(fold['kind']).replace('_', ' ')}: "
@@ -1072,13 +1080,9 @@ def _continue(args) -> int:
     if source is not None:
         from .switching import switch
 
-        special = source.special_points()
-        if not 1 <= args.point <= len(special):
-            raise InputError(f"--point {args.point}: the branch has {len(special)} special "
-                             "points (numbered from 1 in the summary of `anm continue`)")
         overrides.pop("harmonics", None)
-        branch = switch(source, special[args.point - 1], progress=not args.no_progress,
-                        **overrides)
+        branch = switch(source, _special_point(source, args.point)[0],
+                        progress=not args.no_progress, **overrides)
         system = branch.system
     else:
         # stability while continuing (the points and special points as they come)

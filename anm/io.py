@@ -339,10 +339,10 @@ def load(path):
     try:
         with f:
             branch = read_branch(f, path)
-            if f.attrs.get("two_parameter") in ("fold", "period_doubling", "neimark_sacker"):
+            if "two_parameter" in f.attrs:     # a curve of special points (anm.twoparam)
                 from .twoparam import curve_of_branch
 
-                return curve_of_branch(branch, f.attrs)
+                return curve_of_branch(branch, f.attrs, path)
             return branch
     except InputError:
         raise

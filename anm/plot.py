@@ -663,7 +663,6 @@ def physical_diagram(branch, var: str | None = None, norm: str | None = None,
     return _finish(ax, path, own)
 
 
-
 def fold_curve_plot(curves, ax=None, path=None, per_step: int = 24, x=None,
                     xlabel: str | None = None, ylabel: str | None = None,
                     labels=None, title: str | None = None, crossings=()):
@@ -696,10 +695,7 @@ def fold_curve_plot(curves, ax=None, path=None, per_step: int = 24, x=None,
             filled.append((cusps[0].lam, cusps[0].mu))
             # the region between the curve's two arms from the cusp, each arm extended by the
             # curves of the plot that start where it ends (the same folds continued further)
-            s_dense = np.concatenate([st.s0 + np.linspace(0.0, st.length, per_step,
-                                                          endpoint=False)
-                                      for st in c.branch.steps] + [[c.branch.s[-1]]])
-            i = np.searchsorted(s_dense, cusps[0].s)
+            i = np.searchsorted(c.dense_s(per_step), cusps[0].s)
             others = [o for o in curves if not o.cusps]
             arms = [_extended(lam[:i][::-1], mu[:i][::-1], others, per_step),
                     _extended(lam[i:], mu[i:], others, per_step)]

@@ -35,7 +35,7 @@ from scipy.optimize import brentq
 
 from .errors import InputError
 from .events import Event, Kind, scan
-from .fourier import synthesis_matrices
+from .fourier import slot_harmonics, synthesis_matrices
 from .hbm import HarmonicBalance
 from .iterate import Continuation
 from .options import ANM, Options
@@ -43,6 +43,7 @@ from .problem import PeriodicProblem
 from .quadratic import ONE, QuadraticSystem, Term, build
 from .status import Status
 from .switching import embed_period
+from .timeint import fourier_coefficients
 
 #: prefixes of the null vector's unknowns (null_x for x; the imaginary part nulli_x of a
 #: Neimark-Sacker mode), its normalisation's and phase condition's auxiliaries, and the
@@ -289,6 +290,8 @@ class Curve:
     system: object
     kind: str = "fold"
     source: object = None
+    #: the original system's balance at each value of mu asked (:meth:`multipliers`)
+    _problems: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
     @property
     def label(self) -> str:
@@ -314,17 +317,24 @@ class Curve:
         """The first parameter (the fold's value of `parameter`) at the curve's points."""
         return self.branch.coefficients(self.parameter)[:, 0].copy()
 
+    @property
+    def _lam_slot(self) -> int:
+        """The position of lambda (the constant unknown's mean) in the curve's vectors."""
+        return self.branch.variables.index(self.parameter) * (2 * self.branch.H + 1)
+
     def values(self, s) -> tuple[np.ndarray, np.ndarray]:
         """(lambda, mu) at arclengths `s` along the curve (on its series)."""
         U = np.atleast_2d(self.branch.evaluate(np.atleast_1d(s)))
-        i = self.branch.variables.index(self.parameter) * (2 * self.branch.H + 1)
-        return U[:, i].copy(), U[:, -1].copy()
+        return U[:, self._lam_slot].copy(), U[:, -1].copy()
+
+    def dense_s(self, per_step: int = 12) -> np.ndarray:
+        """Arclengths of `per_step` points per step and the end (for plots)."""
+        return np.concatenate([st.s0 + np.linspace(0.0, st.length, per_step, endpoint=False)
+                               for st in self.branch.steps] + [[self.branch.s[-1]]])
 
     def dense(self, per_step: int = 12) -> tuple[np.ndarray, np.ndarray]:
         """(lambda, mu) on `per_step` points per step (for plots)."""
-        s = np.concatenate([st.s0 + np.linspace(0.0, st.length, per_step, endpoint=False)
-                            for st in self.branch.steps] + [[self.branch.s[-1]]])
-        return self.values(s)
+        return self.values(self.dense_s(per_step))
 
     def at(self, mu: float) -> list[float]:
         """The fold values of lambda where the curve passes `mu` (every crossing, located on
@@ -337,7 +347,7 @@ class Curve:
         """Where mu turns back along the curve (the limit points of the augmented branch),
         each with ``cusp`` True on a fold curve where lambda turns back there too (its rate
         along the curve below CUSP_RATE times its largest at the steps' starts)."""
-        i = self.branch.variables.index(self.parameter) * (2 * self.branch.H + 1)
+        i = self._lam_slot
         scale = max([abs(st.derivative(0.0)[i]) for st in self.branch.steps], default=0.0)
         out = []
         for p in self.branch.folds():
@@ -372,8 +382,7 @@ class Curve:
         if self.period_factor == 2:
             k = np.arange(1, b.H // 2 + 1)
             X = X[:, np.r_[0, np.ravel(np.column_stack([4 * k - 1, 4 * k]))]]
-        lam = float(np.asarray(U)[b.variables.index(self.parameter) * w])
-        return np.r_[X.reshape(-1), lam]
+        return np.r_[X.reshape(-1), float(np.asarray(U)[self._lam_slot])]
 
     def multipliers(self, U) -> np.ndarray:
         """The Floquet multipliers of the periodic solution at the curve's vector U (the
@@ -387,7 +396,7 @@ class Curve:
         return m[np.argsort(-np.abs(m))]
 
     def _problem_at(self, mu: float):
-        cache = self.__dict__.setdefault("_problems", {})
+        cache = self._problems
         if mu not in cache:
             b, f = self.branch, self.period_factor
             H = b.harmonics // f
@@ -585,16 +594,16 @@ def fold_curve(branch, point, free: str, end: float, *, range_=None, max_steps: 
     bar = _bar(progress, kind)
     what = {"fold": "fold's", "period_doubling": "period doubling's",
             "neimark_sacker": "Neimark-Sacker point's"}[kind]
+    i = qs.variables.index(lam_name) * (2 * problem.H + 1)      # lambda in the full layout
     try:
         for step in run:
-            lam = float(step.U_end[qs.variables.index(lam_name) * (2 * problem.H + 1)])
+            lam = float(step.U_end[i])
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix({lam_name: f"{lam:.6g}", free: f"{step.U_end[-1]:.6g}"})
             if resonance is not None and _ended_at_resonance(run, resonance):
                 continue
             if not lam_lo <= lam <= lam_hi:          # cut where it leaves: on the bound
-                i = qs.variables.index(lam_name) * (2 * problem.H + 1)
                 bound = lam_lo if lam < lam_lo else lam_hi
                 st = run.steps[-1]
                 a = brentq(lambda a: st.evaluate(a)[i] - bound, 0.0, st.length, xtol=1e-14)
@@ -702,7 +711,7 @@ def _on_parities(hb: HarmonicBalance) -> HarmonicBalance:
     orbit may drift off period 1 along the curve, onto the period-2 solutions' own folds; with
     it the balance's rows for the other coefficients, identically zero, are not solved."""
     w = 2 * hb.H + 1
-    odd = (np.r_[0, np.repeat(np.arange(1, hb.H + 1), 2)] % 2).astype(bool)
+    odd = (slot_harmonics(hb.H) % 2).astype(bool)
     keep = np.arange(hb.n * w) if hb.keep is None else np.asarray(hb.keep)
     var, slot = np.divmod(keep, w)
     null = np.array([v.startswith(NULL) and v != NORM for v in hb.qs.variables])[var]
@@ -755,7 +764,7 @@ def _ns_mode(system, U, H, Ha, lam_name):
                          "a Neimark-Sacker point")
     w, V = w[ok], V[:, ok]
     crit = np.abs(w.real) <= 1e-6 * omega + np.min(np.abs(w.real))
-    harm = np.tile(np.r_[0, np.repeat(np.arange(1, hb.H + 1), 2)], qs.n)
+    harm = np.tile(slot_harmonics(hb.H), qs.n)
     energy = np.abs(V) ** 2
     mean_k = (harm @ energy) / np.maximum(energy.sum(axis=0), 1e-300)
     c = np.flatnonzero(crit)[np.argmin(mean_k[crit])]
@@ -812,17 +821,15 @@ def start_vector(variables, U, modes: dict, problem: PeriodicProblem, lam_name: 
     out[qs.variables.index(lam_name), 0] = float(U[-1])
     for name, value in (constants or {}).items():
         out[qs.variables.index(name), 0] = value
-    tau = 2 * math.pi * np.arange(4 * H + 2) / (4 * H + 2)
-    E, _ = synthesis_matrices(H, tau)
-
-    def project(q):          # harmonics 0..H on the uniform grid (exact: q has 2H < 4H + 2)
-        return (2.0 / tau.size) * (E.T @ q) * np.r_[0.5, np.ones(2 * H)]
-
+    # the auxiliaries' harmonics 0..H from samples on a uniform grid (exact: their products
+    # have 2H < (4H + 2) / 2 harmonics)
+    E, _ = synthesis_matrices(H, 2 * math.pi * np.arange(4 * H + 2) / (4 * H + 2))
     samples = {p: [E @ out[qs.variables.index(p + variables[i])] for i in rows] for p in modes}
-    out[qs.variables.index(NORM)] = project(sum(x ** 2 for xs in samples.values() for x in xs))
+    out[qs.variables.index(NORM)] = fourier_coefficients(
+        sum(x ** 2 for xs in samples.values() for x in xs), H)
     if PHASE in qs.variables:        # mean(sum p_0 q): p_0 = p at the start
-        out[qs.variables.index(PHASE)] = project(sum(
-            a * b for a, b in zip(samples[NULL], samples[NULL_IM])))
+        out[qs.variables.index(PHASE)] = fourier_coefficients(sum(
+            a * b for a, b in zip(samples[NULL], samples[NULL_IM])), H)
     return np.r_[out.reshape(-1), mu0]
 
 
@@ -867,10 +874,15 @@ def save_curve(curve: Curve, path, settings: dict | None = None) -> None:
         g.create_dataset("limit_cusp", data=np.array([p.cusp for p in lp], dtype=bool))
 
 
-def curve_of_branch(branch, attrs) -> Curve:
-    """The :class:`Curve` of an augmented branch read from a file with the root
+def curve_of_branch(branch, attrs, source=None) -> Curve:
+    """The :class:`Curve` of an augmented branch read from the file `source` with the root
     attributes `attrs` (:func:`save_curve`)."""
-    kind = str(attrs[KIND_ATTR])
+    kind = attrs[KIND_ATTR]
+    kind = kind.decode() if isinstance(kind, bytes) else str(kind)
+    if kind not in KINDS:
+        raise InputError(f"damaged curve file: attribute `{KIND_ATTR}` is {kind!r}, not one of "
+                         f"{', '.join(KINDS)}; write the file again with anm continue --free",
+                         source=None if source is None else str(source))
     system = branch.system       # a period doubling's: the balance of twice the period
     if kind == "period_doubling":
         system = system.replace(period=system.period // 2)

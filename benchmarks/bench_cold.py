@@ -2,10 +2,9 @@
 
 Each run is a fresh Python process, as a user's shell starts it. In one run of this script:
 
-- `anm --help` (median of 3);
-- `anm continue systems/duffing.yaml` with an empty JAX compilation cache (a fresh temporary
-  folder: the first run on a machine) and then twice with that cache filled (medians of 2),
-  each with and without the plots (`--no-plot`);
+- `anm --help` and `anm continue systems/duffing.yaml` with an empty JAX compilation cache (a
+  fresh temporary folder: the first run on a machine), then twice with that cache filled
+  (bench_core's `process_rows`), and twice more with `--no-plot` (medians of 2);
 - the imports alone (`import anm.continuation, anm.io, anm.plot` and matplotlib's pyplot), and
   ml_dtypes's import (JAX's dtypes: its version 0.7.0 took 0.9 s here, pyproject.toml excludes
   it).
@@ -19,47 +18,38 @@ under 0.5 s.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import subprocess
 import sys
-import tempfile
-import time
-from pathlib import Path
 
 from _common import machine, write_section
+from bench_core import process_rows
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def timed(argv, env, cwd) -> float:
-    t0 = time.perf_counter()
-    r = subprocess.run(argv, env=env, cwd=cwd, capture_output=True, text=True)
-    if r.returncode != 0:
-        raise SystemExit(f"{' '.join(map(str, argv))} failed:\n{r.stderr[-2000:]}")
-    return time.perf_counter() - t0
+IMPORTS = "import anm.continuation, anm.io, anm.plot, matplotlib.pyplot"
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args(argv)
-    py = sys.executable
-    system = ROOT / "systems" / "duffing.yaml"
-    with tempfile.TemporaryDirectory() as work:
-        env = {**os.environ, "ANM_JAX_CACHE_DIR": str(Path(work) / "jax-cache")}
-        cont = [py, "-m", "anm", "continue", str(system), "-o", "d.h5", "--no-progress"]
-        help_ = statistics.median(timed([py, "-m", "anm", "--help"], env, work)
-                                  for _ in range(3))
-        first = timed(cont, env, work)
-        second = statistics.median(timed(cont, env, work) for _ in range(2))
-        no_plot = statistics.median(timed(cont + ["--no-plot"], env, work) for _ in range(2))
-        imports = statistics.median(timed([py, "-c", "import anm.continuation, anm.io, "
-                                           "anm.plot, matplotlib.pyplot"], env, work)
-                                    for _ in range(2))
-        code = ("import time, numpy; t = time.perf_counter(); import ml_dtypes; "
-                "print(ml_dtypes.__version__, time.perf_counter() - t)")
-        out = subprocess.run([py, "-c", code], capture_output=True, text=True).stdout.split()
+    # bench_core's processes (help, an empty cache, the second run), then in the same cache
+    rows = process_rows([("second run again", [], None),
+                         ("--no-plot", ["--no-plot"], None), ("--no-plot", ["--no-plot"], None),
+                         ("imports", None, IMPORTS), ("imports", None, IMPORTS)])
+    failed = [label for label, _, rc in rows if rc]
+    if failed:
+        raise SystemExit(f"failed: {', '.join(failed)}")
+    t = {}
+    for label, wall, _ in rows:
+        t.setdefault(label, []).append(wall)
+    help_ = t["anm --help"][0]
+    first = t["anm continue systems/duffing.yaml (empty cache)"][0]
+    second = statistics.median(t["anm continue systems/duffing.yaml (second run)"]
+                               + t["second run again"])
+    no_plot, imports = statistics.median(t["--no-plot"]), statistics.median(t["imports"])
+    code = ("import time, numpy; t = time.perf_counter(); import ml_dtypes; "
+            "print(ml_dtypes.__version__, time.perf_counter() - t)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.split()
     version, ml = out[0], float(out[1])
     body = f"""## Cold start (`benchmarks/bench_cold.py`)
 

@@ -97,21 +97,23 @@ def stability_rows(harmonics, repeats):
     return rows
 
 
-def process_rows():
+def process_rows(extra=()):
     """Wall times of `anm --help` and of two `anm continue systems/duffing.yaml` processes
-    sharing a fresh compilation cache."""
+    sharing a fresh compilation cache, then of the `extra` (label, arguments of
+    `python -m anm` or None for `python -c CODE`, CODE) in that cache:
+    [(label, seconds, exit code)]."""
     out = []
     with tempfile.TemporaryDirectory() as tmp:
         env = {**os.environ, "ANM_JAX_CACHE_DIR": os.path.join(tmp, "cache"),
                "MPLBACKEND": "Agg"}
         exe = [sys.executable, "-m", "anm"]
-        for label, cmd in [("anm --help", exe + ["--help"]),
-                           ("anm continue systems/duffing.yaml (empty cache)",
-                            exe + ["continue", str(SYSTEM), "-o", os.path.join(tmp, "d.h5"),
-                                   "--no-progress"]),
-                           ("anm continue systems/duffing.yaml (second run)",
-                            exe + ["continue", str(SYSTEM), "-o", os.path.join(tmp, "d.h5"),
-                                   "--no-progress"])]:
+        cont = exe + ["continue", str(SYSTEM), "-o", os.path.join(tmp, "d.h5"), "--no-progress"]
+        runs = [("anm --help", exe + ["--help"]),
+                ("anm continue systems/duffing.yaml (empty cache)", cont),
+                ("anm continue systems/duffing.yaml (second run)", cont)]
+        runs += [(label, cont + args if args is not None else [sys.executable, "-c", code])
+                 for label, args, code in extra]
+        for label, cmd in runs:
             t0 = time.perf_counter()
             r = subprocess.run(cmd, env=env, capture_output=True, text=True)
             out.append((label, time.perf_counter() - t0, r.returncode))

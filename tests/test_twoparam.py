@@ -399,3 +399,15 @@ def test_a_train_curve_from_the_cli_in_rpm_and_newton_metres(tmp_path):
     assert "the fold at 8932.935 rpm (omega = 0.85533" in run.stdout
     assert "reached T_g2 = 220" in run.stdout and " rpm .. " in run.stdout
     assert (tmp_path / "t_point3_T_g2.png").exists()
+
+
+def test_a_curve_file_of_an_unknown_kind_is_refused(through_cusp, tmp_path):
+    import h5py
+
+    from anm.twoparam import save_curve
+
+    save_curve(through_cusp, tmp_path / "c.h5")
+    with h5py.File(tmp_path / "c.h5", "a") as f:
+        f.attrs["two_parameter"] = "hopf"
+    with pytest.raises(InputError, match="damaged curve file.*'hopf'"):
+        anm.load(tmp_path / "c.h5")
