@@ -20,6 +20,7 @@ from .fourier import max_abs, max_value, synthesize
 from .problem import PeriodicProblem
 from .status import Status
 from .taylor import Step, horner, series_derivative
+from . import torus as _torus
 from .writer import save
 
 __all__ = ["Branch", "Step", "horner", "max_abs", "max_value", "series_derivative",
@@ -137,9 +138,41 @@ class Branch:
         """Total arclength."""
         return float(sum(st.length for st in self.steps))
 
+    @property
+    def torus(self):
+        """How the unknowns map onto the torus of a quasi-periodic branch
+        (:class:`anm.torus.Torus`); None for periodic solutions."""
+        qp = self.system.quasi_periodic
+        return None if qp is None else _torus.Torus.of(self.variables, qp)
+
+    @property
+    def omega2(self) -> np.ndarray:
+        """The second base frequency at the points of a quasi-periodic branch."""
+        t = self.torus
+        if t is None:
+            raise ValueError("omega2 is the second frequency of a quasi-periodic branch")
+        if t.free:
+            return self.coefficients(t.frequency)[:, 0].copy()
+        if self.parameter == t.frequency:
+            return self.param.copy()
+        return np.full(len(self), self.system.parameters[t.frequency])
+
+    def lines(self, i: int, var: str) -> list:
+        """The spectral lines (k1, k2, frequency, amplitude) of unknown `var` of a quasi-periodic
+        branch at point `i`, largest first (:func:`anm.torus.lines`)."""
+        if self.torus is None:
+            raise ValueError("spectral lines k1 omega + k2 omega2 are those of a quasi-periodic "
+                             "branch: a periodic one has the harmonics of .coefficients")
+        return _torus.lines(self.coefficients(var)[i], self.omega[i] / self.period,
+                            self.omega2[i])
+
     def coefficients(self, var: str, U: np.ndarray | None = None) -> np.ndarray:
         """Fourier coefficients [c0, c1, s1, ...] of `var` at every point (P, 2H+1), or of the
-        given vectors `U` (..., size)."""
+        given vectors `U` (..., size).  For an unknown of a quasi-periodic system (`var` as
+        written, e.g. "x") its slots in theta2, (..., 2 H2 + 1, 2H+1) (see anm.torus)."""
+        t = self.torus
+        if t is not None and var in t.names:
+            return np.stack([self.coefficients(v, U) for v in t.expanded(var)], axis=-2)
         try:
             i = self.variables.index(var)
         except ValueError:
@@ -191,6 +224,12 @@ class Branch:
         """max over one period of |var(t)| (``harmonic=None``), or the magnitude
         ``sqrt(ck^2 + sk^2)`` of harmonic k of the base frequency omega/period (|c0| for k = 0)."""
         X = self.coefficients(var, U)
+        if self.torus is not None and var in self.torus.names:
+            if harmonic is not None:     # the line k1 = harmonic, k2 = 0
+                X = X[..., 0, :]
+            else:
+                flat = X.reshape((-1,) + X.shape[-2:])
+                return np.array([_torus.max_abs(C) for C in flat]).reshape(X.shape[:-2])
         if harmonic is None:
             return max_abs(X.reshape(-1, X.shape[-1])).reshape(X.shape[:-1])
         if not 0 <= harmonic <= self.H:
@@ -200,16 +239,25 @@ class Branch:
         return np.hypot(X[..., 2 * harmonic - 1], X[..., 2 * harmonic])
 
     def rms(self, var: str, U=None) -> np.ndarray:
-        """Root mean square of var(t) over one period (mean included)."""
+        """Root mean square of var(t) over one period (mean included); over the torus for an
+        unknown of a quasi-periodic system."""
         X = self.coefficients(var, U)
+        if self.torus is not None and var in self.torus.names:
+            return _torus.rms(X)
         return np.sqrt(X[..., 0] ** 2 + 0.5 * np.sum(X[..., 1:] ** 2, axis=-1))
 
     def time_series(self, i: int, var: str, n: int = 256) -> tuple[np.ndarray, np.ndarray]:
-        """(t, var(t)) at point `i` over one period ``T = period * 2 pi / omega``, n samples."""
+        """(t, var(t)) at point `i` over one period ``T = period * 2 pi / omega``, n samples
+        (quasi-periodic: the same span of t, which is not a period of the solution)."""
         X = self.coefficients(var)[i]
         omega = self.omega[i]
         tau = 2 * np.pi * np.arange(n) / n
         t = tau * self.period / omega if np.isfinite(omega) else tau
+        if X.ndim == 2:
+            from .fourier import synthesis_matrices
+
+            E2, _ = synthesis_matrices((X.shape[0] - 1) // 2, self.omega2[i] * t)
+            return t, np.einsum("ij,ij->i", E2, synthesize(X, tau).T)
         return t, synthesize(X, tau)
 
     def at(self, value: float) -> list[np.ndarray]:

@@ -31,6 +31,7 @@ from .newton import solve_start
 from .problem import PeriodicProblem
 from .status import Status
 from .system import ContinuationSettings, System
+from .torus import ExpandedSystem, TorusGuard
 
 
 def problem_of(system: System, U_start=None, stride: int | None = None) -> PeriodicProblem:
@@ -119,6 +120,8 @@ def continuation(system: System, *, progress: bool = False,
                        stability=stability)
     bar = _progress_bar(progress)
     callback = _callbacks(callback, settings.max_error)
+    if isinstance(qs, ExpandedSystem):
+        callback = _both(callback, TorusGuard())
     if hasattr(callback, "bind"):
         callback.bind(problem)
     try:
@@ -196,7 +199,12 @@ def _callbacks(callback, max_error: float):
     (anm.accuracy.Guard), as one callback: the first stop either asks for wins."""
     if not max_error > 0 or isinstance(callback, Guard):
         return callback
-    guard = Guard(max_error)
+    return _both(callback, Guard(max_error))
+
+
+def _both(callback, guard):
+    """The user's `callback` and a `guard` (bound to the problem too) as one callback: the
+    first stop either asks for wins."""
     if callback is None:
         return guard
 

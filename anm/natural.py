@@ -37,7 +37,10 @@ def natural_rhs(system: System, exact: bool = False,
                              line=system.equation_line(v), where=f"equation {v!r}")
     omega_over_n = sp.Float(values.get("omega", 1.0)) / system.period
     t = sp.Symbol("t")
-    trig = {s: getattr(sp, kind)(m * omega_over_n * t) for s, (kind, m) in parser.trig_syms.items()}
+    qp = system.quasi_periodic
+    w2 = sp.Float(values[qp.frequency]) if qp is not None else None
+    trig = {s: getattr(sp, kind.rstrip("2"))(m * (w2 if kind.endswith("2") else omega_over_n) * t)
+            for s, (kind, m) in parser.trig_syms.items()}
     params = {parser.params[p]: v for p, v in values.items()}
     exprs = [parser.rhs[n].xreplace(trig).xreplace(params) for n in names]
     y = [parser.sym[n] for n in names]

@@ -23,6 +23,7 @@ from .errors import InputError
 from .hbm import HarmonicBalance, lattice, slot_harmonics
 from .quadratic import QuadraticSystem, build
 from .recast import evaluate_auxiliaries
+from .torus import SEP, ExpandedSystem, expand
 
 #: the values of the setting ``lattice``
 LATTICES = ("auto", "full")
@@ -59,7 +60,7 @@ class PeriodicProblem:
                                  "..., start: ..., end: ...}`", source=system.source)
             parameter = system.continuation.parameter
         H = int(system.harmonics if harmonics is None else harmonics)
-        qs = build(system, parameter)
+        qs = quadratic_system(system, parameter)
         Ha = _auxiliary_harmonics(qs, H, auxiliary_harmonics, system)
         if U_start is not None:
             U_start = full_vector(qs, Ha, U_start, "the start vector", H)
@@ -124,6 +125,9 @@ class PeriodicProblem:
         parameter value `lam`."""
         if guess is None:
             guess = self.system.initial_guess
+        if isinstance(self.qs, ExpandedSystem):     # a guess of x is one of x@c0
+            guess = {(v if SEP in v or v not in self.qs.torus.names else v + SEP + "c0"): g
+                     for v, g in (guess or {}).items()}
         with np.errstate(all="ignore"):
             U = self.hb.from_uniform(initial_vector(self.hb.unmasked, guess, lam, parameters))
         if not np.all(np.isfinite(U)):
@@ -139,6 +143,25 @@ class PeriodicProblem:
             lat += f", auxiliaries {self.auxiliary_harmonics}"
         return (f"PeriodicProblem({self.system.name!r}, H = {self.harmonics}{lat}, {self.qs.n} "
                 f"unknowns, parameter {self.parameter!r})")
+
+
+def quadratic_system(system, parameter: str) -> QuadraticSystem:
+    """The quadratic system a problem balances: :func:`anm.quadratic.build`'s, expanded on
+    the torus of the second frequency for a ``quasi_periodic`` system (:mod:`anm.torus`)."""
+    qs = build(system, parameter)
+    qp = system.quasi_periodic
+    if qp is None:
+        return qs
+    key = (id(qs), qp)
+    hit = _EXPANDED.get(key)
+    if hit is None or hit[0] is not qs:
+        if len(_EXPANDED) > 32:
+            _EXPANDED.clear()
+        hit = _EXPANDED[key] = (qs, expand(qs, qp, system.source))
+    return hit[1]
+
+
+_EXPANDED: dict = {}
 
 
 def initial_vector(hb: HarmonicBalance, guess: Mapping | None, lam: float,
@@ -162,6 +185,11 @@ def initial_vector(hb: HarmonicBalance, guess: Mapping | None, lam: float,
     given = {var for var in (guess or {})}
     if hb.qs.phase is not None:
         given.add(hb.qs.variables[hb.qs.phase[0]])
+    if isinstance(hb.qs, ExpandedSystem) and hb.qs.torus.free:
+        free = hb.qs.torus.frequency
+        if not (guess or {}).get(free):
+            U[hb.index(free, "c0")] = float(values[free])
+        given.add(free)
     if given:
         derive_guesses(hb, U, given, parameters)
     fill_auxiliaries(hb, U, parameters)
@@ -259,6 +287,8 @@ def derive_guesses(hb: HarmonicBalance, U: np.ndarray, given: set,
 def fill_auxiliaries(hb: HarmonicBalance, U: np.ndarray, parameters=None) -> None:
     """Set the auxiliaries' coefficients in U from their definitions and the natural unknowns."""
     qs = hb.qs
+    if isinstance(qs, ExpandedSystem):
+        return _fill_torus_auxiliaries(hb, U, parameters)
     if not qs.auxiliaries and not qs.definitions:
         return
     E, _, A, tau = hb.fourier()
@@ -275,6 +305,41 @@ def fill_auxiliaries(hb: HarmonicBalance, U: np.ndarray, parameters=None) -> Non
     for name, v in samples.items():
         i = qs.variables.index(name)
         X[i] = A @ np.broadcast_to(v, tau.shape)
+    U[:-1] = X.reshape(-1)
+
+
+def _fill_torus_auxiliaries(hb: HarmonicBalance, U: np.ndarray, parameters=None) -> None:
+    """fill_auxiliaries of an expanded system: the base system's definitions evaluated on a
+    grid of the torus, projected onto the slots in both angles."""
+    from .fourier import synthesis_matrices
+
+    qs = hb.qs
+    base, t = qs.base, qs.torus
+    defs = (*base.definitions, *base.auxiliaries)
+    if not defs:
+        return
+    E, _, A, tau = hb.fourier()
+    S = t.slots
+    n2 = 4 * t.H2 + 4
+    th = 2 * np.pi * np.arange(n2) / n2
+    E2, _ = synthesis_matrices(t.H2, th)
+    A2 = E2.T * (2.0 / n2)
+    A2[0] /= 2.0
+    X = U[:-1].reshape(hb.n, -1)
+    values = {**qs.parameters, **(parameters or {})}
+    values[qs.parameter] = np.full((n2, tau.size), U[-1])
+    for b, var in enumerate(base.variables[:base.n_natural]):
+        values[var] = E2 @ (X[b * S:(b + 1) * S] @ E.T)            # (theta2, tau)
+    for k in range(1, 4 * hb.H_full + base.max_forcing_harmonic + 2):
+        values[f"cos#{k}"] = np.cos(k * tau)[None, :]
+        values[f"sin#{k}"] = np.sin(k * tau)[None, :]
+    for k in range(1, 4 * t.H2 + 2):
+        values[f"cos2#{k}"] = np.cos(k * th)[:, None]
+        values[f"sin2#{k}"] = np.sin(k * th)[:, None]
+    samples = evaluate_auxiliaries(defs, values)
+    for name, v in samples.items():
+        b = base.variables.index(name)
+        X[b * S:(b + 1) * S] = A2 @ np.broadcast_to(v, (n2, tau.size)) @ A.T
     U[:-1] = X.reshape(-1)
 
 

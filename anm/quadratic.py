@@ -383,7 +383,9 @@ def _anchored_form(a: Auxiliary) -> sp.Expr:
 
 
 def _trig_harmonic(trig) -> int:
-    return sum(m * p for _, m, p in trig)
+    """The highest harmonic of tau of a known time function (the second frequency's
+    cos2/sin2 factors apart: anm.torus balances them)."""
+    return sum(m * p for kind, m, p in trig if kind in ("cos", "sin"))
 
 
 # --------------------------------------------------------------------------------------------
@@ -1156,11 +1158,62 @@ class _Parser:
                                  f"harmonic balance cannot treat), got {v:g}")
 
     def trig(self, var, fname, arg, src):
-        """cos/sin(k*omega*t + phase): a known periodic signal."""
+        """cos/sin(k*omega*t + phase): a known periodic signal; with a second base frequency
+        omega2 (``quasi_periodic``), cos/sin(k1*omega*t + k2*omega2*t + phase), written with
+        the known signals cos#m, sin#m of tau and cos2#m, sin2#m of theta2 = omega2 t."""
         a = sp.diff(arg, self.t)
         if self.t in a.free_symbols:
             raise self.error(var, f"{src!r}: the argument must be linear in t, k*omega*t + phase")
         phase = sp.expand(arg - a * self.t)
+        qp = self.system.quasi_periodic
+        m2 = 0
+        if qp is not None:
+            w2 = self.params[qp.frequency]
+            k2 = sp.expand(sp.diff(a, w2))
+            if k2 != 0:
+                if qp.free:
+                    raise self.error(var, f"{src!r}: the free second frequency {qp.frequency} is "
+                                     "solved for and cannot be a forcing frequency; a forced "
+                                     "second frequency has `free: false`")
+                if not k2.is_number or abs(float(k2) - round(float(k2))) > 1e-9:
+                    raise self.error(var, f"{src!r}: the multiple of the second frequency "
+                                     f"{qp.frequency} must be an integer, got {k2}")
+                m2 = int(round(float(k2)))
+                a = sp.expand(a - k2 * w2)
+                self.used_params.add(qp.frequency)
+            if a == 0:
+                if self._depends(phase) or self._timed(phase):
+                    raise self.error(var, f"{src!r}: the phase must not depend on the unknowns "
+                                     "or the continuation parameter")
+                self.used_params.update(str(x) for x in phase.free_symbols)
+                return self._second(fname, self._trig_of(fname, 0, phase), m2)
+        m1 = self._harmonic(var, a, phase, src)
+        return self._second(fname, self._trig_of(fname, m1, phase), m2)
+
+    def _trig_of(self, fname, m, phase):
+        """(cos, sin) of (m tau + phase), or just the wanted one when there is no second
+        frequency to combine with (returned as a pair either way)."""
+        if m == 0:
+            return sp.cos(phase), sp.sin(phase)
+        sign = 1 if m > 0 else -1
+        c, s = self._trig_sym("cos", abs(m)), self._trig_sym("sin", abs(m))
+        # cos(m tau + p) = cos p cos m tau - sin p sin m tau; sin(m tau + p) = sin p cos + cos p sin
+        return (sp.cos(phase) * c - sign * sp.sin(phase) * s,
+                sp.sin(phase) * c + sign * sp.cos(phase) * s)
+
+    def _second(self, fname, first, m2):
+        """cos/sin(A + m2 theta2) from (cos A, sin A)."""
+        cA, sA = first
+        if m2 == 0:
+            return cA if fname == "cos" else sA
+        sign = 1 if m2 > 0 else -1
+        c, s = self._trig_sym("cos2", abs(m2)), self._trig_sym("sin2", abs(m2))
+        if fname == "cos":
+            return cA * c - sign * sA * s
+        return sA * c + sign * cA * s
+
+    def _harmonic(self, var, a, phase, src) -> int:
+        """The harmonic m of omega/period of the frequency `a` (checked: an integer)."""
         if self._depends(phase) or self._timed(phase):
             raise self.error(var, f"{src!r}: the phase must not depend on the unknowns or the "
                              "continuation parameter")
@@ -1169,8 +1222,10 @@ class _Parser:
             self._omega(var)
         k_expr = sp.cancel(a / omega)
         if omega in k_expr.free_symbols or self._depends(k_expr) or self._timed(k_expr):
+            second = ("" if self.system.quasi_periodic else " (a second frequency unrelated to "
+                      "omega: declare it, quasi_periodic: {frequency: NAME})")
             raise self.error(var, f"{src!r}: the frequency must be an integer multiple of omega, "
-                             "written k*omega with k a number or an integer parameter")
+                             f"written k*omega with k a number or an integer parameter{second}")
         vals = {self.params[p]: v for p, v in self.system.parameters.items()}
         try:
             k = float(k_expr.subs(vals))
@@ -1192,15 +1247,7 @@ class _Parser:
             self.used_params.add(str(s))
         for s in phase.free_symbols:
             self.used_params.add(str(s))
-        m = int(round(m))
-        if m == 0:
-            return sp.cos(phase) if fname == "cos" else sp.sin(phase)
-        sign = 1 if m > 0 else -1
-        c, s = self._trig_sym("cos", abs(m)), self._trig_sym("sin", abs(m))
-        # cos(m tau + p) = cos p cos m tau - sin p sin m tau; sin(m tau + p) = sin p cos + cos p sin
-        if fname == "cos":
-            return sp.cos(phase) * c - sign * sp.sin(phase) * s
-        return sp.sin(phase) * c + sign * sp.cos(phase) * s
+        return int(round(m))
 
     def _trig_sym(self, kind, m):
         s = sp.Symbol(f"{kind}#{m}")
@@ -1411,5 +1458,8 @@ def trig_samples(trig: Sequence[tuple[str, int, int]], tau: np.ndarray) -> np.nd
     """Samples of a known time function (a product of cos/sin powers) at the phases `tau`."""
     out = np.ones_like(tau)
     for kind, m, p in trig:
+        if kind not in ("cos", "sin"):
+            raise ValueError(f"{kind}#{m} is a function of the second frequency: balance the "
+                             "system with anm.torus")
         out = out * (np.cos(m * tau) if kind == "cos" else np.sin(m * tau)) ** p
     return out

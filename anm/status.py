@@ -45,6 +45,16 @@ class Status(str, enum.Enum):
                       "near {parameter} = {value:.10g}, above max_error = {max_error:g}: the "
                       "branch is under-resolved at H = {H} and stopped rather than winding on; "
                       "the branch so far is kept: raise `harmonics`", False)
+    TORUS_UNRESOLVED = ("torus_unresolved", "the torus needs more than {H2} harmonics of "
+                        "{frequency} near {parameter} = {value:.10g}: its highest ones carry "
+                        "{tail:.2g} of the oscillation (limit {limit:g}); the branch so far is "
+                        "kept: raise quasi_periodic.harmonics (a torus that keeps needing more "
+                        "is breaking up: locking onto a periodic orbit, or chaos)", False)
+    TORUS_LOCKED = ("torus_locked", "the steps collapsed near {parameter} = {value:.10g} where "
+                    "the rotation number {frequency}/omega1 = {rho:.8f} is near {p}/{q}: the "
+                    "torus locks onto a periodic orbit there (of period {q} T_1 in omega1's "
+                    "terms: continue it as a periodic solution with `period`), or breaks up; "
+                    "the branch so far is kept", True)
     INTERRUPTED = ("interrupted", "interrupted {cause} after {steps} steps; the branch so far is "
                    "kept", False)
     ERROR = ("error", "stopped by an error after {steps} steps ({error}); the branch so far is "

@@ -187,7 +187,7 @@ class ContinuationSettings:
 CONTINUATION_KEYS = {f.name for f in dataclasses.fields(ContinuationSettings)}
 TOP_KEYS = ("name", "description", "parameters", "equations", "harmonics", "period",
             "continuation", "initial_guess", "output", "recast", "definitions", "autonomous",
-            "free", "bounds", "units")
+            "free", "bounds", "units", "quasi_periodic")
 
 
 def finite(v) -> bool:
@@ -196,6 +196,73 @@ def finite(v) -> bool:
 
 def _is_int(v) -> bool:
     return isinstance(v, numbers.Integral) and not isinstance(v, bool)
+
+
+# --------------------------------------------------------------------------------------------
+# Quasi-periodic solutions
+
+QUASI_PERIODIC_KEYS = ("frequency", "harmonics", "free")
+
+
+@dataclasses.dataclass(frozen=True)
+class QuasiPeriodic:
+    """The YAML block ``quasi_periodic:``: solutions on a two-torus of the frequencies omega
+    (the first base frequency, with its ``harmonics``) and a second one (docs/method.md,
+    "Quasi-periodic solutions").
+
+    Attributes
+    ----------
+    frequency: the parameter that is the second base frequency omega2: time functions
+        ``cos(k1*omega*t + k2*omega2*t + phase)`` with integer k1, k2 are allowed.  A forced
+        second frequency is a parameter like any other (fixed, or the continuation parameter).
+    harmonics: H2, the harmonics of the second frequency kept: the truncation is the box
+        |k1| <= harmonics (the system's), |k2| <= H2.
+    free: the second frequency is an unknown (its parameter value the first guess), fixed by
+        a phase condition: the torus of a self-excited oscillation beside a forced one, born
+        at a Neimark-Sacker point.  It may not appear in the time functions then.
+    """
+
+    frequency: str
+    harmonics: int = 5
+    free: bool = False
+
+    def to_dict(self) -> dict:
+        return {"frequency": self.frequency, "harmonics": self.harmonics, "free": self.free}
+
+
+def _quasi_periodic(value, err, params) -> QuasiPeriodic:
+    if isinstance(value, QuasiPeriodic):
+        data = value.to_dict()
+    elif isinstance(value, Mapping):
+        data = dict(value)
+    else:
+        raise err("`quasi_periodic` must be a mapping such as {frequency: omega2, harmonics: 5}"
+                  " (omega2 a parameter: the second base frequency)", "quasi_periodic")
+    for key in data:
+        if key not in QUASI_PERIODIC_KEYS:
+            raise err(f"unknown quasi_periodic setting {key!r}{suggest(key, QUASI_PERIODIC_KEYS)}"
+                      f"; allowed: {', '.join(QUASI_PERIODIC_KEYS)}", f"quasi_periodic.{key}")
+    f = data.get("frequency")
+    if not isinstance(f, str) or f not in params:
+        raise err(f"`quasi_periodic.frequency` must name a parameter (the second base frequency "
+                  f"omega2; for a free one, its first guess), got {f!r}"
+                  f"{suggest(str(f), params) if isinstance(f, str) else ''}",
+                  "quasi_periodic.frequency")
+    if f == "omega":
+        raise err("`quasi_periodic.frequency` is the second base frequency: omega is the first; "
+                  "name another parameter", "quasi_periodic.frequency")
+    H2 = data.get("harmonics", 5)
+    if not _is_int(H2) or not 1 <= H2 <= 200:
+        raise err(f"`quasi_periodic.harmonics` (harmonics of the second frequency) must be an "
+                  f"integer between 1 and 200, got {H2!r}", "quasi_periodic.harmonics")
+    free = data.get("free", False)
+    if not isinstance(free, bool):
+        raise err(f"`quasi_periodic.free` must be true or false, got {free!r}",
+                  "quasi_periodic.free")
+    if not params[f] > 0:
+        raise err(f"the second frequency {f} must be positive, got {params[f]:g}",
+                  f"parameters.{f}")
+    return QuasiPeriodic(frequency=f, harmonics=int(H2), free=free)
 
 
 # --------------------------------------------------------------------------------------------
@@ -232,6 +299,8 @@ class System:
         mapping, the YAML key ``units``): the speed of omega (rpm), the time, the unknowns'
         units; None (default): a dimensionless system.  Written by the geartrain and pump
         models; results are then reported, stored and exported in those units.
+    quasi_periodic: a :class:`QuasiPeriodic` (or its mapping): solve for quasi-periodic
+        solutions of omega and a second frequency instead of periodic ones.
     source, text, lines: where the description came from (file name, full text, and the
         YAML line of each key) -- used in error messages and stored in result files.
     subsystem_text: the subsystem description the equations were generated from (a
@@ -255,6 +324,7 @@ class System:
     free: str | None = None
     bounds: Mapping[str, float] | None = None
     units: Any = None
+    quasi_periodic: QuasiPeriodic | Mapping[str, Any] | None = None
     source: str | None = None
     text: str | None = None
     lines: Mapping[str, int] = dataclasses.field(default_factory=dict, repr=False)
@@ -369,6 +439,20 @@ class System:
                     raise err(f"the bound of {var!r} must be a positive number (the largest "
                               f"|{var}(t)| allowed), got {v!r}", f"bounds.{var}")
             object.__setattr__(self, "bounds", {k: float(v) for k, v in self.bounds.items()})
+        if self.quasi_periodic is not None:
+            qp = _quasi_periodic(self.quasi_periodic, err, params)
+            object.__setattr__(self, "quasi_periodic", qp)
+            if self.autonomous or self.free:
+                raise err("`quasi_periodic` cannot be combined with `autonomous` or `free` (a "
+                          "free second frequency is `quasi_periodic: {free: true}`)",
+                          "quasi_periodic")
+            if qp.free and self.continuation is not None and \
+                    self.continuation.parameter == qp.frequency:
+                raise err("the free second frequency is an unknown: continue another parameter",
+                          "quasi_periodic.free")
+            if "omega" not in params:
+                raise err("a quasi-periodic system needs omega, its first base frequency, among "
+                          "the parameters", "parameters")
         if self.units is not None:
             from .units import Units
 
@@ -438,7 +522,8 @@ class System:
                    initial_guess=data.get("initial_guess"), description=desc, output=out,
                    recast=data.get("recast", True), definitions=data.get("definitions"),
                    autonomous=data.get("autonomous", False), free=data.get("free"),
-                   bounds=data.get("bounds"), units=data.get("units"), source=source,
+                   bounds=data.get("bounds"), units=data.get("units"),
+                   quasi_periodic=data.get("quasi_periodic"), source=source,
                    text=text, lines=lines)
 
     @staticmethod
@@ -495,6 +580,8 @@ class System:
             d["bounds"] = dict(self.bounds)
         if self.units is not None:
             d["units"] = self.units.to_dict()
+        if self.quasi_periodic is not None:
+            d["quasi_periodic"] = self.quasi_periodic.to_dict()
         return d
 
     @property

@@ -115,7 +115,10 @@ def _ode(key, system: System, exact: bool) -> ODE:
                          "explicit definitions", source=system.source)
     states = [n for n in names if n not in algebraic]
     omega, t, phi = sp.Symbol("omega"), sp.Symbol("t"), sp.Symbol("phi")
-    trig = {s: getattr(sp, kind)(m * phi / system.period)
+    # the second frequency of a quasi-periodic system (a parameter) times t, not the phase
+    w2 = parser.params[system.quasi_periodic.frequency] if system.quasi_periodic else None
+    trig = {s: getattr(sp, kind.rstrip("2"))(m * (w2 * t if kind.endswith("2") else
+                                                  phi / system.period))
             for s, (kind, m) in parser.trig_syms.items()}
     params = tuple(system.parameters)
     psyms = [parser.params[p] for p in params]
@@ -405,6 +408,88 @@ def steady_state(system: System | ODE, value: float | None = None, y0=None, *,
                        coefficients=coefficients, rms=rms, peak=peak, periodic=periodic,
                        periods=periods, mismatch=mismatch, message=msg, y_end=Y[-1].copy(),
                        ac_rms=ac_rms, p2p=p2p)
+
+
+@dataclasses.dataclass
+class Record:
+    """A long RK4 record of a response that need not be periodic (:func:`record`): times `t`
+    and states `Y` (one row per sample) after the transient, `names` of the states."""
+
+    value: float
+    names: tuple
+    t: np.ndarray
+    Y: np.ndarray
+
+    def signal(self, name: str) -> np.ndarray:
+        if name not in self.names:
+            raise InputError(f"{name!r} is not a state of the record ({', '.join(self.names)})")
+        return self.Y[:, self.names.index(name)]
+
+    def rms(self, name: str) -> float:
+        """Root mean square (mean included) with a Hann window: its error falls with the cube
+        of the record's length where a plain average's falls with the length, the lines of a
+        quasi-periodic signal not fitting the record a whole number of times."""
+        x = self.signal(name)
+        w = np.hanning(x.size + 2)[1:-1]
+        return float(np.sqrt(np.sum(w * x * x) / np.sum(w)))
+
+    def lines(self, name: str, frequencies) -> tuple[float, np.ndarray]:
+        """(mean, amplitudes) of the lines at the given angular frequencies (> 0): the least
+        squares fit of mean + sum a cos(f t) + b sin(f t) to the record, amplitudes hypot(a, b)."""
+        x = self.signal(name)
+        f = np.asarray(frequencies, dtype=float)
+        t = self.t - self.t[0]
+        cols = np.concatenate([np.ones((t.size, 1)), np.cos(np.outer(t, f)),
+                               np.sin(np.outer(t, f))], axis=1)
+        c, *_ = np.linalg.lstsq(cols, x, rcond=None)
+        return float(c[0]), np.hypot(c[1:1 + f.size], c[1 + f.size:])
+
+    def frequency(self, name: str, guess: float, width: float) -> float:
+        """The frequency of the largest line of `name` within guess +- width: the maximum of
+        the Hann-windowed Fourier transform's magnitude (a bounded scalar search)."""
+        from scipy.optimize import minimize_scalar
+
+        x = self.signal(name) - np.mean(self.signal(name))
+        t = self.t - self.t[0]
+        w = np.hanning(x.size + 2)[1:-1] * x
+
+        def mag(f):
+            return -abs(np.sum(w * np.exp(-1j * f * t)))
+
+        grid = np.linspace(guess - width, guess + width, 401)
+        j = int(np.argmin([mag(f) for f in grid]))
+        lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
+        r = minimize_scalar(mag, bounds=(lo, hi), method="bounded",
+                            options={"xatol": 1e-12 * max(1.0, abs(guess))})
+        return float(r.x)
+
+
+def record(system: System | ODE, value: float | None = None, y0=None, *, periods: int = 400,
+           discard: int = 100, steps_per_period: int = 256, samples_per_period: int = 32,
+           exact: bool = False) -> Record:
+    """A long RK4 run at ``parameter = value``: `discard` periods of omega (2 pi period/omega)
+    of transient, then `periods` periods sampled `samples_per_period` times each -- for a
+    quasi-periodic response, which no stroboscopic test of :func:`steady_state` accepts."""
+    o, system = _as_ode(system, exact)
+    parameter = system.continuation.parameter if system.continuation else "omega"
+    params = dict(system.parameters)
+    if value is not None:
+        params[parameter] = float(value)
+    T = system.period * 2 * np.pi / params["omega"]
+    n = _steps(steps_per_period, T, o.max_step)
+    n = -(-n // samples_per_period) * samples_per_period
+    dt = T / n
+    y = np.zeros(len(o.names)) if y0 is None else np.asarray(y0, dtype=float)
+    if discard:
+        _, Y = rk4(o, y, 0.0, dt, discard * n, every=n, **params)
+        y = Y[-1]
+    t0 = discard * T
+    t, Y = rk4(o, y, t0, dt, periods * n, every=n // samples_per_period, **params)
+    if not np.all(np.isfinite(Y)):
+        raise ConvergenceError(f"the integration diverged at {parameter} = {params[parameter]:g}"
+                               ": reduce the step (steps_per_period) or check the system",
+                               source=system.source)
+    return Record(value=float(params[parameter]), names=tuple(o.names), t=t, Y=Y)
 
 
 @dataclasses.dataclass

@@ -572,7 +572,7 @@ def fold_curve(branch, point, free: str, end: float, *, range_=None, max_steps: 
         modes = {NULL: _critical_mode(system, U, H, Ha, stride, lam_name)}
     else:
         stride = 1                       # the mode's harmonics are not the lattice's
-        nu, p, q = _ns_mode(system, U, H, Ha, lam_name)
+        nu, p, q = ns_mode(system, U, H, Ha, lam_name)
         modes = {NULL: p, NULL_IM: q}
     H_full = (U.size - 1) // len(branch.variables) // 2
     if kind == "neimark_sacker":
@@ -741,7 +741,7 @@ def _rms(modes, rows, w) -> float:
                          for m in modes.values()))
 
 
-def _ns_mode(system, U, H, Ha, lam_name):
+def ns_mode(system, U, H, Ha, lam_name):
     """(nu, p, q) at the Neimark-Sacker point U (full layout): the critical Floquet exponent
     i nu of Hill's eigenproblem (the copy whose mode is most concentrated on the central
     harmonics, as anm.floquet selects) and its mode p + i q (full layout of the unknowns),

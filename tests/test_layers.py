@@ -21,7 +21,7 @@ LAYERS = [
     ("input", ["anm.system", "anm.units"]),
     ("elementary functions", ["anm.functions", "anm.functions.*"]),
     ("recast", ["anm.recast"]),
-    ("quadratic system", ["anm.quadratic", "anm.natural"]),
+    ("quadratic system", ["anm.quadratic", "anm.natural", "anm.torus"]),
     ("harmonic balance", ["anm.hbm"]),
     ("jacobian structure", ["anm.sparse"]),
     ("problem", ["anm.problem", "anm.monodromy", "anm.floquet"]),
@@ -30,7 +30,7 @@ LAYERS = [
     ("events", ["anm.events", "anm.bifurcations"]),
     ("natural equations", ["anm.timeint", "anm.accuracy"]),
     ("branch", ["anm.writer", "anm.branch", "anm.iterate", "anm.continuation"]),
-    ("analysis", ["anm.stability", "anm.switching", "anm.twoparam"]),
+    ("analysis", ["anm.stability", "anm.switching", "anm.twoparam", "anm.quasiperiodic"]),
     ("subsystems", ["anm.gears", "anm.gears.*", "anm.pump"]),
     ("applications", ["anm.io", "anm.export", "anm.plot", "anm.sweep", "anm.cli", "anm.__main__", "anm"]),
 ]
