@@ -338,6 +338,10 @@ class Branch:
         """Floquet results at every point (the monodromy matrix of the harmonic-balance orbit,
         Hill's method where it does not apply: :mod:`anm.floquet`): a list of
         anm.floquet.Floquet, computed once (:attr:`floquet`) and stored in the HDF5 file."""
+        if self.torus is not None:
+            raise ValueError("a quasi-periodic branch has no Floquet multipliers (those of the "
+                             "balance's periodic form are not the torus'): its stability is "
+                             "anm.quasiperiodic.torus_stability(branch) (Lyapunov exponents)")
         if self.floquet is None or len(self.floquet) != len(self):
             self.floquet = floquets(self, self.points)
         return self.floquet
@@ -357,7 +361,9 @@ class Branch:
         series (see anm.bifurcations.special_points): :class:`anm.events.SpecialPoint` records;
         computed once (:attr:`special`) and stored in the HDF5 file."""
         if self.special is None:
-            self.special = special_points(self, samples_per_step)
+            # a torus: its folds (its bifurcations are not those of the balance's periodic form)
+            self.special = special_points(self, samples_per_step) if self.torus is None else \
+                list(self.folds())
         return self.special
 
     def has_stability(self) -> bool:

@@ -40,6 +40,10 @@ def _parser() -> argparse.ArgumentParser:
                         "branches jump, against P)")
     c.add_argument("--to", type=float, metavar="VALUE",
                    help="with --free: the value of P to continue the fold towards")
+    c.add_argument("--harmonics2", type=int, metavar="H2", default=8,
+                   help="with --from and a Neimark-Sacker --point: the harmonics of the "
+                        "torus' second frequency (default 8; the torus is continued over the "
+                        "branch's range)")
     c.add_argument("-o", "--output", help="HDF5 result (default: `output` in the file, else "
                    "<system>.h5)")
     c.add_argument("--plot", help="branch diagram PNG (default: beside the HDF5 file)")
@@ -1015,6 +1019,40 @@ def _fold_curve(args, source) -> int:
     return 0 if curve.status.success else 1
 
 
+def _torus_lines(branch) -> list[str]:
+    """The summary's line on a quasi-periodic branch: its second frequency and truncation."""
+    t = branch.torus
+    if t is None:
+        return []
+    w2 = branch.omega2
+    how = (f"free, from {w2[0]:.8g} to {w2[-1]:.8g}" if t.free else
+           f"forced, {w2.min():.8g}" + (f" .. {w2.max():.8g}" if w2.max() > w2.min() else ""))
+    return [f"  quasi-periodic: second frequency {t.frequency} ({how}); harmonics in the box "
+            f"|k1| <= {branch.harmonics}, |k2| <= {t.H2}"]
+
+
+def _torus_note(branch, progress: bool) -> str:
+    """The stability line of a torus: its Lyapunov exponents at the points."""
+    import numpy as np
+
+    from .quasiperiodic import torus_stability
+
+    try:
+        exps, stable = torus_stability(branch, progress=progress)
+    except KeyboardInterrupt:
+        return "  stability interrupted: the branch is written without it"
+    except Exception as exc:  # noqa: BLE001 - the branch is written already
+        return f"  stability not computed: {_one_line(exc)}"
+    n_u = int(np.sum(~stable))
+    where = ""
+    if n_u:
+        bad = branch.param[~stable]
+        where = f"; unstable on {branch.parameter} in [{bad.min():.8g}, {bad.max():.8g}]"
+    return (f"  stability (Lyapunov exponents along the torus, RK4): {len(stable) - n_u} "
+            f"stable, {n_u} unstable points{where}; largest transversal exponent "
+            f"{np.max(exps[:, 0 if not branch.torus.free else 1] if exps.shape[1] > 1 else exps):.3g}")
+
+
 def _continue(args) -> int:
     import time
 
@@ -1081,14 +1119,22 @@ def _continue(args) -> int:
         from .switching import switch
 
         overrides.pop("harmonics", None)
-        branch = switch(source, _special_point(source, args.point)[0],
-                        progress=not args.no_progress, **overrides)
+        point = _special_point(source, args.point)[0]
+        if str(point["kind"]) == "neimark_sacker":      # the torus born there
+            from .quasiperiodic import torus_branch
+
+            overrides.pop("solver", None)
+            branch = torus_branch(source, point, harmonics2=args.harmonics2,
+                                  progress=not args.no_progress, **overrides)
+        else:
+            branch = switch(source, point, progress=not args.no_progress, **overrides)
         system = branch.system
     else:
         # stability while continuing (the points and special points as they come)
         parameter = overrides.get("parameter") or getattr(system.continuation, "parameter",
                                                           None)
-        live = not args.no_stability and parameter in system.parameters
+        live = not args.no_stability and parameter in system.parameters and \
+            system.quasi_periodic is None
         branch = continuation(system, progress=not args.no_progress, stability=live,
                               **overrides)
     settings = {"command": "anm continue", "overrides": overrides}
@@ -1103,12 +1149,14 @@ def _continue(args) -> int:
     target = _branch_target(out, interrupted)
     written, write_note = _save_branch(branch, target, settings)   # before the stability pass
     accuracy_note = None
-    if not args.no_estimate and not interrupted and len(branch):
+    if not args.no_estimate and not interrupted and len(branch) and branch.torus is None:
         accuracy_note = _accuracy_note(branch)
     stability_note, stability_interrupted, listed = None, False, False
     if branch.status == "interrupted" and not args.no_stability:
         stability_note = ("  stability not computed (interrupted): `anm.load(file).stability()` "
                           "computes it from the file")
+    elif not args.no_stability and len(branch) and branch.torus is not None:
+        stability_note = _torus_note(branch, not args.no_progress)
     elif not args.no_stability and len(branch) and branch.parameter in branch.system.parameters:
         try:
             stable = branch.stable
@@ -1167,6 +1215,7 @@ def _continue(args) -> int:
                                        + _resolution_flag(branch, f) for f in folds)
                              if folds else "none")]),
         *_quantity_lines(branch),
+        *_torus_lines(branch),
         *([stability_note] if stability_note else []),
         *([accuracy_note] if accuracy_note else []),
         f"  wall time {wall:.2f} s (continuation {s['wall_time']:.3f} s)",

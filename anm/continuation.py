@@ -109,7 +109,12 @@ def continuation(system: System, *, progress: bool = False,
                              f" lies outside the range [{lo:.10g}, {hi:.10g}]: widen `start` and "
                              "`end` to hold it", where="continuation")
     qs = problem.qs
-    if not any(t.trig for t in qs.terms) and qs.phase is None:
+    if stability and isinstance(qs, ExpandedSystem):
+        raise InputError("stability=True computes Floquet multipliers, which a torus does not "
+                         "have: its stability is anm.quasiperiodic.torus_stability(branch)",
+                         where="continuation")
+    if not any(t.trig for t in qs.terms) and qs.phase is None and \
+            not isinstance(qs, ExpandedSystem):
         warnings.warn(f"{system.name}: no equation depends on time (an autonomous system): its "
                       "periodic solutions (limit cycles) need `autonomous: true` (omega an "
                       "unknown with a phase condition); this continuation follows the solution "

@@ -152,3 +152,93 @@ _SETTINGS = ("start", "end", "max_steps", "order", "tolerance", "linear_solver",
              "max_newton", "max_step", "min_step", "residual_tol", "lattice",
              "auxiliary_harmonics")
 
+
+
+def lyapunov(branch, U, periods: int = 100, steps_per_period: int = 128) -> np.ndarray:
+    """The Lyapunov exponents (largest first, 1/time) of the torus at the point `U` (full
+    layout) of a quasi-periodic branch: the variational equation ``y' = A(t) y`` of the natural
+    equations (anm.timeint.ode, its Jacobian by JAX) along the torus' own trajectory
+    ``X(omega t/period, omega2 t)``, integrated with RK4 over `periods` periods of omega and
+    re-orthonormalised (QR) after each.  Independent of the balance's Jacobian; accurate to
+    about 1/(periods T) -- the sign is trustworthy away from a bifurcation."""
+    import jax
+
+    from .fourier import synthesis_matrices
+    from .timeint import ode
+
+    t = branch.torus
+    if t is None:
+        raise InputError("Lyapunov exponents of a torus: the branch is periodic (its Floquet "
+                         "multipliers are branch.stability())")
+    system = branch.system
+    o = ode(system)
+    U = np.asarray(U, dtype=float)
+    params = dict(system.parameters)
+    params[branch.parameter] = float(U[-1])
+    omega = params["omega"]
+    w1 = omega / system.period
+    nu = float(branch.coefficients(t.frequency, U[None])[0, 0]) if t.free else \
+        params[t.frequency]
+    dt = 2 * np.pi / w1 / steps_per_period
+    n_steps = periods * steps_per_period
+    times = 0.5 * dt * np.arange(2 * n_steps + 1)
+    Y = []
+    for name in o.names:
+        C = branch.coefficients(name, U[None])[0]                  # (S, 2H+1)
+        E1, _ = synthesis_matrices((C.shape[1] - 1) // 2, w1 * times)
+        E2, _ = synthesis_matrices((C.shape[0] - 1) // 2, nu * times)
+        Y.append(np.einsum("tj,tk,jk->t", E2, E1, C))
+    Y = np.stack(Y, axis=1)
+    jac = jax.jit(jax.vmap(jax.jacfwd(o.f, argnums=1), in_axes=(0, 0, None)))
+    A = np.asarray(jac(times, Y, o.p(**params)))                    # (2N + 1, n, n)
+    a, m, b = A[0:-1:2], A[1::2], A[2::2]
+    eye = np.eye(len(o.names))
+    k1 = a
+    k2 = m @ (eye + 0.5 * dt * k1)
+    k3 = m @ (eye + 0.5 * dt * k2)
+    k4 = b @ (eye + dt * k3)
+    steps = eye + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)              # (N, n, n)
+    steps = steps.reshape(periods, steps_per_period, *eye.shape)
+    # the product of each period's step matrices, by halving (later steps on the left)
+    while steps.shape[1] > 1:
+        if steps.shape[1] % 2:
+            steps = np.concatenate([steps, np.broadcast_to(eye, (periods, 1) + eye.shape)],
+                                   axis=1)
+        steps = steps[:, 1::2] @ steps[:, 0::2]
+    Q = eye.copy()
+    logs = np.zeros(len(o.names))
+    for M in steps[:, 0]:
+        Q, R = np.linalg.qr(M @ Q)
+        d = np.diag(R)
+        Q = Q * np.sign(d)
+        logs += np.log(np.abs(d))
+    return np.sort(logs / (n_steps * dt))[::-1]
+
+
+#: a torus is stable where its exponents (but the free torus' one along theta2) are below
+#: -LYAPUNOV_TOL (1/time)
+LYAPUNOV_TOL = 1e-3
+
+
+def torus_stable(branch, exponents) -> bool:
+    """Whether the exponents (:func:`lyapunov`) say the torus attracts: all below
+    -LYAPUNOV_TOL, the one nearest 0 apart for a free torus (its rotation in theta2)."""
+    e = np.asarray(exponents, dtype=float)
+    if branch.torus.free:
+        e = np.delete(e, int(np.argmin(np.abs(e))))
+    return bool(np.all(e < -LYAPUNOV_TOL))
+
+
+def torus_stability(branch, points=None, progress: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(exponents (P, n), stable (P,)) at the points (default: all) of a quasi-periodic branch,
+    from :func:`lyapunov`."""
+    U = branch.points if points is None else np.asarray(points, dtype=float)
+    rows = U if not progress else _bar(U)
+    exps = np.array([lyapunov(branch, u) for u in rows])
+    return exps, np.array([torus_stable(branch, e) for e in exps], dtype=bool)
+
+
+def _bar(rows):
+    from tqdm.auto import tqdm
+
+    return tqdm(rows, desc="torus stability", unit="point", leave=False)

@@ -50,11 +50,12 @@ class Status(str, enum.Enum):
                         "{tail:.2g} of the oscillation (limit {limit:g}); the branch so far is "
                         "kept: raise quasi_periodic.harmonics (a torus that keeps needing more "
                         "is breaking up: locking onto a periodic orbit, or chaos)", False)
-    TORUS_LOCKED = ("torus_locked", "the steps collapsed near {parameter} = {value:.10g} where "
-                    "the rotation number {frequency}/omega1 = {rho:.8f} is near {p}/{q}: the "
-                    "torus locks onto a periodic orbit there (of period {q} T_1 in omega1's "
-                    "terms: continue it as a periodic solution with `period`), or breaks up; "
-                    "the branch so far is kept", True)
+    TORUS_RESONANCE = ("torus_resonance", "the steps collapsed near {parameter} = {value:.10g} "
+                       "where the rotation number {frequency}/omega1 = {rho:.8f} is near "
+                       "{p}/{q}: a resonance of the torus (inside its Arnold tongue, however "
+                       "thin, the motion locks onto a periodic orbit of period {q} T_1; beside "
+                       "it the torus goes on); the branch so far is kept: restart the torus "
+                       "beyond it (a later start), or look with anm simulate", True)
     INTERRUPTED = ("interrupted", "interrupted {cause} after {steps} steps; the branch so far is "
                    "kept", False)
     ERROR = ("error", "stopped by an error after {steps} steps ({error}); the branch so far is "

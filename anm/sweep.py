@@ -632,7 +632,7 @@ _PHRASES = {Status.END.value: "reached the end", Status.START.value: "came back 
             Status.CLOSED.value: "closed a loop", Status.MAX_STEPS.value: "stopped at max_steps",
             # (the ends of the curves of special points, anm.twoparam, not of a study's branches)
             Status.LEFT_RANGE.value: "left the range", Status.RESONANCE.value: "ended at a resonance",
-            Status.TORUS_LOCKED.value: "locked (a torus)"}
+            Status.TORUS_RESONANCE.value: "ended at a torus resonance"}
 _ALWAYS = (Status.END.value, Status.MAX_STEPS.value)
 assert set(_PHRASES) == {m.value for m in Status if m.success}
 

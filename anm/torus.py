@@ -343,7 +343,9 @@ class TorusGuard:
     branch (status ``torus_unresolved``) at the first step end whose torus needs more harmonics
     of the second frequency than it has (:func:`tail` above `limit`), as a torus does where it
     breaks up -- it locks onto a periodic orbit, folds over or turns chaotic -- rather than
-    continuing nonsense."""
+    continuing nonsense; and a free torus (status ``torus_resonance``) where its steps collapse
+    at a resonance of its rotation number (a near fraction p/q, where the quasi-periodic
+    parameterisation of the torus degenerates)."""
 
     def __init__(self, limit: float = TAIL):
         self.limit = float(limit)
@@ -371,17 +373,17 @@ class TorusGuard:
             pb = self.problem
             w1 = _omega(pb, U) / pb.qs.period
             rho = U[pb.qs.variables.index(self.t.frequency) * self.w] / w1
-            f = Fraction(rho).limit_denominator(LOCKING_DENOMINATOR)
-            return Status.TORUS_LOCKED, {"value": U[-1], "rho": rho, "p": f.numerator,
+            f = Fraction(rho).limit_denominator(RESONANCE_DENOMINATOR)
+            return Status.TORUS_RESONANCE, {"value": U[-1], "rho": rho, "p": f.numerator,
                                          "q": f.denominator, "frequency": self.t.frequency}
         return None
 
 
-#: a free torus whose steps stay below COLLAPSE times its longest for three steps is locking
-#: (its rotation number is reported as the nearest fraction of denominator at most
-#: LOCKING_DENOMINATOR)
+#: a free torus whose steps stay below COLLAPSE times its longest for three steps has met a
+#: resonance (its rotation number is reported as the nearest fraction of denominator at most
+#: RESONANCE_DENOMINATOR)
 COLLAPSE = 1e-3
-LOCKING_DENOMINATOR = 30
+RESONANCE_DENOMINATOR = 30
 
 
 def _omega(problem, U) -> float:

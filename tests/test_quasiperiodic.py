@@ -1,0 +1,202 @@
+"""Quasi-periodic solutions (anm.torus, anm.quasiperiodic): the two-frequency balance and the
+tori born at Neimark-Sacker points, checked against long RK4 runs of the natural equations.
+
+The references are independent of the balance: a long RK4 simulation (anm.timeint.record) of
+the system as written, its RMS averaged with a Hann window, its spectral lines fitted by least
+squares at k1 omega + k2 omega2 (the torus' frequency omega2 of a free torus found from the
+simulation's own spectrum, not taken from the balance).
+"""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import anm
+from anm import timeint, torus
+from anm.errors import InputError
+from anm.quasiperiodic import torus_branch
+from conftest import ROOT
+
+W2 = np.sqrt(2.0)
+
+
+def state0(branch, U, names):
+    """The state at t = 0 of the torus of point U (theta1 = theta2 = 0)."""
+    return [float(torus.grid(branch.coefficients(n, U[None])[0], 1, 1)[2][0, 0]) for n in names]
+
+
+def compare(branch, value, periods=1200, discard=300, name="x"):
+    """(rms of the torus, of RK4; the five largest lines (k1, k2, torus, RK4))."""
+    U = branch.at(value)[0]
+    system = branch.system
+    o = timeint.ode(system)
+    rec = timeint.record(system.replace(continuation={"start": value, "end": value + 1}), value,
+                         y0=state0(branch, U, o.names), periods=periods, discard=discard,
+                         steps_per_period=512)
+    C = branch.coefficients(name, U[None])[0]
+    t = branch.torus
+    w1 = value / system.period
+    if t.free:
+        nu_hb = float(branch.coefficients(t.frequency, U[None])[0, 0])
+        nu = rec.frequency(name, nu_hb, 0.01)         # the simulation's own frequency
+        assert abs(nu - nu_hb) < 1e-6 * nu_hb
+    else:
+        nu = system.parameters[t.frequency]
+    lines = torus.lines(C, w1, nu)
+    fit = [(k1, k2) for k1, k2, _, a in lines if (k1, k2) != (0, 0) and a > 1e-10]
+    _, amps = rec.lines(name, [k1 * w1 + k2 * nu for k1, k2 in fit])
+    top = [(k1, k2, a, amps[fit.index((k1, k2))]) for k1, k2 in fit[:5]
+           for a in [next(a for j1, j2, _, a in lines if (j1, j2) == (k1, k2))]]
+    return float(branch.rms(name, U[None])[0]), rec.rms(name), top
+
+
+# -- a Duffing oscillator forced at two incommensurate frequencies ------------------------------
+
+
+@pytest.fixture(scope="module")
+def two_tone():
+    system = anm.load_system(ROOT / "systems" / "duffing_two_tone.yaml")
+    return system.replace(continuation={"end": 1.2})
+
+
+@pytest.fixture(scope="module")
+def two_tone_branch(two_tone):
+    b = anm.continuation(two_tone)
+    assert b.status == "end"
+    return b
+
+
+def test_the_expansion_is_a_quadratic_system_of_the_slots(two_tone):
+    p = anm.PeriodicProblem.from_system(two_tone)
+    qs = p.qs
+    assert qs.n == 3 * 11 and qs.variables[:3] == ("x@c0", "x@c1", "x@s1")
+    assert all(t.degree <= 2 for t in qs.terms)
+    assert all(k in ("cos", "sin") for t in qs.terms for k, _, _ in t.trig)
+    # the forcing F2 cos(omega2 t) is the constant of the row x_dot@c1 alone
+    i = qs.variables.index("x_dot@c1")
+    forcing = [c for t, c in zip(qs.terms, qs.coefficients()) if t.degree == 0 and c]
+    rows = {t.equation for t in qs.terms if t.degree == 0}
+    assert rows == {qs.variables.index("x_dot@c0"), i} and len(forcing) == 2
+
+
+@pytest.mark.parametrize("value", [0.8, 1.1])
+def test_two_tone_duffing_agrees_with_rk4(two_tone_branch, value):
+    rms, rms_rk4, top = compare(two_tone_branch, value)
+    assert abs(rms - rms_rk4) < 1e-4
+    assert {(k1, k2) for k1, k2, _, _ in top[:2]} == {(1, 0), (0, 1)}
+    for k1, k2, a, b in top:
+        assert abs(a - b) < 1e-3 * a, (k1, k2, a, b)
+
+
+def test_two_tone_duffing_converges_in_the_second_harmonics(two_tone):
+    """The combination line (2, -1) at H2 = 1, 2, 3, 5 against RK4's: the error falls
+    geometrically with the harmonics of omega2 kept."""
+    value = 0.8
+    system = two_tone.replace(continuation={"start": value, "end": value + 0.01})
+    runs = {H2: anm.continuation(system.replace(quasi_periodic={"frequency": "omega2",
+                                                                "harmonics": H2}), max_steps=1)
+            for H2 in (1, 2, 3, 5)}
+    b = runs[5]
+    rec = timeint.record(system, value, y0=state0(b, b.points[0], ("x", "x_dot")),
+                         periods=1200, discard=300, steps_per_period=512)
+    fit = [(k1, k2) for k1, k2, _, a in torus.lines(b.coefficients("x")[0], value, W2)
+           if (k1, k2) != (0, 0) and a > 1e-12]
+    _, amps = rec.lines("x", [k1 * value + k2 * W2 for k1, k2 in fit])
+    ref = amps[fit.index((2, -1))]
+
+    def line(branch):
+        return next(a for k1, k2, _, a in torus.lines(branch.coefficients("x")[0], value, W2)
+                    if (k1, k2) == (2, -1))
+
+    err = [abs(line(runs[H2]) - ref) / ref for H2 in (1, 2, 3, 5)]
+    print(err)
+    assert err[0] > 10 * err[1] > 100 * err[2], err
+    assert err[-1] < 1e-6, err
+
+
+# -- the forced van der Pol oscillator beyond its Neimark-Sacker point ------------------------
+
+
+@pytest.fixture(scope="module")
+def vdp_periodic(tmp_path_factory):
+    """The periodic branch of the forced van der Pol oscillator over its Neimark-Sacker point
+    at omega = 1.162, read back from its file, and that point's record."""
+    system = anm.load_system(ROOT / "systems" / "forced_vanderpol.yaml")
+    system = system.replace(harmonics=10, continuation={"end": 1.4})
+    periodic = anm.continuation(system, stability=True)
+    path = tmp_path_factory.mktemp("torus") / "periodic.h5"
+    periodic.save(path)
+    loaded = anm.load(path)                    # the torus starts from the file's record
+    ns = [p for p in loaded.special_points() if p.kind == "neimark_sacker"]
+    assert len(ns) == 2 and abs(ns[1]["param"] - 1.162) < 1e-3
+    return loaded, ns[1]
+
+
+@pytest.fixture(scope="module")
+def vdp_torus(vdp_periodic):
+    return torus_branch(*vdp_periodic, harmonics2=12, end=1.171)
+
+
+def test_the_torus_starts_at_the_neimark_sacker_point(vdp_torus):
+    b = vdp_torus
+    assert b.status == "end", b.message
+    assert b.system.quasi_periodic.free and b.torus.frequency == "omega2"
+    assert abs(b.param[0] - 1.16202) < 1e-4
+    # at the start the torus is the orbit (RMS 1) with a small mode; it grows beyond
+    assert abs(b.rms("x")[0] - 1.0) < 1e-3 and b.rms("x")[-1] > 1.1
+
+
+@pytest.mark.parametrize("value", [1.163, 1.166, 1.17])
+def test_the_forced_van_der_pol_torus_agrees_with_rk4(vdp_torus, value):
+    rms, rms_rk4, top = compare(vdp_torus, value)
+    assert abs(rms - rms_rk4) < 1e-4
+    assert (0, 1) in {(k1, k2) for k1, k2, _, _ in top}
+    for k1, k2, a, b in top:
+        assert abs(a - b) < 1e-3 * a, (k1, k2, a, b)
+
+
+# -- breakdown and input --------------------------------------------------------------------
+
+
+def test_a_torus_that_needs_more_harmonics_is_stopped(vdp_periodic):
+    """With 4 harmonics of omega2 the same torus is under-resolved before omega = 1.171: the
+    branch stops there with torus_unresolved and says what to raise."""
+    b = torus_branch(*vdp_periodic, harmonics2=4, end=1.171)
+    assert b.status == "torus_unresolved", b.message
+    assert "quasi_periodic.harmonics" in b.message and b.param[-1] < 1.171
+    assert not b.status.success
+
+
+def test_quasi_periodic_input_errors(tmp_path):
+    base = (ROOT / "systems" / "duffing_two_tone.yaml").read_text()
+    cases = [
+        (base.replace("frequency: omega2", "frequency: omega3"), "must name a parameter"),
+        (base.replace("harmonics: 5}", "harmonic: 5}"), "unknown quasi_periodic setting"),
+        (base.replace("F2*cos(omega2*t)", "F2*cos(0.5*omega2*t)"), "must be an integer"),
+        (base.replace("quasi_periodic: {frequency: omega2, harmonics: 5}", ""),
+         "quasi_periodic: {frequency: NAME}"),
+        (base.replace("harmonics: 5}", "harmonics: 5, free: true}"), "solved for"),
+        (base.replace("gamma*x**3", "gamma*exp(x)"), "transcendental"),
+    ]
+    for text, message in cases:
+        path = tmp_path / "s.yaml"
+        path.write_text(text)
+        with pytest.raises(InputError) as e:
+            system = anm.load_system(path)
+            anm.PeriodicProblem.from_system(system)
+        assert message in str(e.value), (message, str(e.value))
+        assert "s.yaml" in str(e.value)
+
+
+def test_anm_continue_runs_a_two_tone_file(tmp_path):
+    out = tmp_path / "two.h5"
+    r = subprocess.run([sys.executable, "-m", "anm", "continue",
+                        str(ROOT / "systems" / "duffing_two_tone.yaml"), "-o", str(out),
+                        "--end", "0.7", "--no-plot"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "quasi-periodic" in r.stdout
+    b = anm.load(out)
+    assert b.torus is not None and b.torus.H2 == 5
+    assert b.rms("x").shape == (len(b),)
