@@ -194,9 +194,67 @@ def test_anm_continue_runs_a_two_tone_file(tmp_path):
     out = tmp_path / "two.h5"
     r = subprocess.run([sys.executable, "-m", "anm", "continue",
                         str(ROOT / "systems" / "duffing_two_tone.yaml"), "-o", str(out),
-                        "--end", "0.7", "--no-plot"], capture_output=True, text=True)
+                        "--max-steps", "6", "--no-progress"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert "quasi-periodic" in r.stdout
+    assert "quasi-periodic: second frequency omega2 (forced, 1.4142136)" in r.stdout
+    assert "|k1| <= 7, |k2| <= 5" in r.stdout
+    assert "stability (Lyapunov exponents along the torus, RK4): 7 stable, 0 unstable" in r.stdout
     b = anm.load(out)
-    assert b.torus is not None and b.torus.H2 == 5
+    assert b.torus is not None and b.torus.H2 == 5 and not b.torus.free
     assert b.rms("x").shape == (len(b),)
+    assert (tmp_path / "two.png").exists()
+
+
+def test_anm_continue_from_a_neimark_sacker_point_continues_its_torus(vdp_periodic, tmp_path):
+    periodic, ns = vdp_periodic
+    k = periodic.special_points().index(ns) + 1
+    src = tmp_path / "periodic.h5"
+    periodic.save(src)
+    out = tmp_path / "torus.h5"
+    r = subprocess.run([sys.executable, "-m", "anm", "continue", str(src), "--point", str(k),
+                        "--harmonics2", "10", "--max-steps", "4", "-o", str(out),
+                        "--no-progress", "--no-plot"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "quasi-periodic: second frequency omega2 (free, from 1.03" in r.stdout
+    b = anm.load(out)
+    assert b.torus.free and b.torus.H2 == 10 and abs(b.param[0] - ns["param"]) < 1e-4
+
+
+def test_floquet_multipliers_are_refused_on_a_torus(two_tone_branch, two_tone):
+    with pytest.raises(ValueError, match="torus_stability"):
+        two_tone_branch.stability()
+    with pytest.raises(InputError, match="torus_stability"):
+        anm.continuation(two_tone, stability=True, max_steps=1)
+
+
+def test_the_torus_exponents_sum_to_the_mean_divergence_and_change_sign_between_folds(
+        two_tone_branch):
+    """Liouville: the Lyapunov exponents of the two-tone Duffing sum to its divergence -2 zeta;
+    between its two folds (the middle, saddle tori) one exponent is positive, and RK4 started on
+    such a torus leaves it, where it stays on a stable one."""
+    from anm.quasiperiodic import lyapunov, torus_stable
+
+    b = two_tone_branch
+    folds = sorted(f["param"] for f in b.folds())
+    assert len(folds) == 2
+    s_folds = sorted(f["s"] for f in b.folds())
+    middle = b.evaluate(0.5 * sum(s_folds))
+    below = b.at(0.9)[0]
+    e_mid, e_low = lyapunov(b, middle), lyapunov(b, below)
+    assert abs(e_mid.sum() + 0.1) < 1e-6 and abs(e_low.sum() + 0.1) < 1e-6
+    assert e_mid[0] > 0 and not torus_stable(b, e_mid)
+    assert torus_stable(b, e_low)
+    o = timeint.ode(b.system)
+    for U, leaves in ((middle, True), (below, False)):
+        value = float(U[-1])
+        rec = timeint.record(b.system.replace(continuation={"start": value, "end": value + 1}),
+                             value, y0=state0(b, U, o.names), periods=400, discard=0,
+                             steps_per_period=512, samples_per_period=1)
+        # the torus' own x at the same instants (theta1 = omega t, theta2 = omega2 t)
+        C = b.coefficients("x", U[None])[0]
+        from anm.fourier import synthesis_matrices
+
+        E1, _ = synthesis_matrices(C.shape[1] // 2, value * rec.t)
+        E2, _ = synthesis_matrices(C.shape[0] // 2, W2 * rec.t)
+        drift = np.max(np.abs(rec.signal("x")[-50:] - np.einsum("tj,tk,jk->t", E2, E1, C)[-50:]))
+        assert (drift > 1e-2) if leaves else (drift < 1e-7), (leaves, drift)
