@@ -1227,7 +1227,13 @@ def _continue(args) -> int:
 
         _diagram(branch, args.var, args.norm, None, png, markers=args.markers)
         lines.append(f"  wrote {png}")
-        if branch.has_stability():
+        if branch.torus is not None and len(branch):
+            from .plot import torus_plot
+
+            tpng = png.with_name(png.stem + "_torus" + png.suffix)
+            torus_plot(branch, -1, path=tpng)
+            lines.append(f"  wrote {tpng} (the torus at the last point)")
+        if branch.torus is None and branch.has_stability():
             mpng = png.with_name(png.stem + "_multipliers" + png.suffix)
             multipliers_plot(branch, path=mpng)
             lines.append(f"  wrote {mpng}")

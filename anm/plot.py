@@ -734,3 +734,82 @@ def _extended(lam, mu, curves, per_step):
             ol, om = other.dense(per_step)
             return np.r_[lam, ol], np.r_[mu, om]
     return lam, mu
+
+
+def torus_plot(branch, i: int = -1, var: str | None = None, path=None, lines: int = 12,
+               overlay=None):
+    """The quasi-periodic solution at point `i` of a quasi-periodic branch, in three panels:
+    `var` (default: the first unknown) over the torus (theta1 = omega t/period against theta2 =
+    omega2 t), the torus' section at theta1 = 0 (var against its rate: the closed curve a
+    stroboscopic RK4 record fills), and its largest `lines` spectral lines k1 omega + k2 omega2
+    (labelled k1, k2).  `overlay`: an :class:`anm.timeint.Record` of the same system, its
+    stroboscopic samples (one a period of omega) drawn on the section.  Returns the Figure."""
+    import matplotlib
+
+    if path is not None:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    from .fourier import synthesis_matrices
+    from .torus import grid
+    from .torus import lines as spectral_lines
+
+    t = branch.torus
+    if t is None:
+        raise ValueError("torus_plot draws a quasi-periodic branch (system.quasi_periodic)")
+    var = var or t.names[0]
+    i = int(i) % len(branch)
+    C = branch.coefficients(var)[i]
+    fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(13, 4.2), dpi=120)
+    th1, th2, X = grid(C, 96, 96)
+    m = a1.pcolormesh(th1, th2, X.T, shading="auto", cmap="viridis")
+    fig.colorbar(m, ax=a1).set_label(f"{var} [-]")
+    a1.set_xlabel("theta1 = omega t / period [rad]")
+    a1.set_ylabel(f"theta2 = {t.frequency} t [rad]")
+    a1.set_title(f"{var} on the torus")
+    # the section theta1 = 0: var and its time derivative along theta2
+    rate = None
+    for cand in (var + "_dot", "v_" + var):
+        if cand in t.names:
+            rate = cand
+    th = np.linspace(0, 2 * np.pi, 361)
+    E2, _ = synthesis_matrices(t.H2, th)
+    x = E2 @ (C[:, 0] + C[:, 1::2].sum(axis=1))        # at tau = 0: c0 + sum of the ck
+    y = None
+    if rate is not None:
+        D = branch.coefficients(rate)[i]
+        y = E2 @ (D[:, 0] + D[:, 1::2].sum(axis=1))
+    a2.plot(x, y if y is not None else th, "-", color="C0", lw=1.6, label="torus (balance)")
+    if overlay is not None:
+        names = list(overlay.names)
+        sx = overlay.signal(var)
+        sy = overlay.signal(rate) if rate in names else None
+        a2.plot(sx, sy if sy is not None else np.mod(branch.omega2[i] * overlay.t, 2 * np.pi),
+                ".", ms=3, color="C1", label="RK4, once a period")
+    a2.set_xlabel(f"{var} [-]")
+    a2.set_ylabel(f"{rate} [-]" if rate else "theta2 [rad]")
+    a2.set_title("section at theta1 = 0")
+    spec = [r for r in spectral_lines(C, branch.omega[i] / branch.period, branch.omega2[i])
+            if (r[0], r[1]) != (0, 0)][:lines]
+    f = np.array([r[2] for r in spec])
+    amp = np.array([r[3] for r in spec])
+    floor = 0.3 * float(np.min(amp)) if amp.size else 1e-3
+    a3.vlines(f, floor, amp, color="C2", lw=2, label=f"lines of {var}")
+    a3.set_ylim(bottom=floor)
+    for (k1, k2, fk, ak) in spec[:8]:
+        a3.annotate(f"({k1},{k2})", (fk, ak), textcoords="offset points", xytext=(2, 3),
+                    fontsize=8)
+    a3.set_yscale("log")
+    a3.set_xlabel("angular frequency k1 omega1 + k2 omega2 [rad/time]")
+    a3.set_ylabel(f"amplitude of {var} [-]")
+    a3.set_title("spectral lines")
+    for ax in (a2, a3):
+        ax.grid(alpha=0.3)
+        legend(ax)
+    fig.suptitle(f"{branch.system.name}: the quasi-periodic solution at {branch.parameter} = "
+                 f"{branch.param[i]:.6g}, {t.frequency} = {branch.omega2[i]:.6g}")
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path)
+        plt.close(fig)
+    return fig

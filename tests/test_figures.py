@@ -27,7 +27,7 @@ DATA = ROOT / "tests" / "data"
 DRAWING = {"branch_diagram", "multipliers_plot", "simulation_plot", "rattle_plot",
            "rattle_threshold_plot", "overlay_simulation", "rattle_axis", "sweep_plot",
            "ramp_plot", "order_map", "waterfall", "spectrum_plot", "physical_diagram",
-           "fold_curve_plot"}
+           "fold_curve_plot", "torus_plot"}
 HELPERS = {"check_arguments", "check_overlay", "legend", "figure_legend", "quantity",
            "speed_axis", "train_units"}
 #: plot functions outside anm.plot (a public function that imports matplotlib or is named
@@ -307,3 +307,13 @@ def test_fold_curve_plot(branch):
     ok(ax.figure)
     labels = ax.get_legend_handles_labels()[1]
     assert "cusp" in labels and "multiple solutions (jumps)" in labels
+
+
+def test_torus_plot():
+    system = anm.load_system(ROOT / "systems" / "duffing_two_tone.yaml")
+    b = anm.continuation(system, max_steps=2)
+    fig = plot.torus_plot(b, -1)
+    ok(fig)
+    assert "quasi-periodic solution at omega" in fig._suptitle.get_text()
+    with pytest.raises(ValueError, match="quasi-periodic"):
+        plot.torus_plot(anm.load(DATA / "duffing_format1_stability.h5"))

@@ -202,7 +202,7 @@ def test_anm_continue_runs_a_two_tone_file(tmp_path):
     b = anm.load(out)
     assert b.torus is not None and b.torus.H2 == 5 and not b.torus.free
     assert b.rms("x").shape == (len(b),)
-    assert (tmp_path / "two.png").exists()
+    assert (tmp_path / "two.png").exists() and (tmp_path / "two_torus.png").exists()
 
 
 def test_anm_continue_from_a_neimark_sacker_point_continues_its_torus(vdp_periodic, tmp_path):
