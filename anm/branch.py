@@ -87,6 +87,9 @@ class Branch:
         #: the physical quantities stored in the file it was read from (anm.units.Table), or
         #: None: anm.units.table(branch) computes them from the points
         self.physical = None
+        #: a torus' (Lyapunov exponents (P, n), stable (P,)) where computed
+        #: (anm.quasiperiodic.torus_stability), else None
+        self.torus_stability = None
 
     @property
     def problem(self):

@@ -1039,6 +1039,7 @@ def _torus_note(branch, progress: bool) -> str:
 
     try:
         exps, stable = torus_stability(branch, progress=progress)
+        branch.torus_stability = (exps, stable)             # written with the branch
     except KeyboardInterrupt:
         return "  stability interrupted: the branch is written without it"
     except Exception as exc:  # noqa: BLE001 - the branch is written already

@@ -469,6 +469,10 @@ def _read_branch(r: _Reader) -> Branch:
     b.floquet = floquet(b) if floquet else None
     b.accuracy = accuracy
     b.physical = physical
+    g = r.group("quasi_periodic", required=False)
+    if g is not None and "lyapunov" in g and "stable" in g:
+        b.torus_stability = (np.asarray(g["lyapunov"][()], dtype=float),
+                             np.asarray(g["stable"][()], dtype=bool))
     if "events" in found:
         b.events = found["events"][0]
     if "special_points" in found and found["special_points"][1]:

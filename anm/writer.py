@@ -159,6 +159,8 @@ def write_branch(f, branch, run: dict) -> None:
     g.create_dataset("param", data=branch.param)
     g.create_dataset("omega", data=branch.omega)
     g.create_dataset("s", data=branch.s)
+    if branch.torus is not None:
+        _write_torus(f.create_group("quasi_periodic"), branch)
     from .units import table
 
     physical = getattr(branch, "physical", None)       # read from a file, or made with more
@@ -238,3 +240,30 @@ def _write_points(g, special, size: int, complete: bool) -> None:
     g.create_dataset("test", data=[p.label for p in special], dtype=h5py.string_dtype())
     if special and all(p.multipliers is not None for p in special):
         g.create_dataset("multipliers", data=np.array([p.multipliers for p in special]))
+
+
+def _write_torus(g, branch) -> None:
+    """A quasi-periodic branch's torus: the second frequency, the truncation set, the second
+    frequency and the RMS over the torus at every point, its stability where computed."""
+    t = branch.torus
+    g.attrs["frequency"] = t.frequency
+    g.attrs["harmonics2"] = t.H2
+    g.attrs["free"] = int(t.free)
+    g.attrs["truncation"] = (f"box |k1| <= {branch.harmonics}, |k2| <= {t.H2} (k1 of omega/"
+                             f"period, k2 of {t.frequency})")
+    g.attrs["layout"] = ("unknown x is x@c0, x@c1, x@s1, ... x@sH2: its parts 1, cos theta2, "
+                         "sin theta2, ..., each a Fourier series in tau (the points' layout)")
+    k = [(k1, k2) for k1 in range(branch.harmonics + 1) for k2 in range(-t.H2, t.H2 + 1)
+         if k1 > 0 or k2 >= 0]
+    d = g.create_dataset("lines_k", data=np.array(k, dtype=np.int32))
+    d.attrs["meaning"] = "the (k1, k2) of the spectral lines k1 omega/period + k2 omega2 kept"
+    g.create_dataset("omega2", data=branch.omega2)
+    r = g.create_group("rms")
+    for name in t.names:
+        r.create_dataset(name, data=branch.rms(name))
+    stab = getattr(branch, "torus_stability", None)
+    if stab is not None and len(stab[1]) == len(branch):
+        d = g.create_dataset("lyapunov", data=stab[0])
+        d.attrs["meaning"] = ("Lyapunov exponents along the torus (anm.quasiperiodic.lyapunov),"
+                              " largest first [1/time]")
+        g.create_dataset("stable", data=np.asarray(stab[1], dtype=bool))

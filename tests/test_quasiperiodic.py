@@ -203,6 +203,15 @@ def test_anm_continue_runs_a_two_tone_file(tmp_path):
     assert b.torus is not None and b.torus.H2 == 5 and not b.torus.free
     assert b.rms("x").shape == (len(b),)
     assert (tmp_path / "two.png").exists() and (tmp_path / "two_torus.png").exists()
+    import h5py
+
+    with h5py.File(out) as f:                  # the file says what it holds
+        g = f["quasi_periodic"]
+        assert g.attrs["truncation"].startswith("box |k1| <= 7, |k2| <= 5")
+        assert g["lines_k"].shape == (7 * 11 + 6, 2)
+        assert np.allclose(g["rms/x"][()], b.rms("x")) and np.all(g["stable"][()])
+        assert np.allclose(g["omega2"][()], W2)
+    assert np.all(b.torus_stability[1])
 
 
 def test_anm_continue_from_a_neimark_sacker_point_continues_its_torus(vdp_periodic, tmp_path):
