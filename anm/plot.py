@@ -137,8 +137,9 @@ def check_arguments(branch, var: str | None = None, harmonic: int | None = None,
     from .system import suggest
 
     where = None if source is None else str(source)
-    var = branch.variables[0] if var is None else var
-    if var not in branch.variables:
+    torus = getattr(branch, "torus", None)
+    var = (branch.variables[0] if torus is None else torus.names[0]) if var is None else var
+    if var not in branch.variables and not (torus is not None and var in torus.names):
         raise InputError(f"{option}var {var!r} is not an unknown of the branch"
                          f"{suggest(var, branch.variables)}; its unknowns: "
                          f"{', '.join(branch.variables)}", source=where)
@@ -628,14 +629,16 @@ def physical_diagram(branch, var: str | None = None, norm: str | None = None,
         check_overlay(sim, var)
     which = norm or (u.norm if u is not None else DIMENSIONLESS_NORM)
     scale = u.unknowns[var].scale if u is not None and var in u.unknowns else 1.0
-    i, w = branch.variables.index(var), 2 * branch.H + 1
+    on_torus = branch.torus is not None and var in branch.torus.names
+    i, w = (None if on_torus else branch.variables.index(var)), 2 * branch.H + 1
     in_rpm = u is not None and u.speed is not None and branch.parameter == "omega"
 
     def measure(U):
-        X = np.asarray(U)[..., i * w:(i + 1) * w]
         if harmonic is not None:
             return branch.amplitude(var, harmonic, U=U)
-        return norm_of(X, which)
+        if on_torus:
+            return norm_of(branch.coefficients(var, U), which, torus=True)
+        return norm_of(np.asarray(U)[..., i * w:(i + 1) * w], which)
 
     own = ax is None
     ax = _axes(ax, path)
@@ -653,7 +656,7 @@ def physical_diagram(branch, var: str | None = None, norm: str | None = None,
         else:
             ax.plot(xs, ys, marker, ms=5, mfc="none", color=color, label=f"RK4 {label}")
     if which == "rms" and harmonic is None:      # the static mean, said in the legend
-        mean = norm_of(branch.coefficients(var), "mean") * scale
+        mean = norm_of(branch.coefficients(var), "mean", torus=on_torus) * scale
         unit = f" {u.unknowns[var].unit}" if u is not None and var in u.unknowns else ""
         ax.plot([], [], " ", label=f"static mean (not drawn): {np.min(mean):.4g} .. "
                 f"{np.max(mean):.4g}{unit}")

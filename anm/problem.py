@@ -380,8 +380,8 @@ def _auxiliary_harmonics(qs, H: int, choice, system=None) -> int:
     """The auxiliaries' harmonics for the setting `choice` ("auto" or an integer >= H)."""
     if not qs.auxiliary_unknowns:
         return H
-    if choice == "auto":      # a torus: each auxiliary has 2 H2 + 1 slots already (anm.torus)
-        return H if isinstance(qs, ExpandedSystem) else AUXILIARY_FACTOR * H
+    if choice == "auto":
+        return AUXILIARY_FACTOR * H
     if not isinstance(choice, (int, np.integer)) or isinstance(choice, bool) or choice < H:
         raise InputError(f"`auxiliary_harmonics` must be auto or an integer >= harmonics "
                          f"({H}), got {choice!r}", where="continuation",

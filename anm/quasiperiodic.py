@@ -158,8 +158,9 @@ def lyapunov(branch, U, periods: int = 100, steps_per_period: int = 128) -> np.n
     """The Lyapunov exponents (largest first, 1/time) of the torus at the point `U` (full
     layout) of a quasi-periodic branch: the variational equation ``y' = A(t) y`` of the natural
     equations (anm.timeint.ode, its Jacobian by JAX) along the torus' own trajectory
-    ``X(omega t/period, omega2 t)``, integrated with RK4 over `periods` periods of omega and
-    re-orthonormalised (QR) after each.  Independent of the balance's Jacobian; accurate to
+    ``X(omega t/period, omega2 t)``, integrated with RK4 over `periods` periods of the slower
+    of omega and omega2, re-orthonormalised (QR) after each period of omega; the RK4 step is
+    `steps_per_period` a period, or shorter where the stiffest A(t) needs it.  Independent of the balance's Jacobian; accurate to
     about 1/(periods T) -- the sign is trustworthy away from a bifurcation."""
     import jax
 
@@ -179,18 +180,31 @@ def lyapunov(branch, U, periods: int = 100, steps_per_period: int = 128) -> np.n
     w1 = omega / system.period
     nu = float(branch.coefficients(t.frequency, U[None])[0, 0]) if t.free else \
         params[t.frequency]
-    dt = 2 * np.pi / w1 / steps_per_period
-    n_steps = periods * steps_per_period
-    times = 0.5 * dt * np.arange(2 * n_steps + 1)
-    Y = []
-    for name in o.names:
-        C = branch.coefficients(name, U[None])[0]                  # (S, 2H+1)
-        E1, _ = synthesis_matrices((C.shape[1] - 1) // 2, w1 * times)
-        E2, _ = synthesis_matrices((C.shape[0] - 1) // 2, nu * times)
-        Y.append(np.einsum("tj,tk,jk->t", E2, E1, C))
-    Y = np.stack(Y, axis=1)
+    coefficients = [branch.coefficients(name, U[None])[0] for name in o.names]  # (S, 2H+1)
     jac = jax.jit(jax.vmap(jax.jacfwd(o.f, argnums=1), in_axes=(0, 0, None)))
-    A = np.asarray(jac(times, Y, o.p(**params)))                    # (2N + 1, n, n)
+    p = o.p(**params)
+
+    def along(times):
+        """A(t) along the torus' trajectory."""
+        Y = []
+        for C in coefficients:
+            E1, _ = synthesis_matrices((C.shape[1] - 1) // 2, w1 * times)
+            E2, _ = synthesis_matrices((C.shape[0] - 1) // 2, nu * times)
+            Y.append(np.einsum("tj,tk,jk->t", E2, E1, C))
+        return np.asarray(jac(times, np.stack(Y, axis=1), p))
+
+    T1 = 2 * np.pi / w1
+    # the RK4 step: `steps_per_period`, or what the stiffest A(t) allows (|lambda| dt <= 1)
+    probe = along(np.linspace(0.0, T1, 65))
+    rho = float(np.max(np.abs(np.linalg.eigvals(probe))))
+    steps_per_period = max(int(steps_per_period), int(np.ceil(rho * T1)))
+    # at least `periods` periods of omega and of omega2 (the slower sets the span)
+    span = periods * max(T1, 2 * np.pi / max(nu, 1e-300))
+    n_periods = int(np.ceil(span / T1))
+    dt = T1 / steps_per_period
+    n_steps = n_periods * steps_per_period
+    times = 0.5 * dt * np.arange(2 * n_steps + 1)
+    A = along(times)                                                # (2N + 1, n, n)
     a, m, b = A[0:-1:2], A[1::2], A[2::2]
     eye = np.eye(len(o.names))
     k1 = a
@@ -198,11 +212,11 @@ def lyapunov(branch, U, periods: int = 100, steps_per_period: int = 128) -> np.n
     k3 = m @ (eye + 0.5 * dt * k2)
     k4 = b @ (eye + dt * k3)
     steps = eye + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)              # (N, n, n)
-    steps = steps.reshape(periods, steps_per_period, *eye.shape)
+    steps = steps.reshape(n_periods, steps_per_period, *eye.shape)
     # the product of each period's step matrices, by halving (later steps on the left)
     while steps.shape[1] > 1:
         if steps.shape[1] % 2:
-            steps = np.concatenate([steps, np.broadcast_to(eye, (periods, 1) + eye.shape)],
+            steps = np.concatenate([steps, np.broadcast_to(eye, (n_periods, 1) + eye.shape)],
                                    axis=1)
         steps = steps[:, 1::2] @ steps[:, 0::2]
     Q = eye.copy()

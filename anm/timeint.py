@@ -413,7 +413,8 @@ def steady_state(system: System | ODE, value: float | None = None, y0=None, *,
 @dataclasses.dataclass
 class Record:
     """A long RK4 record of a response that need not be periodic (:func:`record`): times `t`
-    and states `Y` (one row per sample) after the transient, `names` of the states."""
+    and the unknowns `Y` (one row per sample: the states, then the algebraic unknowns the
+    integration eliminated) after the transient, `names` of the columns."""
 
     value: float
     names: tuple
@@ -465,12 +466,16 @@ class Record:
 
 
 def record(system: System | ODE, value: float | None = None, y0=None, *, periods: int = 400,
-           discard: int = 100, steps_per_period: int = 256, samples_per_period: int = 32,
-           exact: bool = False) -> Record:
+           discard: int = 100, steps_per_period: int = 256,
+           samples_per_period: int | None = None, exact: bool = False) -> Record:
     """A long RK4 run at ``parameter = value``: `discard` periods of omega (2 pi period/omega)
-    of transient, then `periods` periods sampled `samples_per_period` times each -- for a
-    quasi-periodic response, which no stroboscopic test of :func:`steady_state` accepts."""
+    of transient, then `periods` periods sampled `samples_per_period` times each (default:
+    4 H + 4 for the system's H harmonics, so that neither the lines nor the mean square
+    alias) -- for a quasi-periodic response, which no stroboscopic test of
+    :func:`steady_state` accepts."""
     o, system = _as_ode(system, exact)
+    if samples_per_period is None:
+        samples_per_period = max(32, 4 * int(system.harmonics) + 4)
     parameter = system.continuation.parameter if system.continuation else "omega"
     params = dict(system.parameters)
     if value is not None:
@@ -489,7 +494,15 @@ def record(system: System | ODE, value: float | None = None, y0=None, *, periods
         raise ConvergenceError(f"the integration diverged at {parameter} = {params[parameter]:g}"
                                ": reduce the step (steps_per_period) or check the system",
                                source=system.source)
-    return Record(value=float(params[parameter]), names=tuple(o.names), t=t, Y=Y)
+    names = list(o.names)
+    extra = []
+    for name, g in o.eliminated.items():       # the algebraic unknowns, from the states
+        names.append(name)
+        extra.append(np.asarray(vmapped(g)(jnp.asarray(t), jnp.asarray(Y), o.p(**params)),
+                                dtype=float).reshape(len(t)))
+    if extra:
+        Y = np.column_stack([Y, *extra])
+    return Record(value=float(params[parameter]), names=tuple(names), t=t, Y=Y)
 
 
 @dataclasses.dataclass

@@ -234,13 +234,17 @@ def parse_duration(text: str, system, option: str) -> tuple[float, bool]:
 # -- norms ---------------------------------------------------------------------------------------
 
 
-def norm(X, which: str):
-    """The norm `which` (:data:`NORMS`) of the Fourier series ``X[..., 2H+1]`` (model units)."""
+def norm(X, which: str, torus: bool = False):
+    """The norm `which` (:data:`NORMS`) of the Fourier series ``X[..., 2H+1]`` (model units);
+    with `torus`, of the quasi-periodic ``X[..., 2 H2 + 1, 2H+1]`` (the slots in theta2 of an
+    unknown of anm.torus), over the torus."""
     import numpy as np
 
     from .fourier import max_abs, max_value
 
     X = np.asarray(X, dtype=float)
+    if torus:
+        return _torus_norm(X, which)
     if which == "mean":
         return X[..., 0].copy()
     if which == "rms":
@@ -253,6 +257,29 @@ def norm(X, which: str):
     else:
         raise ValueError(f"unknown norm {which!r}: one of {', '.join(NORMS)}")
     return np.asarray(out).reshape(X.shape[:-1])
+
+
+def _torus_norm(X, which: str):
+    import numpy as np
+
+    from .fourier import synthesis_matrices
+
+    if which == "mean":
+        return X[..., 0, 0].copy()
+    w2 = np.r_[1.0, np.full(X.shape[-2] - 1, 0.5)]
+    w1 = np.r_[1.0, np.full(X.shape[-1] - 1, 0.5)]
+    if which == "rms":           # alternating: the mean over the torus removed
+        ms = np.einsum("...ij,i,j->...", X ** 2, w2, w1) - X[..., 0, 0] ** 2
+        return np.sqrt(np.maximum(ms, 0.0))
+    if which not in ("p2p", "max"):
+        raise ValueError(f"unknown norm {which!r}: one of {', '.join(NORMS)}")
+    n1, n2 = max(4 * X.shape[-1], 64), max(4 * X.shape[-2], 32)
+    E1, _ = synthesis_matrices((X.shape[-1] - 1) // 2, 2 * np.pi * np.arange(n1) / n1)
+    E2, _ = synthesis_matrices((X.shape[-2] - 1) // 2, 2 * np.pi * np.arange(n2) / n2)
+    G = np.einsum("ai,...ij,bj->...ab", E2, X, E1)           # (..., theta2, tau)
+    if which == "max":
+        return np.max(np.abs(G), axis=(-2, -1))
+    return np.max(G, axis=(-2, -1)) - np.min(G, axis=(-2, -1))
 
 
 def quantity_label(system, name: str, which: str, harmonic: int | None = None) -> str:
@@ -332,10 +359,12 @@ def table(branch) -> Table | None:
     t = Table()
     if u.speed is not None and np.all(np.isfinite(branch.omega)):
         t.add(SPEED, u.rpm(branch.omega), u.speed.unit, u.speed.label or "speed")
+    torus = getattr(branch, "torus", None)
     for name in u.unknowns:
-        if name in branch.variables:
+        on_torus = torus is not None and name in torus.names
+        if name in branch.variables or on_torus:
             X = branch.coefficients(name)
-            _add_norms(t, system, name, {w: norm(X, w) for w in NORMS})
+            _add_norms(t, system, name, {w: norm(X, w, on_torus) for w in NORMS})
     return t
 
 

@@ -91,29 +91,28 @@ def test_two_tone_duffing_agrees_with_rk4(two_tone_branch, value):
 
 
 def test_two_tone_duffing_converges_in_the_second_harmonics(two_tone):
-    """The combination line (2, -1) at H2 = 1, 2, 3, 5 against RK4's: the error falls
-    geometrically with the harmonics of omega2 kept."""
+    """The combination line (2, -1) at H2 = 1..4 against H2 = 8: the error falls by more than
+    ten per harmonic of omega2 (geometric convergence); at H2 = 5 it agrees with RK4's line to
+    1e-6 (the RK4 run's own accuracy is about 4e-9 here)."""
     value = 0.8
     system = two_tone.replace(continuation={"start": value, "end": value + 0.01})
-    runs = {H2: anm.continuation(system.replace(quasi_periodic={"frequency": "omega2",
-                                                                "harmonics": H2}), max_steps=1)
-            for H2 in (1, 2, 3, 5)}
-    b = runs[5]
+
+    def line(H2):
+        s = system.replace(quasi_periodic={"frequency": "omega2", "harmonics": H2})
+        b = anm.continuation(s, max_steps=1)
+        return b, next(a for k1, k2, _, a in torus.lines(b.coefficients("x")[0], value, W2)
+                       if (k1, k2) == (2, -1))
+
+    _, best = line(8)
+    err = [abs(line(H2)[1] - best) / best for H2 in (1, 2, 3, 4)]
+    assert all(a > 10 * b for a, b in zip(err, err[1:])), err
+    b, a5 = line(5)
     rec = timeint.record(system, value, y0=state0(b, b.points[0], ("x", "x_dot")),
                          periods=1200, discard=300, steps_per_period=512)
     fit = [(k1, k2) for k1, k2, _, a in torus.lines(b.coefficients("x")[0], value, W2)
            if (k1, k2) != (0, 0) and a > 1e-12]
     _, amps = rec.lines("x", [k1 * value + k2 * W2 for k1, k2 in fit])
-    ref = amps[fit.index((2, -1))]
-
-    def line(branch):
-        return next(a for k1, k2, _, a in torus.lines(branch.coefficients("x")[0], value, W2)
-                    if (k1, k2) == (2, -1))
-
-    err = [abs(line(runs[H2]) - ref) / ref for H2 in (1, 2, 3, 5)]
-    print(err)
-    assert err[0] > 10 * err[1] > 100 * err[2], err
-    assert err[-1] < 1e-6, err
+    assert abs(a5 - amps[fit.index((2, -1))]) < 1e-6 * a5
 
 
 # -- the forced van der Pol oscillator beyond its Neimark-Sacker point ------------------------

@@ -431,6 +431,22 @@ def _system(gm: GearModel, harmonics: int) -> System:
                 forcing_terms[k].append(f"{_num(w[k])}*{text}")
 
     ix = {c: i for i, c in enumerate(gm.coords)}
+    hz = []        # the frequency [Hz] of the excitations given in Hz (one: a two-torus)
+
+    def second(f, what) -> bool:
+        """An excitation at `f` Hz, unrelated to the speed: the second base frequency omega2
+        of a quasi-periodic balance (anm.torus; `start` times are a transient's, the balance
+        is the steady state with the excitation on).  Only one such frequency is balanced."""
+        if hz and abs(hz[0] - f) > 1e-12 * f:
+            issues.append(f"{what}: a second frequency in Hz ({f:g} besides {hz[0]:g}): the "
+                          "balance takes one frequency unrelated to the speed (a two-torus); "
+                          "give the others as orders, or integrate in time")
+            return False
+        if not hz:
+            hz.append(float(f))
+            params["omega2"] = 2 * math.pi * float(f) / gm.omega_r
+        return True
+
     for tq in tr.torques:
         pname = f"T_{tq.gear}"
         params[pname] = tq.mean
@@ -440,18 +456,19 @@ def _system(gm: GearModel, harmonics: int) -> System:
         w = W[:, ix[f"th_{tq.gear}"]]
         osc = ""
         if tq.amplitude:
-            if tq.order is None:
-                issues.append(f"torque on {tq.gear}: a `frequency` in Hz is for time "
-                              "integration only (the period would not follow the speed); give "
-                              "an `order` of the reference speed for harmonic balance")
-                continue
-            h = _order_harmonic(gm, tq.order, f"torque on {tq.gear}", issues)
-            if h is None:
-                continue
             ph = math.radians(tq.phase)
             a = tq.amplitude
-            osc = (f" + {_num(a * math.cos(ph))}*sin({h}*omega*t)"
-                   f" + {_num(a * math.sin(ph))}*cos({h}*omega*t)")
+            if tq.order is None:       # a frequency in Hz: the second base frequency omega2
+                if not second(tq.frequency, f"torque on {tq.gear}"):
+                    continue
+                osc = (f" + {_num(a * math.cos(ph))}*sin(omega2*t)"
+                       f" + {_num(a * math.sin(ph))}*cos(omega2*t)")
+            else:
+                h = _order_harmonic(gm, tq.order, f"torque on {tq.gear}", issues)
+                if h is None:
+                    continue
+                osc = (f" + {_num(a * math.cos(ph))}*sin({h}*omega*t)"
+                       f" + {_num(a * math.sin(ph))}*cos({h}*omega*t)")
         add_forcing(w, f"({pname}{osc})")
     for g, c in gm.drag().items():
         add_forcing(W[:, ix[f"th_{g}"]] * c, "omega")
@@ -459,9 +476,13 @@ def _system(gm: GearModel, harmonics: int) -> System:
         if ln.motion is None:
             continue
         mo = ln.motion
-        if mo["order"] is None:
-            issues.append(f"link {ln.gears[0]}-{GROUND}: a motion `frequency` in Hz is for "
-                          "time integration only; give an `order` for harmonic balance")
+        if mo["order"] is None:      # theta_p'' = A sin(Wf t), Wf = 2 pi f: omega2 = Wf/omega_r
+            if not second(mo["frequency"], f"link {ln.gears[0]}-{GROUND}"):
+                continue
+            A, Wf = mo["acceleration"], 2 * math.pi * mo["frequency"]
+            add_forcing(W[:, ix[f"th_{ln.gears[0]}"]],
+                        f"(-{_num(ln.stiffness * A / Wf**2)}*sin(omega2*t)"
+                        f" - {_num(ln.damping * A / Wf)}*cos(omega2*t))")
             continue
         h = _order_harmonic(gm, mo["order"], "motor motion", issues)
         if h is None:
@@ -541,11 +562,14 @@ def _system(gm: GearModel, harmonics: int) -> System:
             f"{' / omega_r' if L != 1.0 else ''}; d_<mesh> = transmission error. Mesh stiffness: "
             + "; ".join(f"{m.name}: {m.stiffness_source}" for m in tr.meshes) + "]")
     gm.hbm_issues = tuple(issues)
-    system = System.from_dict({"name": tr.name, "description": desc.strip(), "parameters": params,
-                             "equations": equations, "harmonics": harmonics,
-                             "continuation": settings, "initial_guess": guess,
-                             "units": physical_units(gm)},
-                            source=tr.source)
+    data = {"name": tr.name, "description": desc.strip(), "parameters": params,
+            "equations": equations, "harmonics": harmonics, "continuation": settings,
+            "initial_guess": guess, "units": physical_units(gm)}
+    if hz:
+        data["quasi_periodic"] = {"frequency": "omega2", "harmonics": tr.harmonics2}
+        data["description"] += (f" [quasi-periodic: omega2 = 2 pi {hz[0]:g} Hz / omega_r, the "
+                                "frequency of the excitation given in Hz]")
+    system = System.from_dict(data, source=tr.source)
     # the train file it came from, stored in result files (model_of_branch finds it there),
     # unless the train was changed after reading it (dataclasses.replace keeps the old text)
     object.__setattr__(system, "subsystem_text", tr.text if _as_read(tr) else None)

@@ -116,6 +116,9 @@ class Train:
     model: str = "torsional"
     dimensionless: bool = True
     harmonics: int = 30
+    #: harmonics of an excitation given in Hz (its frequency unrelated to the speed): the
+    #: balance is then quasi-periodic, |k2| <= harmonics2 of that frequency (anm.torus)
+    harmonics2: int = 5
     fundamental: str = "shaft"
     smoothing: float = 0.02
     alpha: float = 0.0                 # Rayleigh mass-proportional damping [1/s]
@@ -218,7 +221,8 @@ def table_series(values, terms: int) -> tuple:
 # --------------------------------------------------------------------------------------------
 # reading a description
 
-TRAIN_KEYS = ("name", "description", "model", "dimensionless", "harmonics", "fundamental",
+TRAIN_KEYS = ("name", "description", "model", "dimensionless", "harmonics", "harmonics2",
+              "fundamental",
               "smoothing", "damping", "speed", "gears", "meshes", "links", "torques",
               "continuation")
 GEAR_KEYS = ("mass", "inertia", "teeth", "module", "pressure_angle", "base_radius", "bearing")
@@ -298,11 +302,13 @@ def train_from_dict(data: Mapping[str, Any], *, source: str | None = None, text:
     rpm = speed.get("rpm", [1000, 3000])
     if not (isinstance(rpm, list) and len(rpm) == 2 and all(finite(v) and v > 0 for v in rpm)):
         raise r.error("`speed.rpm` must be [start, end], two positive speeds in rpm", "speed.rpm")
-    for k, kind in (("harmonics", int), ("dimensionless", bool), ("smoothing", float)):
+    for k, kind in (("harmonics", int), ("harmonics2", int), ("dimensionless", bool),
+                    ("smoothing", float)):
         if k in data and not (isinstance(data[k], kind) or (kind is float and finite(data[k]))):
             raise r.error(f"`{k}` must be {'an integer' if kind is int else kind.__name__}", k)
-    if "harmonics" in data and (isinstance(data["harmonics"], bool) or data["harmonics"] < 1):
-        raise r.error("`harmonics` must be a positive integer", "harmonics")
+    for k in ("harmonics", "harmonics2"):
+        if k in data and (isinstance(data[k], bool) or data[k] < 1):
+            raise r.error(f"`{k}` must be a positive integer", k)
     if data.get("continuation") is not None and not isinstance(data["continuation"], Mapping):
         raise r.error("`continuation` must map continuation settings to values, e.g. "
                       "{max_steps: 800}", "continuation")
@@ -316,7 +322,8 @@ def train_from_dict(data: Mapping[str, Any], *, source: str | None = None, text:
                       "(0, 1), e.g. 0.02", "smoothing")
     train = Train(name=str(data["name"]), gears=gears, meshes=meshes, links=links,
                   torques=torques, model=level, dimensionless=data.get("dimensionless", True),
-                  harmonics=data.get("harmonics", 30), fundamental=fundamental,
+                  harmonics=data.get("harmonics", 30), harmonics2=data.get("harmonics2", 5),
+                  fundamental=fundamental,
                   smoothing=smoothing,
                   alpha=r.number(damping, "alpha", "damping", 0.0, nonneg=True),
                   beta=r.number(damping, "beta", "damping", 0.0, nonneg=True),
