@@ -465,6 +465,10 @@ class Record:
         return float(r.x)
 
 
+#: the periods one compiled RK4 call of :func:`record` integrates
+RECORD_CHUNK = 10
+
+
 def record(system: System | ODE, value: float | None = None, y0=None, *, periods: int = 400,
            discard: int = 100, steps_per_period: int = 256,
            samples_per_period: int | None = None, exact: bool = False) -> Record:
@@ -485,11 +489,22 @@ def record(system: System | ODE, value: float | None = None, y0=None, *, periods
     n = -(-n // samples_per_period) * samples_per_period
     dt = T / n
     y = np.zeros(len(o.names)) if y0 is None else np.asarray(y0, dtype=float)
-    if discard:
-        _, Y = rk4(o, y, 0.0, dt, discard * n, every=n, **params)
+    # in chunks of RECORD_CHUNK periods: one compilation serves every length (and speed)
+    ts, Ys, done = [], [], 0
+    every = n // samples_per_period
+    while done < discard + periods:
+        _, Y = rk4(o, y, done * T, dt, RECORD_CHUNK * n, every=every, **params)
+        t = done * T + dt * every * np.arange(1, Y.shape[0] + 1)
+        keep = t > discard * T * (1 + 1e-12)
+        ts.append(t[keep])
+        Ys.append(Y[keep])
         y = Y[-1]
-    t0 = discard * T
-    t, Y = rk4(o, y, t0, dt, periods * n, every=n // samples_per_period, **params)
+        done += RECORD_CHUNK
+        if not np.all(np.isfinite(y)):
+            break
+    t, Y = np.concatenate(ts), np.concatenate(Ys)
+    last = discard * T + periods * T * (1 + 1e-12)
+    Y, t = Y[t <= last], t[t <= last]
     if not np.all(np.isfinite(Y)):
         raise ConvergenceError(f"the integration diverged at {parameter} = {params[parameter]:g}"
                                ": reduce the step (steps_per_period) or check the system",
