@@ -103,12 +103,19 @@ def branch_columns(branch) -> list:
         for name, values in t.columns.items():
             cols.append((header(name.replace(".", " "), t.units[name] or m), values))
             done.add(name.split(".")[0])
+    torus = branch.torus
     for var in system.equations:           # the unknowns without a unit, in model units
-        if var in done or var not in branch.variables:
+        on_torus = torus is not None and var in torus.names
+        if var in done or (var not in branch.variables and not on_torus):
             continue
         X = branch.coefficients(var)
         for which in NORMS:
-            cols.append((header(f"{var} {which}", m), norm(X, which)))
+            cols.append((header(f"{var} {which}", m), norm(X, which, on_torus)))
+    if torus is not None:
+        cols.append((header(torus.frequency, m), branch.omega2))
+        stab = branch.torus_stability
+        if stab is not None and len(stab[1]) == len(branch):
+            cols.append(("stable", np.asarray(stab[1]).astype(int)))
     if branch.has_stability():
         cols.append(("stable", branch.stable.astype(int)))
         cols.append(("n_unstable", np.array([f.n_unstable for f in branch.floquet])))

@@ -425,7 +425,8 @@ class System:
         if self.definitions:
             _check_definitions(self.definitions, err)
         if self.initial_guess is not None:
-            _check_guess(self.initial_guess, self.equations, self._error, self.harmonics)
+            _check_guess(self.initial_guess, self.equations, self._error, self.harmonics,
+                         self.quasi_periodic)
         if self.bounds is not None:
             if not isinstance(self.bounds, Mapping):
                 raise err("`bounds` must map unknowns to the largest |x(t)| allowed, e.g. "
@@ -787,12 +788,22 @@ def _check_definitions(definitions: Mapping[str, str], err) -> None:
                 stack.append(iter(uses[nxt]))
 
 
-def _check_guess(guess, equations, err, harmonics: int):
+def _check_guess(guess, equations, err, harmonics: int, quasi_periodic=None):
     if not isinstance(guess, Mapping):
         raise err("`initial_guess` must map unknowns to a mean value or to "
                   "{c0: .., c1: .., s1: ..}", "initial_guess")
     for var, val in guess.items():
-        if var not in equations:
+        base, _, slot = str(var).partition("@")
+        if slot and quasi_periodic is not None and base in equations:
+            H2 = (quasi_periodic.get("harmonics", 5) if isinstance(quasi_periodic, Mapping)
+                  else quasi_periodic.harmonics)
+            if not (len(slot) >= 2 and slot[0] in "cs" and slot[1:].isdigit()
+                    and int(slot[1:]) <= H2 and not (slot[0] == "s" and int(slot[1:]) == 0)):
+                raise err(f"`initial_guess` names {var!r}: its part {slot!r} in theta2 is not one "
+                          f"of c0, c1, s1, ..., c{H2}, s{H2} (quasi_periodic.harmonics = {H2})",
+                          f"initial_guess.{var}")
+            var = base
+        elif var not in equations:
             raise err(f"`initial_guess` names {var!r}, which is not an unknown "
                       f"({_names(equations)}){suggest(var, equations)}", f"initial_guess.{var}")
         if finite(val):

@@ -266,3 +266,21 @@ def test_the_torus_exponents_sum_to_the_mean_divergence_and_change_sign_between_
         E2, _ = synthesis_matrices(C.shape[0] // 2, W2 * rec.t)
         drift = np.max(np.abs(rec.signal("x")[-50:] - np.einsum("tj,tk,jk->t", E2, E1, C)[-50:]))
         assert (drift > 1e-2) if leaves else (drift < 1e-7), (leaves, drift)
+
+
+def test_a_guess_may_set_the_parts_in_theta2_and_the_csv_has_the_torus_norms(tmp_path):
+    system = anm.load_system(ROOT / "systems" / "duffing_two_tone.yaml")
+    p = anm.PeriodicProblem.from_system(system.replace(
+        initial_guess={"x": {"c1": 0.3}, "x@c1": {"c0": 0.1}}))
+    U = p.initial_vector(0.5)
+    assert U[p.hb.index("x@c1", "c0")] == 0.1 and U[p.hb.index("x@c0", "c1")] == 0.3
+    with pytest.raises(InputError, match="c5, s5"):
+        system.replace(initial_guess={"x@c6": {"c0": 0.1}})
+    b = anm.continuation(system, max_steps=3)
+    out = tmp_path / "b.h5"
+    b.save(out)
+    from anm.export import branch_columns
+
+    cols = dict(branch_columns(anm.load(out)))
+    assert np.allclose(cols["x rms [-]"], np.sqrt(b.rms("x") ** 2 - b.coefficients("x")[:, 0, 0] ** 2))
+    assert np.allclose(cols["omega2 [-]"], W2)
