@@ -1019,6 +1019,10 @@ def _fold_curve(args, source) -> int:
     return 0 if curve.status.success else 1
 
 
+#: the most points at which `anm continue` computes a torus' Lyapunov exponents
+TORUS_STABILITY_POINTS = 40
+
+
 def _torus_lines(branch) -> list[str]:
     """The summary's line on a quasi-periodic branch: its second frequency and truncation."""
     t = branch.torus
@@ -1037,9 +1041,12 @@ def _torus_note(branch, progress: bool) -> str:
 
     from .quasiperiodic import torus_stability
 
+    every = max(1, -(-len(branch) // TORUS_STABILITY_POINTS))
+    idx = np.arange(0, len(branch), every)
     try:
-        exps, stable = torus_stability(branch, progress=progress)
-        branch.torus_stability = (exps, stable)             # written with the branch
+        exps, stable = torus_stability(branch, branch.points[idx], progress=progress)
+        if every == 1:
+            branch.torus_stability = (exps, stable)         # written with the branch
     except KeyboardInterrupt:
         return "  stability interrupted: the branch is written without it"
     except Exception as exc:  # noqa: BLE001 - the branch is written already
@@ -1047,9 +1054,10 @@ def _torus_note(branch, progress: bool) -> str:
     n_u = int(np.sum(~stable))
     where = ""
     if n_u:
-        bad = branch.param[~stable]
+        bad = branch.param[idx][~stable]
         where = f"; unstable on {branch.parameter} in [{bad.min():.8g}, {bad.max():.8g}]"
-    return (f"  stability (Lyapunov exponents along the torus, RK4): {len(stable) - n_u} "
+    at = "" if every == 1 else f" at every {every}th point"
+    return (f"  stability (Lyapunov exponents along the torus, RK4{at}): {len(stable) - n_u} "
             f"stable, {n_u} unstable points{where}; largest transversal exponent "
             f"{np.max(exps[:, 0 if not branch.torus.free else 1] if exps.shape[1] > 1 else exps):.3g}")
 

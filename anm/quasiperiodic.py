@@ -160,7 +160,8 @@ def lyapunov(branch, U, periods: int = 100, steps_per_period: int = 128) -> np.n
     equations (anm.timeint.ode, its Jacobian by JAX) along the torus' own trajectory
     ``X(omega t/period, omega2 t)``, integrated with RK4 over `periods` periods of the slower
     of omega and omega2, re-orthonormalised (QR) after each period of omega; the RK4 step is
-    `steps_per_period` a period, or shorter where the stiffest A(t) needs it.  Independent of the balance's Jacobian; accurate to
+    `steps_per_period` a period, or shorter where the stiffest A(t) needs it; at most
+    MAX_STEPS steps (a stiff system's span is cut to them, at least 10 periods of omega).  Independent of the balance's Jacobian; accurate to
     about 1/(periods T) -- the sign is trustworthy away from a bifurcation."""
     import jax
 
@@ -198,9 +199,11 @@ def lyapunov(branch, U, periods: int = 100, steps_per_period: int = 128) -> np.n
     probe = along(np.linspace(0.0, T1, 65))
     rho = float(np.max(np.abs(np.linalg.eigvals(probe))))
     steps_per_period = max(int(steps_per_period), int(np.ceil(rho * T1)))
-    # at least `periods` periods of omega and of omega2 (the slower sets the span)
+    # at least `periods` periods of omega and of omega2 (the slower sets the span), within
+    # MAX_STEPS RK4 steps (a stiff system: fewer periods of the slower, at least 10 of omega)
     span = periods * max(T1, 2 * np.pi / max(nu, 1e-300))
     n_periods = int(np.ceil(span / T1))
+    n_periods = max(min(n_periods, MAX_STEPS // steps_per_period), 10)
     dt = T1 / steps_per_period
     n_steps = n_periods * steps_per_period
     times = 0.5 * dt * np.arange(2 * n_steps + 1)
@@ -229,6 +232,10 @@ def lyapunov(branch, U, periods: int = 100, steps_per_period: int = 128) -> np.n
     return np.sort(logs / (n_steps * dt))[::-1]
 
 
+#: the most RK4 steps of one :func:`lyapunov` (the span is cut to them, the accuracy of the
+#: exponents, about 1 / span, with it)
+MAX_STEPS = 200_000
+
 #: a torus is stable where its exponents (but the free torus' one along theta2) are below
 #: -LYAPUNOV_TOL (1/time)
 LYAPUNOV_TOL = 1e-3
@@ -244,8 +251,8 @@ def torus_stable(branch, exponents) -> bool:
 
 
 def torus_stability(branch, points=None, progress: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """(exponents (P, n), stable (P,)) at the points (default: all) of a quasi-periodic branch,
-    from :func:`lyapunov`."""
+    """(exponents (P, n), stable (P,)) at the points (default: all; or the given vectors) of a
+    quasi-periodic branch, from :func:`lyapunov`."""
     U = branch.points if points is None else np.asarray(points, dtype=float)
     rows = U if not progress else _bar(U)
     exps = np.array([lyapunov(branch, u) for u in rows])

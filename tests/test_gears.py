@@ -8,6 +8,8 @@ RK4 steady states of the exact non-smooth model, and the power balance of the ph
 import copy
 import math
 
+import re
+
 import numpy as np
 import pytest
 import yaml
@@ -314,11 +316,26 @@ def test_stiffest_eigenvalues_bound_the_models_rates(which):
     assert top >= 0.2 * bound
 
 
-def test_time_only_excitations_are_refused_by_harmonic_balance():
+def test_an_excitation_in_hz_makes_the_balance_quasi_periodic(tmp_path):
+    """A torque given in Hz is the second base frequency omega2 of a quasi-periodic balance
+    (2 pi f in the model's time); a ramp and a second frequency in Hz stay time integration's."""
     m = gears.model(gears.load_train(TRAINS / "table5_four_gears.yaml"))
-    with pytest.raises(anm.InputError, match="torque on g4: a `frequency` in Hz"):
-        m.system
-    assert m.ode().names[0] == "th_g1"          # time integration takes it
+    qp = m.system.quasi_periodic
+    assert qp.frequency == "omega2" and qp.harmonics == 5 and not qp.free
+    assert np.isclose(m.system.parameters["omega2"], 2 * np.pi * 30 / m.omega_r)
+    assert "sin(omega2*t)" in "".join(m.system.equations.values())
+    assert m.ode().names[0] == "th_g1"          # time integration takes it too
+    text = (TRAINS / "table5_four_gears.yaml").read_text()
+    for change, message in (("{amplitude: 25, frequency: 30, start: 0.3}",
+                             "a ramp (`slope`) is for time integration only"),
+                            ("{amplitude: 25, frequency: 30, start: 0.3}\n  g3: {amplitude: 5, "
+                             "frequency: 50}", "a second frequency in Hz (50 besides 30)")):
+        path = tmp_path / "t.yaml"
+        new = change.replace("start: 0.3}", "start: 0.3, slope: 1}") \
+            if "ramp" in message else change
+        path.write_text(text.replace("{amplitude: 25, frequency: 30, start: 0.3}", new))
+        with pytest.raises(anm.InputError, match=re.escape(message)):
+            gears.model(gears.load_train(path)).system
 
 
 # --- ANM against RK4 ---------------------------------------------------------------------------
