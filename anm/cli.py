@@ -269,6 +269,13 @@ def _simulate(args) -> int:
         if not args.exact:
             raise InputError("; ".join(gm.hbm_issues) + ". Integrate this train's exact "
                              "model instead: add --exact", source=args.system)
+    quasi = (gm.equations if gm is not None else load_system(args.system)).quasi_periodic
+    if quasi is not None and not args.ramp:
+        raise InputError(f"the response is quasi-periodic (a second frequency, "
+                         f"{quasi.frequency}, unrelated to the speed: an excitation in Hz): no "
+                         "steady state is periodic, so --at and --sweep do not apply. Continue "
+                         "its torus (`anm continue`), or run a --ramp of the exact model "
+                         "(--exact)", source=args.system)
     # a train integrates GearModel.ode: its step bounded by the fastest mode, and with --exact
     # its exact model (thesis ch. 2: the squeeze film, load-dependent stiffness tables and
     # excitations in Hz included), over its smoothed system's unknowns, units and settings

@@ -338,7 +338,7 @@ def test_train_axes_are_in_rpm_and_physical_units(table1):
 
 def test_cli_ramp_of_the_ten_gear_train_with_torques_in_hz(tmp_path, capsys):
     """Table 6-7's ten-gear train has load torques fluctuating at 30 Hz, not an order of the
-    speed: harmonic balance refuses it, the exact model integrates it (--exact).  Its order map
+    speed (a quasi-periodic balance's second frequency); the exact model integrates it (--exact).  Its order map
     shows the 30 Hz line where it must be, at order 30 Hz / shaft speed, in every window; the
     tracked orders are the mesh's (25, 50, 75: 25 teeth on the reference gear)."""
     from anm.io import load_simulation
@@ -359,8 +359,9 @@ def test_cli_ramp_of_the_ten_gear_train_with_torques_in_hz(tmp_path, capsys):
         top = sp.orders[np.argmax(sp.amplitude, axis=1)]
         assert len(rpm) >= 6
         assert np.all(np.abs(top - 30 * 60 / rpm) <= 1 / r.window_periods), (var, top, rpm)
-    # harmonic balance's refusals name the way on
-    assert main(["simulate", str(ten), "--ramp", "1000rpm", "3000rpm", "1s"]) == 2
-    assert "add --exact" in capsys.readouterr().err
+    # the smoothed equations take the 30 Hz torques as the second frequency of a
+    # quasi-periodic balance (anm.torus); a steady state of the exact model is refused, naming
+    # the way on
+    assert m.system.quasi_periodic.frequency == "omega2"
     assert main(["simulate", str(ten), "--at", "2000rpm", "--exact"]) == 2
     assert "run a --ramp of the exact model" in capsys.readouterr().err
