@@ -79,8 +79,9 @@ class Link:
 
     ``motion`` (links to the motor only): the motor's angle fluctuation about its nominal
     rotation, ``theta_p'' = acceleration * sin(2 pi f t)`` (thesis eq. 58), with f given as an
-    `order` of the reference shaft speed (harmonic balance) or a `frequency` in Hz (time
-    integration only); ``start``: time [s] before which it is still (time integration only).
+    `order` of the reference shaft speed or a `frequency` in Hz (harmonic balance: the second
+    base frequency of a quasi-periodic balance, docs/gears.md); ``start``: time [s] before
+    which it is still (time integration only).
     """
 
     gears: tuple[str, str]
@@ -92,7 +93,8 @@ class Link:
 @dataclasses.dataclass(frozen=True)
 class Torque:
     """An external torque on a gear: ``mean + amplitude*sin(2 pi f t + phase)`` (f an `order`
-    of the reference speed, or a `frequency` in Hz for time integration), the oscillation zero
+    of the reference speed, or a `frequency` in Hz: for harmonic balance the second base
+    frequency of a quasi-periodic balance), the oscillation zero
     before `start` (time integration only; harmonic balance takes the state after it), plus a
     ramp ``slope*(t - start)`` after `start` (time integration only)."""
 

@@ -2,7 +2,7 @@ name: table67_ten_gears_loaded
 description: >
   The ten-gear train of thesis Tables 6-7 (ch. 4.3.3, fig. 36; table67_ten_gears.yaml) under
   steady loads, for harmonic balance: T_e7 = T_e10 = -20 N m (our choice; the thesis' loads of
-  eq. 63 fluctuate at 30 Hz with zero mean, which only time integration takes).  The period is
+  eq. 63 fluctuate at 30 Hz with zero mean, reversing the flanks: time integration's).  The period is
   the mesh period (all nine meshes share the mesh frequency, 25 x the speed of g1).  Gear 1
   driven by the speed controller of eq. 60 (k_c = 2000 N m/rad, c_c = 2 N m s/rad, our
   choices); Rayleigh alpha = 5 1/s, beta = 8e-5 s; backlash 115 um.
@@ -62,6 +62,6 @@ meshes:
     backlash: 115.0e-6
 links:
   - {gears: [g1, motor], stiffness: 2000, damping: 2.0}     # eq. 60
-torques:                      # steady loads (our choice): eq. 63's 30 Hz fluctuation is
-  g7: {mean: -20}             # not an order of the speed, harmonic balance cannot take it
+torques:                      # steady loads (our choice): eq. 63's 30 Hz fluctuation with
+  g7: {mean: -20}             # zero mean reverses the flanks (rattle): time integration's
   g10: {mean: -20}
