@@ -109,6 +109,10 @@ def continuation(system: System, *, progress: bool = False,
                              f" lies outside the range [{lo:.10g}, {hi:.10g}]: widen `start` and "
                              "`end` to hold it", where="continuation")
     qs = problem.qs
+    if settings.max_error > 0 and isinstance(qs, ExpandedSystem):
+        raise InputError("max_error (the error estimates of anm.accuracy) does not apply to a "
+                         "torus: its resolution in theta2 is checked by anm.torus.TorusGuard "
+                         "(status torus_unresolved); set max_error: 0", where="continuation")
     if stability and isinstance(qs, ExpandedSystem):
         raise InputError("stability=True computes Floquet multipliers, which a torus does not "
                          "have: its stability is anm.quasiperiodic.torus_stability(branch)",

@@ -537,6 +537,10 @@ def fold_curve(branch, point, free: str, end: float, *, range_=None, max_steps: 
     if system.autonomous or system.free:
         raise InputError("curves of special points of an autonomous system (or one with a "
                          "`free` parameter) are not supported yet", source=system.source)
+    if system.quasi_periodic is not None:
+        raise InputError("curves of special points of a quasi-periodic branch (folds of tori) "
+                         "are not supported yet: continue the torus at other values of the "
+                         "second parameter", source=system.source)
     if kind == "neimark_sacker" and branch.stride > 1:
         raise InputError(f"the branch is solved on a harmonic lattice (every {branch.stride}th "
                          "harmonic): its Neimark-Sacker mode need not be; continue the branch "

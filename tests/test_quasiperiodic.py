@@ -228,11 +228,18 @@ def test_anm_continue_from_a_neimark_sacker_point_continues_its_torus(vdp_period
     assert b.torus.free and b.torus.H2 == 10 and abs(b.param[0] - ns["param"]) < 1e-4
 
 
-def test_floquet_multipliers_are_refused_on_a_torus(two_tone_branch, two_tone):
+def test_what_a_torus_does_not_have_is_refused(two_tone_branch, two_tone):
     with pytest.raises(ValueError, match="torus_stability"):
         two_tone_branch.stability()
     with pytest.raises(InputError, match="torus_stability"):
         anm.continuation(two_tone, stability=True, max_steps=1)
+    with pytest.raises(InputError, match="TorusGuard"):
+        anm.continuation(two_tone, max_error=1e-6, max_steps=1)
+    from anm.twoparam import fold_curve
+
+    fold = two_tone_branch.folds()[0]
+    with pytest.raises(InputError, match="quasi-periodic branch"):
+        fold_curve(two_tone_branch, fold, "F", end=0.3)
 
 
 def test_the_torus_exponents_sum_to_the_mean_divergence_and_change_sign_between_folds(
