@@ -291,3 +291,27 @@ def test_a_guess_may_set_the_parts_in_theta2_and_the_csv_has_the_torus_norms(tmp
     cols = dict(branch_columns(anm.load(out)))
     assert np.allclose(cols["x rms [-]"], np.sqrt(b.rms("x") ** 2 - b.coefficients("x")[:, 0, 0] ** 2))
     assert np.allclose(cols["omega2 [-]"], W2)
+
+
+def test_continued_in_the_second_frequency_with_a_combination_forcing(two_tone):
+    """omega2 as the continuation parameter (its derivative term a product with lambda) and a
+    time function of both frequencies, sin(2 omega t - omega2 t + 0.3): against RK4."""
+    s = two_tone.replace(
+        equations={"x": "x'' = -2*zeta*x' - x - gamma*x**3 + F*cos(omega*t) + "
+                        "F2*cos(omega2*t) + 0.02*sin(2*omega*t - omega2*t + 0.3)"},
+        parameters={**two_tone.parameters, "omega": 0.8},
+        continuation={"parameter": "omega2", "start": 1.3, "end": 1.6})
+    b = anm.continuation(s)
+    assert b.status == "end" and np.allclose(b.omega2, b.param)
+    w2 = 1.4567
+    U = b.at(w2)[0]
+    rec = timeint.record(s, w2, y0=state0(b, U, ("x", "x_dot")), periods=1200, discard=300,
+                         steps_per_period=512)
+    lines = torus.lines(b.coefficients("x", U[None])[0], 0.8, w2)
+    fit = [(k1, k2) for k1, k2, _, a in lines if (k1, k2) != (0, 0) and a > 1e-11]
+    _, amps = rec.lines("x", [k1 * 0.8 + k2 * w2 for k1, k2 in fit])
+    assert abs(b.rms("x", U[None])[0] - rec.rms("x")) < 1e-6
+    assert fit[2] == (2, -1)             # the combination forcing's own line
+    for k in fit[:5]:
+        a = next(a for j1, j2, _, a in lines if (j1, j2) == k)
+        assert abs(a - amps[fit.index(k)]) < 1e-6 * a, k
