@@ -8,6 +8,7 @@ Coefficient layout of an unknown: ``[c0, c1, s1, ..., cH, sH]`` (see :mod:`anm.h
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any, Sequence
 
 import numpy as np
@@ -16,7 +17,7 @@ from scipy.optimize import brentq
 from .bifurcations import special_points, without_coincident_folds
 from .events import Fold, Kind, scan
 from .floquet import floquets
-from .fourier import max_abs, max_value, synthesize
+from .fourier import max_abs, max_value, synthesize, torus_values
 from .problem import PeriodicProblem
 from .status import Status
 from .taylor import Step, horner, series_derivative
@@ -141,10 +142,10 @@ class Branch:
         """Total arclength."""
         return float(sum(st.length for st in self.steps))
 
-    @property
+    @functools.cached_property
     def torus(self):
         """How the unknowns map onto the torus of a quasi-periodic branch
-        (:class:`anm.torus.Torus`); None for periodic solutions."""
+        (:class:`anm.torus.Torus`); None for periodic solutions (found once)."""
         qp = self.system.quasi_periodic
         return None if qp is None else _torus.Torus.of(self.variables, qp)
 
@@ -231,8 +232,7 @@ class Branch:
             if harmonic is not None:     # the line k1 = harmonic, k2 = 0
                 X = X[..., 0, :]
             else:
-                flat = X.reshape((-1,) + X.shape[-2:])
-                return np.array([_torus.max_abs(C) for C in flat]).reshape(X.shape[:-2])
+                return _torus.max_abs(X)
         if harmonic is None:
             return max_abs(X.reshape(-1, X.shape[-1])).reshape(X.shape[:-1])
         if not 0 <= harmonic <= self.H:
@@ -257,10 +257,7 @@ class Branch:
         tau = 2 * np.pi * np.arange(n) / n
         t = tau * self.period / omega if np.isfinite(omega) else tau
         if X.ndim == 2:
-            from .fourier import synthesis_matrices
-
-            E2, _ = synthesis_matrices((X.shape[0] - 1) // 2, self.omega2[i] * t)
-            return t, np.einsum("ij,ij->i", E2, synthesize(X, tau).T)
+            return t, torus_values(X, tau, self.omega2[i] * t)
         return t, synthesize(X, tau)
 
     def at(self, value: float) -> list[np.ndarray]:

@@ -1046,7 +1046,7 @@ def _torus_note(branch, progress: bool) -> str:
     """The stability line of a torus: its Lyapunov exponents at the points."""
     import numpy as np
 
-    from .quasiperiodic import torus_stability
+    from .quasiperiodic import torus_stability, transversal
 
     every = max(1, -(-len(branch) // TORUS_STABILITY_POINTS))
     idx = np.arange(0, len(branch), every)
@@ -1066,7 +1066,7 @@ def _torus_note(branch, progress: bool) -> str:
     at = "" if every == 1 else f" at every {every}th point"
     return (f"  stability (Lyapunov exponents along the torus, RK4{at}): {len(stable) - n_u} "
             f"stable, {n_u} unstable points{where}; largest transversal exponent "
-            f"{np.max(exps[:, 0 if not branch.torus.free else 1] if exps.shape[1] > 1 else exps):.3g}")
+            f"{max(float(np.max(transversal(branch, e))) for e in exps):.3g}")
 
 
 def _continue(args) -> int:

@@ -109,6 +109,40 @@ def synthesize(X: np.ndarray, tau: np.ndarray, deriv: int = 0) -> np.ndarray:
     return out
 
 
+# -- series on a two-torus (anm.torus: an unknown's slots in theta2, each a series in tau) ------
+
+
+def torus_values(C: np.ndarray, tau, theta2) -> np.ndarray:
+    """X(tau, theta2) = sum_j sum_l C[..., j, l] phi_j(theta2) psi_l(tau) at the pairs
+    (tau[i], theta2[i]) (the points of a trajectory: theta2 = omega2 t, tau = omega t/period),
+    C (..., 2 H2 + 1, 2H + 1) in the layout [c0, c1, s1, ...] in both angles."""
+    C = np.asarray(C, dtype=float)
+    E1, _ = synthesis_matrices((C.shape[-1] - 1) // 2, tau)
+    E2, _ = synthesis_matrices((C.shape[-2] - 1) // 2, theta2)
+    return np.einsum("ij,...jk,ik->...i", E2, C, E1)
+
+
+def torus_grid(C: np.ndarray, n1: int | None = None, n2: int | None = None):
+    """(tau, theta2, X[..., tau, theta2]) of coefficients C (..., 2 H2 + 1, 2H + 1) on an
+    n1 x n2 grid (default: four samples a coefficient in each angle, at least 64 and 32)."""
+    C = np.asarray(C, dtype=float)
+    n1 = n1 or max(4 * C.shape[-1], 64)
+    n2 = n2 or max(4 * C.shape[-2], 32)
+    tau = 2 * np.pi * np.arange(n1) / n1
+    th = 2 * np.pi * np.arange(n2) / n2
+    E1, _ = synthesis_matrices((C.shape[-1] - 1) // 2, tau)
+    E2, _ = synthesis_matrices((C.shape[-2] - 1) // 2, th)
+    return tau, th, np.einsum("aj,...jk,bk->...ba", E2, C, E1)
+
+
+def torus_mean_square(C: np.ndarray) -> np.ndarray:
+    """The mean over both angles of X^2 (Parseval in both), C (..., 2 H2 + 1, 2H + 1)."""
+    C = np.asarray(C, dtype=float)
+    w1 = np.r_[1.0, np.full(C.shape[-1] - 1, 0.5)]
+    w2 = np.r_[1.0, np.full(C.shape[-2] - 1, 0.5)]
+    return np.einsum("...ij,i,j->...", C ** 2, w2, w1)
+
+
 def _rows(X, t, deriv):
     """Row p of X evaluated at its own phase t[p] (deriv-th derivative)."""
     H = (X.shape[-1] - 1) // 2

@@ -753,7 +753,7 @@ def torus_plot(branch, i: int = -1, var: str | None = None, path=None, lines: in
         matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    from .fourier import synthesis_matrices
+    from .fourier import torus_values
     from .torus import grid
     from .torus import lines as spectral_lines
 
@@ -776,12 +776,9 @@ def torus_plot(branch, i: int = -1, var: str | None = None, path=None, lines: in
         if cand in t.names:
             rate = cand
     th = np.linspace(0, 2 * np.pi, 361)
-    E2, _ = synthesis_matrices(t.H2, th)
-    x = E2 @ (C[:, 0] + C[:, 1::2].sum(axis=1))        # at tau = 0: c0 + sum of the ck
-    y = None
-    if rate is not None:
-        D = branch.coefficients(rate)[i]
-        y = E2 @ (D[:, 0] + D[:, 1::2].sum(axis=1))
+    x = torus_values(C, np.zeros_like(th), th)
+    y = None if rate is None else torus_values(branch.coefficients(rate)[i], np.zeros_like(th),
+                                               th)
     a2.plot(x, y if y is not None else th, "-", color="C0", lw=1.6, label="torus (balance)")
     if overlay is not None:
         names = list(overlay.names)

@@ -165,7 +165,7 @@ def lyapunov(branch, U, periods: int = 100, steps_per_period: int = 128) -> np.n
     about 1/(periods T) -- the sign is trustworthy away from a bifurcation."""
     import jax
 
-    from .fourier import synthesis_matrices
+    from .fourier import torus_values
     from .timeint import ode
 
     t = branch.torus
@@ -187,12 +187,8 @@ def lyapunov(branch, U, periods: int = 100, steps_per_period: int = 128) -> np.n
 
     def along(times):
         """A(t) along the torus' trajectory."""
-        Y = []
-        for C in coefficients:
-            E1, _ = synthesis_matrices((C.shape[1] - 1) // 2, w1 * times)
-            E2, _ = synthesis_matrices((C.shape[0] - 1) // 2, nu * times)
-            Y.append(np.einsum("tj,tk,jk->t", E2, E1, C))
-        return np.asarray(jac(times, np.stack(Y, axis=1), p))
+        Y = np.stack([torus_values(C, w1 * times, nu * times) for C in coefficients], axis=1)
+        return np.asarray(jac(times, Y, p))
 
     T1 = 2 * np.pi / w1
     # the RK4 step: `steps_per_period`, or what the stiffest A(t) allows (|lambda| dt <= 1)
@@ -241,13 +237,19 @@ MAX_STEPS = 200_000
 LYAPUNOV_TOL = 1e-3
 
 
-def torus_stable(branch, exponents) -> bool:
-    """Whether the exponents (:func:`lyapunov`) say the torus attracts: all below
-    -LYAPUNOV_TOL, the one nearest 0 apart for a free torus (its rotation in theta2)."""
+def transversal(branch, exponents) -> np.ndarray:
+    """The exponents (:func:`lyapunov`) that say whether the torus attracts: all of them, but
+    for a free torus the one nearest 0 (its rotation in theta2)."""
     e = np.asarray(exponents, dtype=float)
     if branch.torus.free:
-        e = np.delete(e, int(np.argmin(np.abs(e))))
-    return bool(np.all(e < -LYAPUNOV_TOL))
+        e = np.delete(e, int(np.argmin(np.abs(e))), axis=-1)
+    return e
+
+
+def torus_stable(branch, exponents) -> bool:
+    """Whether the exponents (:func:`lyapunov`) say the torus attracts: its
+    :func:`transversal` ones all below -LYAPUNOV_TOL."""
+    return bool(np.all(transversal(branch, exponents) < -LYAPUNOV_TOL))
 
 
 def torus_stability(branch, points=None, progress: bool = False) -> tuple[np.ndarray, np.ndarray]:

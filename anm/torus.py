@@ -36,7 +36,7 @@ import sympy as sp
 
 from .errors import InputError
 from .status import Status
-from .fourier import slot_harmonics, synthesis_matrices
+from .fourier import slot_harmonics, synthesis_matrices, torus_grid, torus_mean_square
 from .quadratic import ONE, QuadraticSystem, Term
 
 #: separates an unknown's name from its slot in theta2: ``x@c1`` is the cos(theta2) part of x
@@ -266,25 +266,18 @@ def slots_of(X: np.ndarray, S: int) -> np.ndarray:
 
 def grid(C: np.ndarray, n1: int = 64, n2: int = 64) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(tau, theta2, X[tau, theta2]) of one unknown's coefficients C (S, 2H+1) on a grid."""
-    S, w = C.shape
-    tau = 2 * np.pi * np.arange(n1) / n1
-    th = 2 * np.pi * np.arange(n2) / n2
-    E1, _ = synthesis_matrices((w - 1) // 2, tau)
-    E2, _ = synthesis_matrices((S - 1) // 2, th)
-    return tau, th, E1 @ C.T @ E2.T
+    return torus_grid(C, n1, n2)
 
 
 def rms(C: np.ndarray) -> np.ndarray:
-    """Root mean square over the torus (mean included) of coefficients (..., S, 2H+1): the mean
-    over both angles of X^2 (Parseval in both)."""
-    w1 = np.r_[1.0, np.full(C.shape[-1] - 1, 0.5)]
-    w2 = np.r_[1.0, np.full(C.shape[-2] - 1, 0.5)]
-    return np.sqrt(np.einsum("...ij,i,j->...", C ** 2, w2, w1))
+    """Root mean square over the torus (mean included) of coefficients (..., S, 2H+1)."""
+    return np.sqrt(torus_mean_square(C))
 
 
-def max_abs(C: np.ndarray, n1: int = 128, n2: int = 128) -> float:
-    """max |X| over a grid of the torus (the peak, to the grid's resolution)."""
-    return float(np.max(np.abs(grid(C, n1, n2)[2])))
+def max_abs(C: np.ndarray) -> np.ndarray:
+    """max |X| over a grid of the torus of coefficients (..., S, 2H+1) (the peak, to the
+    grid's resolution: :func:`anm.fourier.torus_grid`)."""
+    return np.max(np.abs(torus_grid(C)[2]), axis=(-2, -1))
 
 
 def lines(C: np.ndarray, omega1: float, omega2: float) -> list[tuple[int, int, float, float]]:
@@ -357,6 +350,7 @@ class TorusGuard:
         t = qs.torus
         self.rows = [qs.variables.index(f"{v}{SEP}c0") for v in qs.base.natural]
         self.S, self.w, self.t = t.slots, 2 * problem.H + 1, t
+        self.longest, self.short = 0.0, 0   # the longest step so far, the short ones in a row
 
     def __call__(self, step):
         U = np.asarray(step.U_end, dtype=float)
@@ -364,9 +358,8 @@ class TorusGuard:
         if r > self.limit:
             return Status.TORUS_UNRESOLVED, {"value": U[-1], "tail": r, "limit": self.limit,
                                              "H2": self.t.H2, "frequency": self.t.frequency}
-        self.longest = max(getattr(self, "longest", 0.0), float(step.length))
-        self.short = getattr(self, "short", 0) + 1 if step.length < COLLAPSE * self.longest \
-            else 0
+        self.longest = max(self.longest, float(step.length))
+        self.short = self.short + 1 if step.length < COLLAPSE * self.longest else 0
         if self.short >= 3 and self.t.free:
             from fractions import Fraction
 

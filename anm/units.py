@@ -262,21 +262,15 @@ def norm(X, which: str, torus: bool = False):
 def _torus_norm(X, which: str):
     import numpy as np
 
-    from .fourier import synthesis_matrices
+    from .fourier import torus_grid, torus_mean_square
 
     if which == "mean":
         return X[..., 0, 0].copy()
-    w2 = np.r_[1.0, np.full(X.shape[-2] - 1, 0.5)]
-    w1 = np.r_[1.0, np.full(X.shape[-1] - 1, 0.5)]
     if which == "rms":           # alternating: the mean over the torus removed
-        ms = np.einsum("...ij,i,j->...", X ** 2, w2, w1) - X[..., 0, 0] ** 2
-        return np.sqrt(np.maximum(ms, 0.0))
+        return np.sqrt(np.maximum(torus_mean_square(X) - X[..., 0, 0] ** 2, 0.0))
     if which not in ("p2p", "max"):
         raise ValueError(f"unknown norm {which!r}: one of {', '.join(NORMS)}")
-    n1, n2 = max(4 * X.shape[-1], 64), max(4 * X.shape[-2], 32)
-    E1, _ = synthesis_matrices((X.shape[-1] - 1) // 2, 2 * np.pi * np.arange(n1) / n1)
-    E2, _ = synthesis_matrices((X.shape[-2] - 1) // 2, 2 * np.pi * np.arange(n2) / n2)
-    G = np.einsum("ai,...ij,bj->...ab", E2, X, E1)           # (..., theta2, tau)
+    G = torus_grid(X)[2]
     if which == "max":
         return np.max(np.abs(G), axis=(-2, -1))
     return np.max(G, axis=(-2, -1)) - np.min(G, axis=(-2, -1))

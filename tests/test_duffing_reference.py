@@ -130,11 +130,11 @@ def _fold_at_x0(zeta, gamma, x0, guess):
     first-order flow only and a finite-difference Jacobian (none of duffing_cusp's pieces)."""
     def fun(X):
         w0, om, F_ = X
-        fl = S._duffing_tau_flow(zeta, gamma, F_, om, (x0, w0))
+        fl = S.duffing_tau_flow(zeta, gamma, F_, om, (x0, w0))
         res = np.array([fl["yT"][0] - x0, fl["yT"][1] - w0, np.linalg.det(fl["Phi"] - np.eye(2))])
         return res, np.empty((0, 3))
 
-    return S._newton_system(fun, guess, 0, 1e-13, name="fold at x0")[0]
+    return S.newton_system(fun, guess, 0, 1e-13, name="fold at x0")[0]
 
 
 def test_hb1_cusp_closed_form_is_where_the_hb1_folds_appear():

@@ -21,7 +21,7 @@ def bt():
 def test_vdp_jacobian_is_the_derivative_of_the_field():
     rhs, jac = S.vdp_rhs(MU, 0.3, 0.9), S.vdp_jac(MU, 0.3, 0.9)
     for t, y in ((0.0, (1.3, -0.4)), (2.1, (-0.7, 1.9))):
-        np.testing.assert_allclose(jac(t, y), S._fd_jacobian(rhs, t, y), atol=1e-9)
+        np.testing.assert_allclose(jac(t, y), S.fd_jacobian(rhs, t, y), atol=1e-9)
 
 
 def test_both_multipliers_are_one_in_physical_time(bt):
@@ -43,11 +43,11 @@ def _on_curve(F, bt, condition):
     om0, y0 = bt["omega"], bt["y0"]
 
     def fun(X):
-        fl = S._vdp_tau_flow(MU, F, X[2], X[:2])
+        fl = S.vdp_tau_flow(MU, F, X[2], X[:2])
         return np.array([fl["yT"][0] - X[0], fl["yT"][1] - X[1], condition(fl)]), np.empty((0, 3))
 
-    X = S._newton_system(fun, [y0[0], y0[1] / om0, om0], 0, 1e-13, name="curve")[0]
-    return X[2], S._vdp_tau_flow(MU, F, X[2], X[:2])["Phi"]
+    X = S.newton_system(fun, [y0[0], y0[1] / om0, om0], 0, 1e-13, name="curve")[0]
+    return X[2], S.vdp_tau_flow(MU, F, X[2], X[:2])["Phi"]
 
 
 @pytest.mark.parametrize("curve", ["fold", "det_one"])

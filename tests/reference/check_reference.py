@@ -101,23 +101,23 @@ def vdp_resonance(mu, omega_guess, F_guess):
 
     def liouville(X):
         u0, w0, om, F = X
-        fl = S._vdp_tau_flow(mu, F, om, (u0, w0))
+        fl = S.vdp_tau_flow(mu, F, om, (u0, w0))
         return (np.array([fl["yT"][0] - u0, fl["yT"][1] - w0, fl["log_det"],
                           np.trace(fl["Phi"]) - 2]),
                 np.column_stack([fl["Phi"] - np.eye(2), fl["s"], fl["sF"]]))
 
-    Xl = S._newton_system(liouville, [X0[0], X0[1], X0[2] * (1 + 1e-3), X0[3] * (1 + 1e-2)],
+    Xl = S.newton_system(liouville, [X0[0], X0[1], X0[2] * (1 + 1e-3), X0[3] * (1 + 1e-2)],
                           2, 1e-12)[0]
     state = [np.array(X0[:3])]
 
     def fold_trace(F):
         def fun(Y):
-            fl = S._vdp_tau_flow(mu, F, Y[2], Y[:2])
+            fl = S.vdp_tau_flow(mu, F, Y[2], Y[:2])
             return (np.array([fl["yT"][0] - Y[0], fl["yT"][1] - Y[1],
                               np.linalg.det(fl["Phi"] - np.eye(2))]), np.empty((0, 3)))
 
-        state[0] = S._newton_system(fun, state[0], 0, 1e-13)[0]
-        return np.trace(S._vdp_tau_flow(mu, F, state[0][2], state[0][:2])["Phi"]) - 2
+        state[0] = S.newton_system(fun, state[0], 0, 1e-13)[0]
+        return np.trace(S.vdp_tau_flow(mu, F, state[0][2], state[0][:2])["Phi"]) - 2
 
     Ff = brentq(fold_trace, r["F"] * (1 - 1e-3), r["F"] * (1 + 1e-3), xtol=1e-15, rtol=1e-15)
     fold_trace(Ff)

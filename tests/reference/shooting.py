@@ -94,7 +94,7 @@ _ATOL_TIGHT = 1e-14
 # ---------------------------------------------------------------------------
 # generic shooting
 # ---------------------------------------------------------------------------
-def _fd_jacobian(rhs, t, y):
+def fd_jacobian(rhs, t, y):
     """Central finite-difference Jacobian d rhs / d y (step ~ eps^(1/3))."""
     y = np.asarray(y, dtype=float)
     n = y.size
@@ -121,7 +121,7 @@ def monodromy(rhs, y0, period, t0=0.0, jac=None, rtol=RTOL, atol=ATOL, blowup=1e
     """
     y0 = np.asarray(y0, dtype=float).ravel()
     n = y0.size
-    J = jac if jac is not None else (lambda t, y: _fd_jacobian(rhs, t, y))
+    J = jac if jac is not None else (lambda t, y: fd_jacobian(rhs, t, y))
 
     def aug(t, z):
         y = z[:n]
@@ -412,7 +412,7 @@ def _duffing_tau_field(zeta, gamma, F, omega, tau, y):
                      - 2.0 * zeta * w / omega])
 
 
-def _duffing_tau_flow(zeta, gamma, F, omega, y0, phi=0.0, rtol=RTOL, atol=ATOL):
+def duffing_tau_flow(zeta, gamma, F, omega, y0, phi=0.0, rtol=RTOL, atol=ATOL):
     z0 = np.zeros(16)
     z0[0:2] = y0
     z0[2] = z0[5] = 1.0
@@ -426,7 +426,7 @@ def _duffing_tau_flow(zeta, gamma, F, omega, y0, phi=0.0, rtol=RTOL, atol=ATOL):
                 s=z[6:8].copy(), q=z[8:10].copy(), dq=z[10:16].reshape(2, 3).copy())
 
 
-def _newton_system(fun, X0, fd_rows, xtol=1e-13, max_iter=40, name="newton"):
+def newton_system(fun, X0, fd_rows, xtol=1e-13, max_iter=40, name="newton"):
     """Damped Newton for ``fun(X) -> (res, Jpart)``.
 
     ``Jpart`` holds the analytically known rows of the Jacobian; the last
@@ -534,7 +534,7 @@ def duffing_folds(zeta, gamma, F, omega_guesses=None, y_guesses=None, xtol=1e-13
 
     def fun(X):
         u0, w0, om = X
-        fl = _duffing_tau_flow(zeta, gamma, F, om, (u0, w0))
+        fl = duffing_tau_flow(zeta, gamma, F, om, (u0, w0))
         A = fl["Phi"] - np.eye(2)
         res = np.array([fl["yT"][0] - u0, fl["yT"][1] - w0, np.linalg.det(A)])
         Jp = np.column_stack([A, fl["s"]])
@@ -542,9 +542,9 @@ def duffing_folds(zeta, gamma, F, omega_guesses=None, y_guesses=None, xtol=1e-13
 
     omegas, y0s, mus = [], [], []
     for w, (x0, v0) in zip(omega_guesses, y_guesses):
-        X, _, _ = _newton_system(fun, [x0, v0 / w, w], 2, xtol, name="duffing_folds")
+        X, _, _ = newton_system(fun, [x0, v0 / w, w], 2, xtol, name="duffing_folds")
         om = X[2]
-        fl = _duffing_tau_flow(zeta, gamma, F, om, X[:2])
+        fl = duffing_tau_flow(zeta, gamma, F, om, X[:2])
         omegas.append(om)
         y0s.append(_tau_to_phys(om, X[:2]))
         mus.append(_multipliers(fl["Phi"]))
@@ -691,7 +691,7 @@ def duffing_cusp(zeta, gamma, guess=None, xtol=1e-12):
         res = np.array([fl["yT"][0] - u0, fl["yT"][1] - w0, np.linalg.det(A), cusp])
         return res, np.column_stack([A, fl["s"], fl["sF"]])
 
-    X, _, it = _newton_system(fun, X0, 2, xtol, name="duffing_cusp")
+    X, _, it = newton_system(fun, X0, 2, xtol, name="duffing_cusp")
     u0, w0, om, Fc = X
     fl = _duffing_tau_flow2(zeta, gamma, Fc, om, (u0, w0))
     r = _tau_to_phys(om, _adjugate(fl["Phi"] - np.eye(2))[:, col])
@@ -765,7 +765,7 @@ def duffing_peak(zeta, gamma, F, guess=None, xtol=1e-13):
     def fun_A(X):
         phi, om, A = X
         y0 = np.array([A, 0.0])
-        fl = _duffing_tau_flow(zeta, gamma, F, om, y0, phi)
+        fl = duffing_tau_flow(zeta, gamma, F, om, y0, phi)
         M = fl["Phi"]
         yT = fl["yT"]
         R = yT - y0
@@ -775,7 +775,7 @@ def duffing_peak(zeta, gamma, F, guess=None, xtol=1e-13):
         res = np.array([R[0], R[1], np.linalg.det(J2)])
         return res, np.column_stack([J2, dA])
 
-    X, _, _ = _newton_system(fun_A, [phi_g, w_g, A_g], 2, xtol, name="duffing_peak(A)")
+    X, _, _ = newton_system(fun_A, [phi_g, w_g, A_g], 2, xtol, name="duffing_peak(A)")
     phi, om_A, A_max = X
     phi = phi % (2 * math.pi)
     # state at tau = 0 from (A, 0) at tau = phi: integrate phi -> 2 pi
@@ -791,7 +791,7 @@ def duffing_peak(zeta, gamma, F, guess=None, xtol=1e-13):
     # ---- peak of first-harmonic magnitude ---------------------------------
     def fun_H(X):
         u0, w0, om = X
-        fl = _duffing_tau_flow(zeta, gamma, F, om, (u0, w0))
+        fl = duffing_tau_flow(zeta, gamma, F, om, (u0, w0))
         Jp = np.column_stack([fl["Phi"] - np.eye(2), fl["s"]])
         c1, s1 = fl["q"] / math.pi
         dc1, ds1 = fl["dq"] / math.pi
@@ -800,10 +800,10 @@ def duffing_peak(zeta, gamma, F, guess=None, xtol=1e-13):
         R = fl["yT"] - np.array([u0, w0])
         return np.array([R[0], R[1], np.linalg.det(np.vstack([Jp, gm]))]), Jp
 
-    Xh, _, _ = _newton_system(fun_H, [yA[0], yA[1] / om_A, om_A], 2, xtol,
+    Xh, _, _ = newton_system(fun_H, [yA[0], yA[1] / om_A, om_A], 2, xtol,
                               name="duffing_peak(H1)")
     om_H = Xh[2]
-    flH = _duffing_tau_flow(zeta, gamma, F, om_H, Xh[:2])
+    flH = duffing_tau_flow(zeta, gamma, F, om_H, Xh[:2])
     c1, s1 = flH["q"] / math.pi
     return dict(A_max=A_max, omega_A=om_A, t0_A=phi / om_A, y0_A=yA,
                 mult_A=_multipliers(M_A),
@@ -924,7 +924,7 @@ def _vdp_tau_rhs(mu, F, omega):
     return f
 
 
-def _vdp_tau_flow(mu, F, omega, y0, rtol=RTOL, atol=ATOL):
+def vdp_tau_flow(mu, F, omega, y0, rtol=RTOL, atol=ATOL):
     z0 = np.zeros(11)
     z0[0:2] = y0
     z0[2] = z0[5] = 1.0
@@ -1040,15 +1040,15 @@ def vdp_double_one(mu, omega_guess, F_guess, y_guess=None, xtol=1e-12, rtol=RTOL
 
     def fun(X):
         u0, w0, om, Fx = X
-        fl = _vdp_tau_flow(mu, Fx, om, (u0, w0), rtol, atol)
+        fl = vdp_tau_flow(mu, Fx, om, (u0, w0), rtol, atol)
         A = fl["Phi"] - np.eye(2)
         res = np.array([fl["yT"][0] - u0, fl["yT"][1] - w0, np.linalg.det(A),
                         np.trace(fl["Phi"]) - 2.0])
         return res, np.column_stack([A, fl["s"], fl["sF"]])
 
-    X, _, it = _newton_system(fun, [x0, v0 / w_g, w_g, F_g], 2, xtol, name="vdp_double_one")
+    X, _, it = newton_system(fun, [x0, v0 / w_g, w_g, F_g], 2, xtol, name="vdp_double_one")
     u0, w0, om, Fbt = X
-    fl = _vdp_tau_flow(mu, Fbt, om, (u0, w0), rtol, atol)
+    fl = vdp_tau_flow(mu, Fbt, om, (u0, w0), rtol, atol)
     return dict(omega=om, F=Fbt, y0=_tau_to_phys(om, X[:2]), multipliers=_multipliers(fl["Phi"]),
                 trace=float(np.trace(fl["Phi"])), det=float(np.linalg.det(fl["Phi"])),
                 iterations=it)
